@@ -60,7 +60,9 @@ class InputError(FmkernelError):
             text += f" (fix: {self.fix})"
         return text
 
-    def with_context(self, *, source: str | None = None, field_prefix: str | None = None) -> InputError:
+    def with_context(
+        self, *, source: str | None = None, field_prefix: str | None = None
+    ) -> InputError:
         """Return a copy with a source filled in and/or a prefix put before the field."""
         field = self.field
         if field_prefix:

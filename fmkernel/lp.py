@@ -151,7 +151,8 @@ class LPProblem:
                     continue
                 if len(b) != 2:
                     raise InputError("a bound must be [lo, hi]", source=source,
-                                     field=f"bounds[{j}]", fix="write [lo, hi], null for a free side")
+                                     field=f"bounds[{j}]",
+                                     fix="write [lo, hi], null for a free side")
                 if b[0] is not None:
                     lo[j] = conv(b[0], source=source, field=f"bounds[{j}][0]")
                 if b[1] is not None:

@@ -77,7 +77,10 @@ class HPolytope:
         def mat(A: Any) -> np.ndarray:
             if A is None or len(A) == 0:
                 return _empty(n, mode)
-            r = conv(A).reshape(len(A), n)
+            r = conv(A)
+            if r.ndim != 2 or r.shape[1] != n:
+                raise InputError(f"constraint matrix has shape {r.shape}, expected (m, {n})",
+                                 fix=f"give {n} coefficients per row, one per space variable")
             r.flags.writeable = False
             return r
 
@@ -207,8 +210,9 @@ class HPolytope:
             ok_ub = bool(np.all(self.A_ub @ x - self.b_ub <= tol))
             lo, hi = self.space.bounds(Mode.FLOAT)
             tol_q = tol
-        ok_b = all((lo[j] is None or x[j] >= lo[j] - tol_q) and (hi[j] is None or x[j] <= hi[j] + tol_q)
-                   for j in range(len(x)))
+        ok_b = all(
+            (lo[j] is None or x[j] >= lo[j] - tol_q) and (hi[j] is None or x[j] <= hi[j] + tol_q)
+            for j in range(len(x)))
         return bool(ok_eq and ok_ub and ok_b)
 
     def to_lp(self, objective: Mapping[str, Any] | Sequence[Any] | None = None) -> LPProblem:

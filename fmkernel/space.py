@@ -1,4 +1,6 @@
-"""Named variable spaces: the generalized C-space of pose twist plus tolerance variables (DESIGN §3).
+"""Named variable spaces: the generalized C-space of pose twist plus tolerance variables.
+
+See DESIGN §3.
 
 A :class:`Space` names every variable of a problem, in order, with optional bounds and a kind
 (``"pose"``, ``"tolerance"`` or ``"aux"``).  Rows, points and polytopes are always expressed in a

@@ -47,6 +47,7 @@ def register(group: click.Group) -> None:
                 click.echo(f"  contact types: {', '.join(p['contact_types'])}")
             for b in p["lp_backends"]:
                 state = "available" if b["available"] else f"NOT available: {b['reason']}"
-                click.echo(f"  LP backend {b['name']}: {'exact' if b['exact'] else 'float'}, {state}")
+                kind = "exact" if b["exact"] else "float"
+                click.echo(f"  LP backend {b['name']}: {kind}, {state}")
             if p["certifiers"]:
                 click.echo(f"  certifiers: {', '.join(p['certifiers'])}")
