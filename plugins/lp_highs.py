@@ -1,1 +1,416 @@
-"""(being written)"""
+"""LP backend ``"highs"``: HiGHS through ``highspy`` (float, the fast default; DESIGN §9).
+
+One :class:`highspy.Highs` object per backend instance, created lazily and reused for every
+solve (presolve off, one thread, no output).  A problem is handed to HiGHS in a single
+``passModel`` call with numpy CSR arrays built without Python loops over matrix entries.
+
+Row order inside HiGHS (and in ``LPResult.basis["row_status"]`` and the dual ray) is: the
+equality rows ``A_eq x = b_eq`` first, then the inequality rows ``A_ub x <= b_ub``.
+
+Farkas vector from the dual ray: HiGHS' ray ``ρ`` (one entry per row) satisfies, with our sign
+convention ``y = -ρ`` for the rows, ``y_ub >= 0`` and ``y·(row bounds) < 0`` once the column
+bounds take the rest: with ``r = y_eq A_eq + y_ub A_ub`` we set ``y_lower = max(r, 0)`` and
+``y_upper = max(-r, 0)``, so that ``r − y_lower + y_upper = 0`` holds by construction and
+``y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi < 0`` is checked (see :mod:`fmkernel.lp`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from typing import Any
+
+import numpy as np
+
+from fmkernel.hookspecs import hookimpl
+from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus
+from fmkernel.numbers import Mode
+
+__all__ = [
+    "BASIS_STATUS_NAMES",
+    "HIGHS_STATUS_MAP",
+    "HighsBackend",
+    "farkas_from_dual_ray",
+    "fmkernel_register_lp_backends",
+    "with_extra_rows",
+]
+
+try:  # pragma: no cover - exercised by the availability test when highspy is missing
+    import highspy as _highspy
+except ImportError:  # pragma: no cover
+    _highspy = None  # type: ignore[assignment]
+
+if _highspy is not None:
+    _MS = _highspy.HighsModelStatus
+    #: HiGHS model status → canonical status (cvxpy style: explicit; anything else → ERROR).
+    #: ``kOptimal`` becomes FEASIBLE or OPTIMAL depending on whether the problem has an
+    #: objective; ``kUnboundedOrInfeasible`` is resolved by a second, pure feasibility solve.
+    HIGHS_STATUS_MAP: dict[Any, LPStatus] = {
+        _MS.kOptimal: LPStatus.OPTIMAL,
+        _MS.kInfeasible: LPStatus.INFEASIBLE,
+        _MS.kUnbounded: LPStatus.UNBOUNDED,
+        _MS.kUnboundedOrInfeasible: LPStatus.INFEASIBLE,  # refined, see _solve_loaded
+        _MS.kNotset: LPStatus.ERROR,
+        _MS.kLoadError: LPStatus.ERROR,
+        _MS.kModelError: LPStatus.ERROR,
+        _MS.kPresolveError: LPStatus.ERROR,
+        _MS.kSolveError: LPStatus.ERROR,
+        _MS.kPostsolveError: LPStatus.ERROR,
+        _MS.kModelEmpty: LPStatus.ERROR,
+        _MS.kObjectiveBound: LPStatus.ERROR,
+        _MS.kObjectiveTarget: LPStatus.ERROR,
+        _MS.kTimeLimit: LPStatus.ERROR,
+        _MS.kIterationLimit: LPStatus.ERROR,
+        _MS.kUnknown: LPStatus.ERROR,
+        _MS.kSolutionLimit: LPStatus.ERROR,
+        _MS.kInterrupt: LPStatus.ERROR,
+        _MS.kMemoryLimit: LPStatus.ERROR,
+    }
+    _BS = _highspy.HighsBasisStatus
+    #: HiGHS basis status → the strings of ``LPResult.basis`` (documented in docs/lp.md).
+    BASIS_STATUS_NAMES: dict[Any, str] = {
+        _BS.kLower: "lower", _BS.kUpper: "upper", _BS.kBasic: "basic",
+        _BS.kZero: "zero", _BS.kNonbasic: "nonbasic",
+    }
+else:  # pragma: no cover
+    HIGHS_STATUS_MAP = {}
+    BASIS_STATUS_NAMES = {}
+
+_INF = float("inf")
+#: Relative tolerance of the float sanity check of a Farkas vector built from a dual ray.
+_FARKAS_RTOL = 1e-9
+
+
+@contextlib.contextmanager
+def _stdout_silenced() -> Iterator[None]:
+    """Point file descriptor 1 at /dev/null (C-level output, e.g. the HiGHS banner)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None).fflush(None)  # flush C stdio while fd 1 is still /dev/null
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def with_extra_rows(base: LPProblem, A_extra: Any, b_extra: Any) -> LPProblem:
+    """``base`` with the inequality rows ``A_extra x <= b_extra`` appended after its ``A_ub``.
+
+    Parameters
+    ----------
+    base : LPProblem
+        Float problem with ``n`` variables and ``m_ub`` inequality rows.
+    A_extra : array_like, shape (k, n)
+    b_extra : array_like, shape (k,)
+
+    Returns
+    -------
+    LPProblem
+        Float problem with ``m_ub + k`` inequality rows (the row order of
+        :meth:`HighsBackend.solve_with_extra_rows` results).
+    """
+    f = base.float_view
+    Ax = np.asarray(A_extra, dtype=float).reshape(-1, f.n)
+    bx = np.asarray(b_extra, dtype=float).reshape(Ax.shape[0])
+    A_ub = np.vstack([f.A_ub, Ax]) if f.m_ub else Ax.copy()
+    b_ub = np.concatenate([f.b_ub, bx])
+    A_ub.flags.writeable = False
+    b_ub.flags.writeable = False
+    labels = f.labels_ub + tuple(f"extra[{i}]" for i in range(Ax.shape[0])) if f.labels_ub else ()
+    return LPProblem(f.variables, f.A_eq, f.b_eq, A_ub, b_ub, f.lower, f.upper, Mode.FLOAT, f.c,
+                     f.labels_eq, labels)
+
+
+def _bound_arrays(p: LPProblem) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.array([-_INF if v is None else v for v in p.lower], dtype=float)
+    hi = np.array([_INF if v is None else v for v in p.upper], dtype=float)
+    return lo, hi
+
+
+def _csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row-wise sparse arrays ``(start, index, value)`` of a dense (m, n) matrix."""
+    rows, cols = np.nonzero(A)
+    start = np.searchsorted(rows, np.arange(A.shape[0])).astype(np.int32)
+    return start, cols.astype(np.int32), A[rows, cols]
+
+
+def farkas_from_dual_ray(p: LPProblem, ray: np.ndarray) -> Farkas | None:
+    """Farkas vector (float) from a HiGHS dual ray, or None if the ray does not certify.
+
+    Parameters
+    ----------
+    p : LPProblem
+        Float problem (``n`` variables, ``m_eq`` + ``m_ub`` rows).
+    ray : ndarray, shape (m_eq + m_ub,)
+        ``Highs.getDualRay()[2]``: equality rows first, then inequality rows.
+
+    Returns
+    -------
+    Farkas or None
+        ``y_eq = -ray[:m_eq]``, ``y_ub = max(-ray[m_eq:], 0)``, ``r = y_eq A_eq + y_ub A_ub``,
+        ``y_lower = max(r, 0)``, ``y_upper = max(-r, 0)``; None when a needed bound is absent
+        or ``y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi`` is not negative.
+    """
+    y = -np.asarray(ray, dtype=float)
+    y_eq = y[:p.m_eq]
+    y_ub = np.maximum(y[p.m_eq:], 0.0)
+    r = y_eq @ p.A_eq + y_ub @ p.A_ub
+    y_lower = np.maximum(r, 0.0)
+    y_upper = np.maximum(-r, 0.0)
+    lo, hi = _bound_arrays(p)
+    has_lo = np.isfinite(lo)
+    has_hi = np.isfinite(hi)
+    scale = float(np.abs(r).max(initial=0.0)) + float(np.abs(y).max(initial=0.0))
+    tiny = _FARKAS_RTOL * max(scale, 1e-300)
+    # A multiplier on an absent bound: the ray does not close the identity.
+    if np.any(y_lower[~has_lo] > tiny) or np.any(y_upper[~has_hi] > tiny):
+        return None
+    y_lower[~has_lo] = 0.0
+    y_upper[~has_hi] = 0.0
+    value = (y_eq @ p.b_eq + y_ub @ p.b_ub
+             - y_lower[has_lo] @ lo[has_lo] + y_upper[has_hi] @ hi[has_hi])
+    if not value < 0:
+        return None
+    return Farkas(eq=y_eq, ub=y_ub, lower=y_lower, upper=y_upper, exact=False)
+
+
+def _solve_without_variables(p: LPProblem, name: str) -> LPResult:
+    """A problem with no variables: every row reads ``0 = b_eq`` or ``0 <= b_ub``."""
+    bad_eq = np.flatnonzero(p.b_eq != 0)
+    bad_ub = np.flatnonzero(p.b_ub < 0)
+    empty = np.zeros(0)
+    if bad_eq.size == 0 and bad_ub.size == 0:
+        status = LPStatus.FEASIBLE if p.c is None else LPStatus.OPTIMAL
+        return LPResult(status, witness=empty, backend=name, native_status="no variables",
+                        objective=None if p.c is None else 0.0)
+    y_eq = np.zeros(p.m_eq)
+    y_ub = np.zeros(p.m_ub)
+    if bad_ub.size:
+        y_ub[bad_ub[0]] = 1.0          # 1·b_ub[i] < 0
+    else:
+        i = bad_eq[0]
+        y_eq[i] = -np.sign(p.b_eq[i])  # -sign(b)·b = -|b| < 0
+    return LPResult(LPStatus.INFEASIBLE, farkas=Farkas(y_eq, y_ub, empty, empty), backend=name,
+                    native_status="no variables")
+
+
+class HighsBackend:
+    """The ``"highs"`` LP backend (float).
+
+    Parameters
+    ----------
+    options : dict, optional
+        Extra HiGHS options set on the shared ``Highs`` object (after the defaults
+        ``output_flag=False``, ``presolve="off"``, ``threads=1``).
+
+    Attributes
+    ----------
+    name : str
+        ``"highs"``.
+    exact : bool
+        False.
+    timings : dict
+        Cumulative seconds spent in ``passModel`` (``"pass"``), ``run`` (``"run"``) and in
+        reading results (``"read"``); for profiling.
+    """
+
+    name = "highs"
+    exact = False
+
+    def __init__(self, options: dict[str, Any] | None = None) -> None:
+        self._options = dict(options or {})
+        self._highs: Any = None
+        self.timings: dict[str, float] = {"pass": 0.0, "run": 0.0, "read": 0.0}
+
+    # -- plugin protocol ----------------------------------------------------------------------
+    def available(self) -> tuple[bool, str]:
+        """``(True, "")`` when highspy imports, else the reason and the fix."""
+        if _highspy is None:
+            return False, "highspy not installed: pip install highspy"
+        return True, ""
+
+    def solve(self, problem: LPProblem) -> LPResult:
+        """Solve one problem (float view of exact problems); never raises.
+
+        Returns
+        -------
+        LPResult
+            FEASIBLE/OPTIMAL with ``witness`` (shape (n,)) and ``basis``; INFEASIBLE with a
+            float ``farkas`` when HiGHS' dual ray certifies; UNBOUNDED; ERROR with the native
+            text in ``native_status`` and ``message``.
+        """
+        try:
+            p = problem.float_view
+            if p.n == 0:
+                return _solve_without_variables(p, self.name)
+            self._load(p)
+            return self._solve_loaded(p)
+        except Exception as exc:  # any highspy failure is a result, not an exception
+            return LPResult(LPStatus.ERROR, backend=self.name, native_status="exception",
+                            message=f"{type(exc).__name__}: {exc}")
+
+    def solve_many(self, problems: Sequence[LPProblem]) -> list[LPResult]:
+        """Solve problems one after another on the one reused ``Highs`` object."""
+        return [self.solve(p) for p in problems]
+
+    def solve_with_extra_rows(
+        self, base: LPProblem, extras: Sequence[tuple[Any, Any]]
+    ) -> list[LPResult]:
+        """Solve ``base`` plus each of several blocks of extra inequality rows (warm path).
+
+        ``base`` is passed to HiGHS once; for each ``(A_extra, b_extra)`` (shapes (k, n) and
+        (k,)) the rows ``A_extra x <= b_extra`` are added after the base rows, the model is
+        solved from the previous basis, and the rows are deleted again.
+
+        Returns
+        -------
+        list of LPResult
+            One per block, in the row order of :func:`with_extra_rows` (``basis`` and
+            ``farkas.ub`` have ``m_ub + k`` inequality entries).
+        """
+        results: list[LPResult] = []
+        try:
+            b = base.float_view
+            if b.n == 0:
+                return [self.solve(with_extra_rows(b, A, r)) for A, r in extras]
+            self._load(b)
+            h = self._highs
+            m0 = b.m_eq + b.m_ub
+        except Exception as exc:
+            err = LPResult(LPStatus.ERROR, backend=self.name, native_status="exception",
+                           message=f"{type(exc).__name__}: {exc}")
+            return [err for _ in extras]
+        for A_extra, b_extra in extras:
+            try:
+                p = with_extra_rows(b, A_extra, b_extra)
+                Ax = p.A_ub[b.m_ub:]
+                k = Ax.shape[0]
+                if k:
+                    start, index, value = _csr(Ax)
+                    h.addRows(k, np.full(k, -_INF), np.ascontiguousarray(p.b_ub[b.m_ub:]),
+                              len(value), start, index, value)
+                try:
+                    results.append(self._solve_loaded(p))
+                finally:
+                    if k:
+                        h.deleteRows(k, np.arange(m0, m0 + k, dtype=np.int32))
+            except Exception as exc:
+                results.append(LPResult(LPStatus.ERROR, backend=self.name,
+                                        native_status="exception",
+                                        message=f"{type(exc).__name__}: {exc}"))
+        return results
+
+    # -- internals ----------------------------------------------------------------------------
+    def _get_highs(self) -> Any:
+        if self._highs is None:
+            if _highspy is None:
+                raise RuntimeError("highspy not installed: pip install highspy")
+            with _stdout_silenced():  # the banner of the first Highs() goes to fd 1
+                h = _highspy.Highs()
+            h.setOptionValue("output_flag", False)
+            h.setOptionValue("presolve", "off")
+            h.setOptionValue("threads", 1)
+            for key, value in self._options.items():
+                h.setOptionValue(key, value)
+            self._highs = h
+        return self._highs
+
+    def _load(self, p: LPProblem) -> None:
+        """Pass ``p`` (float, n > 0) to the shared ``Highs`` object in one ``passModel``."""
+        h = self._get_highs()
+        t0 = time.perf_counter()
+        n = p.n
+        A = np.vstack([p.A_eq, p.A_ub]) if p.m_eq and p.m_ub else (p.A_eq if p.m_eq else p.A_ub)
+        m = A.shape[0]
+        row_lo = np.concatenate([p.b_eq, np.full(p.m_ub, -_INF)])
+        row_hi = np.concatenate([p.b_eq, p.b_ub])
+        start, index, value = _csr(np.asarray(A, dtype=float))
+        lo, hi = _bound_arrays(p)
+        cost = np.zeros(n) if p.c is None else np.asarray(p.c, dtype=float)
+        status = h.passModel(n, m, len(value), 2, 1, 0.0, cost, lo, hi, row_lo, row_hi,
+                             start, index, value, np.zeros(n, dtype=np.int32))
+        self.timings["pass"] += time.perf_counter() - t0
+        if status == _highspy.HighsStatus.kError:
+            raise RuntimeError("HiGHS rejected the model (passModel returned kError)")
+
+    def _run(self) -> Any:
+        h = self._highs
+        t0 = time.perf_counter()
+        status = h.run()
+        if status == _highspy.HighsStatus.kError and h.getModelStatus() == _MS.kNotset:
+            # threads=1 is refused when HiGHS' global scheduler already runs with more
+            # threads (another Highs in this process); fall back to the scheduler's count.
+            h.setOptionValue("threads", 0)
+            status = h.run()
+        self.timings["run"] += time.perf_counter() - t0
+        return status
+
+    def _basis(self) -> dict[str, list[str]]:
+        basis = self._highs.getBasis()
+        names = BASIS_STATUS_NAMES
+        return {"col_status": [names[s] for s in basis.col_status],
+                "row_status": [names[s] for s in basis.row_status]}
+
+    def _solve_loaded(self, p: LPProblem) -> LPResult:
+        h = self._highs
+        self._run()
+        t0 = time.perf_counter()
+        ms = h.getModelStatus()
+        native = h.modelStatusToString(ms)
+        status = HIGHS_STATUS_MAP.get(ms, LPStatus.ERROR)
+        try:
+            if ms == _MS.kUnboundedOrInfeasible:
+                return self._resolve_unbounded_or_infeasible(p, native)
+            if status is LPStatus.OPTIMAL:
+                x = np.array(h.getSolution().col_value, dtype=float)
+                if p.c is None:
+                    return LPResult(LPStatus.FEASIBLE, witness=x, backend=self.name,
+                                    native_status=native, basis=self._basis())
+                return LPResult(LPStatus.OPTIMAL, witness=x, backend=self.name,
+                                native_status=native, objective=float(p.c @ x),
+                                basis=self._basis())
+            if status is LPStatus.INFEASIBLE:
+                _, has_ray, ray = h.getDualRay()
+                farkas = farkas_from_dual_ray(p, ray) if has_ray else None
+                msg = "" if farkas is not None else "HiGHS gave no usable dual ray"
+                return LPResult(LPStatus.INFEASIBLE, farkas=farkas, backend=self.name,
+                                native_status=native, message=msg)
+            if status is LPStatus.UNBOUNDED:
+                feasible = h.getInfo().primal_solution_status == 2  # kSolutionStatusFeasible
+                xu: np.ndarray | None = (np.array(h.getSolution().col_value, dtype=float)
+                                         if feasible else None)
+                return LPResult(LPStatus.UNBOUNDED, witness=xu, backend=self.name,
+                                native_status=native)
+            return LPResult(LPStatus.ERROR, backend=self.name, native_status=native,
+                            message=f"HiGHS model status: {native}")
+        finally:
+            self.timings["read"] += time.perf_counter() - t0
+
+    def _resolve_unbounded_or_infeasible(self, p: LPProblem, native: str) -> LPResult:
+        """Decide HiGHS' "unbounded or infeasible" by a pure feasibility solve."""
+        feas = LPProblem(p.variables, p.A_eq, p.b_eq, p.A_ub, p.b_ub, p.lower, p.upper,
+                         Mode.FLOAT, None, p.labels_eq, p.labels_ub)
+        self._load(feas)
+        r = self._solve_loaded(feas)
+        if r.status is LPStatus.FEASIBLE:
+            return LPResult(LPStatus.UNBOUNDED, witness=r.witness, backend=self.name,
+                            native_status=native, message="feasible, so unbounded")
+        if r.status is LPStatus.INFEASIBLE:
+            return LPResult(LPStatus.INFEASIBLE, farkas=r.farkas, backend=self.name,
+                            native_status=native, message=r.message)
+        return r
+
+
+@hookimpl
+def fmkernel_register_lp_backends(register: Any) -> None:
+    """Register the ``"highs"`` backend."""
+    register(HighsBackend())
