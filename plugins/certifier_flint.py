@@ -1,1 +1,478 @@
-"""(being written)"""
+"""Certifier ``"flint"``: certified mode (DESIGN §9, issue 2 deliverable 6).
+
+Solve in float, then prove the verdict in exact arithmetic with :mod:`fmkernel.exactcheck`;
+the verdict returned is never a float verdict.
+
+Feasible (float), tried in order, each candidate checked exactly on every row:
+
+1. **witness from float point**: the float point at its exact binary value (only tried when
+   its float slacks are all >= 0 and it has no equality rows to break);
+2. **witness from float point (moved inside)**: the float solution is a vertex, so rounding
+   breaks its active rows half of the time.  From the basis we take the direction ``d`` that
+   keeps the equalities and leaves every active row and bound with slope −1 (one small float
+   solve), step ``x + ε d`` half-way to the nearest blocking row, and, if there are equality
+   rows, re-solve them exactly for ``m_eq`` well-chosen coordinates (pivot columns of
+   ``A_eq``) with the others fixed at their binary values (an ``m_eq × m_eq`` exact solve);
+3. **witness from basis**: fix the active set (nonbasic columns at their bound, nonbasic rows
+   at their right-hand side, all equalities), solve that square system for the basic columns
+   exactly with python-flint (``fmpz_mat.solve``; ``rref`` when it is rank deficient);
+4. **fallback cdd-gmp**: the exact cddlib solver, its answer checked exactly as well.
+
+Infeasible (float): **Farkas from dual ray**.  ``y_eq``, ``y_ub`` (negatives clipped to 0) of
+the float Farkas vector are taken at their exact binary values, ``r = y_eq A_eq + y_ub A_ub``
+is computed exactly and absorbed into the bound multipliers (``y_lower = max(r, 0)``,
+``y_upper = max(−r, 0)``, which needs a finite bound wherever ``r_j ≠ 0``), so the column
+identity holds by construction and only ``y·b < 0`` can fail; if it fails: fallback cdd-gmp.
+
+Problems with an objective are solved by cdd-gmp directly (optimality is not certified from a
+float basis here) and its point is checked exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from fractions import Fraction
+from typing import Any
+
+import flint
+import numpy as np
+
+from fmkernel.errors import FmkernelError
+from fmkernel.exactcheck import (
+    Check,
+    ExactSystem,
+    check_farkas,
+    check_integer_point,
+    check_witness,
+    dyadic_integers,
+    exact_system,
+    fraction_vector_to_integers,
+)
+from fmkernel.hookspecs import hookimpl
+from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus
+from fmkernel.numbers import fmpq_to_fraction, parse_exact
+
+__all__ = [
+    "FALLBACK_BACKEND",
+    "PATH_BASIS",
+    "PATH_CDD",
+    "PATH_FARKAS",
+    "PATH_FLOAT",
+    "PATH_INSIDE",
+    "FlintCertifier",
+    "certify",
+    "farkas_from_float",
+    "fmkernel_register_certifiers",
+    "witness_from_basis",
+    "witness_moved_inside",
+]
+
+FALLBACK_BACKEND = "cdd-gmp"
+PATH_FLOAT = "witness from float point"
+PATH_INSIDE = "witness from float point (moved inside)"
+PATH_BASIS = "witness from basis"
+PATH_FARKAS = "Farkas from dual ray"
+PATH_CDD = "fallback cdd-gmp"
+
+def _rows(s: ExactSystem, rows: Any = None) -> list[list[int]]:
+    """Rows of ``s.G`` as lists of Python ints (all rows, or the given row indices)."""
+    w = s.n + 1
+    e = s.entries
+    idx = range(s.m_eq + s.m_ub) if rows is None else rows
+    return [e[i * w:(i + 1) * w] for i in idx]
+
+
+_FLOAT: weakref.WeakKeyDictionary[LPProblem, tuple[np.ndarray, ...]] = (
+    weakref.WeakKeyDictionary())
+
+Point = tuple[list[int], int]
+"""An exact point ``x = num / den`` as ``(num, den)``: n integers and a positive integer."""
+
+
+def _float_arrays(p: LPProblem) -> tuple[np.ndarray, ...]:
+    """``(A, b, lo, hi)`` of the float view (cached): A_eq over A_ub, bounds ±inf if absent."""
+    got = _FLOAT.get(p)
+    if got is None:
+        f = p.float_view
+        got = (np.vstack([f.A_eq, f.A_ub]), np.concatenate([f.b_eq, f.b_ub]),
+               np.array([-np.inf if v is None else v for v in f.lower], dtype=float),
+               np.array([np.inf if v is None else v for v in f.upper], dtype=float))
+        _FLOAT[p] = got
+    return got
+
+
+def _fractions(pt: Point) -> list[Fraction]:
+    num, den = pt
+    return [Fraction(v, den) for v in num]
+
+
+# --------------------------------------------------------------------------------------------
+# Feasible: exact witnesses
+# --------------------------------------------------------------------------------------------
+def _float_point(p: LPProblem, x: np.ndarray) -> Point | None:
+    """Candidate 1: the float point itself, if it has no equalities and looks feasible."""
+    if p.m_eq:
+        return None
+    A, b, lo, hi = _float_arrays(p)
+    if p.m_ub and not np.all(A @ x <= b):
+        return None
+    if not (np.all(x >= lo) and np.all(x <= hi)):
+        return None
+    return dyadic_integers(x)
+
+
+def _pivot_columns(A_eq: np.ndarray) -> list[int] | None:
+    """``m_eq`` well-conditioned columns of ``A_eq`` (float Gaussian elimination with complete
+    pivoting), or None if ``A_eq`` looks rank deficient."""
+    W = np.array(A_eq, dtype=float)
+    scale = float(np.abs(W).max(initial=0.0))
+    J: list[int] = []
+    for _ in range(W.shape[0]):
+        i, j = np.unravel_index(int(np.argmax(np.abs(W))), W.shape)
+        piv = W[i, j]
+        if not abs(piv) > 1e-10 * scale:
+            return None
+        J.append(int(j))
+        W = W - np.outer(W[:, j] / piv, W[i])
+        W[i] = 0.0
+    return J
+
+
+def _solve_eq_exactly(s: ExactSystem, p: LPProblem, x: np.ndarray) -> Point | None:
+    """Keep ``x`` (float) but re-solve the equality rows exactly for ``m_eq`` coordinates.
+
+    The coordinates ``J`` are pivot columns of ``A_eq``; the others stay at their binary values
+    and ``G_eq[:, J] x_J = −(G_eq[:, ~J] x_~J + G_eq[:, n])`` is solved exactly
+    (``m_eq × m_eq``).
+    """
+    num, den = dyadic_integers(x)
+    k = p.m_eq
+    if not k:
+        return num, den
+    J = _pivot_columns(p.float_view.A_eq)
+    if J is None:
+        return None
+    rows = _rows(s, range(k))
+    v = [*num, den]
+    for j in J:
+        v[j] = 0
+    rhs = -(flint.fmpz_mat(rows) * flint.fmpz_mat(s.n + 1, 1, v))
+    try:
+        z = flint.fmpz_mat([[r[j] for j in J] for r in rows]).solve(rhs)   # den · x_J
+    except ZeroDivisionError:
+        return None
+    zs = [z[t, 0] for t in range(k)]
+    q = math.lcm(*(int(c.q) for c in zs))
+    out = [v_ * q for v_ in num]
+    for t, j in enumerate(J):
+        out[j] = int(zs[t].p) * (q // int(zs[t].q))
+    return out, den * q
+
+
+def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
+    """Candidate 2: step from the float vertex into the interior, then fix the equalities.
+
+    Parameters
+    ----------
+    p : LPProblem
+    result : LPResult
+        A float FEASIBLE result with ``witness`` (n,) and ``basis``
+        (``{"col_status": n strings, "row_status": m_eq + m_ub strings}``).
+
+    Returns
+    -------
+    (num, den) or None
+        A candidate point ``num / den`` (not yet checked), or None when no inward direction
+        was found.
+    """
+    if result.basis is None or result.witness is None:
+        return None
+    s = exact_system(p)
+    x = np.asarray(result.witness, dtype=float)
+    A, b, lo, hi = _float_arrays(p)
+    col = result.basis["col_status"]
+    row = result.basis["row_status"]
+    basic = np.array([c == "basic" for c in col], dtype=bool)
+    free = ~basic & (hi > lo)
+    up = free & np.isfinite(lo) & (~np.isfinite(hi) | (x - lo <= hi - x))
+    down = free & ~up & np.isfinite(hi)
+    d = np.where(up, 1.0, 0.0) - np.where(down, 1.0, 0.0)   # off the active bounds
+    if basic.any():
+        Rr = np.array([i for i in range(A.shape[0]) if row[i] != "basic"], dtype=int)
+        if Rr.size == 0:
+            return None
+        AR = A[Rr]
+        t = np.where(Rr < p.m_eq, 0.0, -np.maximum(np.abs(AR).sum(axis=1), 1e-300))
+        rhs = t - AR @ d
+        M = AR[:, basic]
+        try:
+            dB = (np.linalg.solve(M, rhs) if M.shape[0] == M.shape[1]
+                  else np.linalg.lstsq(M, rhs, rcond=None)[0])
+        except np.linalg.LinAlgError:
+            return None
+        d[basic] = dB
+    if not np.any(d):
+        return None
+    # slacks and their rates of change along d: inequality rows, then bounds
+    Aub, bub = A[p.m_eq:], b[p.m_eq:]
+    slack = np.concatenate([bub - Aub @ x, x - lo, hi - x])
+    rate = np.concatenate([Aub @ d, -d, d])
+    fin = np.isfinite(slack)
+    if not np.all(slack[fin] >= -1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)))):
+        return None
+    block = fin & (rate > 0)
+    if np.any(block & (slack <= 0)):
+        return None                             # a degenerate active row would be crossed
+    eps = 0.5 * float(np.min(slack[block] / rate[block])) if block.any() else 1.0
+    if not eps > 0:
+        return None
+    return _solve_eq_exactly(s, p, x + eps * d)
+
+
+def _nonbasic_value(status: str, j: int, x: float, s: ExactSystem) -> Fraction:
+    lo, hi = s.bound("lower", j), s.bound("upper", j)
+    if status == "lower" and lo is not None:
+        return lo
+    if status == "upper" and hi is not None:
+        return hi
+    if status == "zero":
+        return Fraction(0)
+    near = [v for v in (lo, hi) if v is not None]
+    return min(near, key=lambda v: abs(float(v) - x)) if near else Fraction(0)
+
+
+def _particular_solution(M: Any, rhs: Any) -> list[Fraction] | None:
+    """A solution of ``M z = rhs`` (fmpz/fmpq matrices), free variables 0, or None."""
+    k = M.ncols()
+    if M.nrows() == k:
+        try:
+            z = M.solve(rhs)
+            return [fmpq_to_fraction(z[i, 0]) for i in range(k)]
+        except ZeroDivisionError:
+            pass
+    aug = flint.fmpq_mat(M.nrows(), k + 1,
+                         [v for i in range(M.nrows())
+                          for v in [*(M[i, j] for j in range(k)), rhs[i, 0]]])
+    R, _rank = aug.rref()
+    z = [Fraction(0)] * k
+    for i in range(R.nrows()):
+        lead = next((j for j in range(k + 1) if R[i, j] != 0), None)
+        if lead is None:
+            continue
+        if lead == k:
+            return None                         # 0 = nonzero: the active set is inconsistent
+        z[lead] = fmpq_to_fraction(R[i, k])
+    return z
+
+
+def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
+    """Candidate 3: the exact basic solution of the float basis (not yet checked).
+
+    Nonbasic columns sit at their bound ("lower"/"upper"; "zero" → 0; "nonbasic" → the
+    finite bound nearest the float value), nonbasic rows hold with equality (all equality rows
+    do), and the square system ``G_R[:, B] x_B = −(G_R[:, N] x_N + G_R[:, n])`` over the basic
+    columns ``B`` is solved exactly.
+    """
+    if result.basis is None:
+        return None
+    s = exact_system(p)
+    col = result.basis["col_status"]
+    row = result.basis["row_status"]
+    x = (np.zeros(p.n) if result.witness is None
+         else np.asarray(result.witness, dtype=float))
+    B = [j for j in range(p.n) if col[j] == "basic"]
+    xs: list[Fraction] = [Fraction(0)] * p.n
+    for j in range(p.n):
+        if col[j] != "basic":
+            xs[j] = _nonbasic_value(col[j], j, float(x[j]), s)
+    if not B:
+        return fraction_vector_to_integers(xs)
+    R = sorted(set(range(p.m_eq)) | {i for i in range(p.m_eq + p.m_ub) if row[i] != "basic"})
+    if not R:
+        return None
+    rows = _rows(s, R)
+    fixed = [xs[j] if col[j] != "basic" else Fraction(0) for j in range(p.n)] + [Fraction(1)]
+    den = math.lcm(*(q.denominator for q in fixed))
+    v = [q.numerator * (den // q.denominator) for q in fixed]
+    GR = flint.fmpz_mat(rows)
+    rhs = -(GR * flint.fmpz_mat(p.n + 1, 1, v))          # = den · (right-hand side)
+    MB = flint.fmpz_mat([[r[j] for j in B] for r in rows])
+    z = _particular_solution(MB, rhs)
+    if z is None:
+        return None
+    for t, j in enumerate(B):
+        xs[j] = z[t] / den
+    return fraction_vector_to_integers(xs)
+
+
+# --------------------------------------------------------------------------------------------
+# Infeasible: exact Farkas vector from the float one
+# --------------------------------------------------------------------------------------------
+def farkas_from_float(p: LPProblem, farkas: Farkas) -> Farkas | None:
+    """Round a float Farkas vector to an exact candidate (not yet checked).
+
+    ``y_eq`` and ``max(y_ub, 0)`` are taken at their exact binary values; the column
+    combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly and absorbed into
+    ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``.  Returns None when some ``r_j ≠ 0``
+    has no finite bound on the side that would absorb it.
+    """
+    s = exact_system(p)
+    y = np.concatenate([np.asarray(farkas.eq, dtype=float).reshape(p.m_eq),
+                        np.maximum(np.asarray(farkas.ub, dtype=float).reshape(p.m_ub), 0.0)])
+    if y.size == 0 or not np.all(np.isfinite(y)) or not np.any(y):
+        return None
+    ex = np.frexp(y)[1]
+    top = int(ex[y != 0].max())
+    y = np.where(ex < top - 900, 0.0, y)               # keep the exponent range bounded
+    num, scale = dyadic_integers(y)
+    w = (flint.fmpz_mat(1, len(num), num) * s.G).entries()   # D·scale·[r | −y·b]
+    y_lower = [Fraction(0)] * p.n
+    y_upper = [Fraction(0)] * p.n
+    Ds = s.D * scale
+    for j in range(p.n):
+        r = int(w[j])
+        if r > 0:
+            if s.L[j] is None:
+                return None
+            y_lower[j] = Fraction(r, Ds)
+        elif r < 0:
+            if s.H[j] is None:
+                return None
+            y_upper[j] = Fraction(-r, Ds)
+    yq = [Fraction(v, scale) for v in num]
+    return Farkas(eq=np.array(yq[:p.m_eq], dtype=object), ub=np.array(yq[p.m_eq:], dtype=object),
+                  lower=np.array(y_lower, dtype=object), upper=np.array(y_upper, dtype=object),
+                  exact=True)
+
+
+# --------------------------------------------------------------------------------------------
+# certify
+# --------------------------------------------------------------------------------------------
+def _vec(values: list[Fraction]) -> np.ndarray:
+    out = np.empty(len(values), dtype=object)
+    out[:] = values
+    return out
+
+
+def _certified(status: LPStatus, name: str, native: str, path: str, *,
+               witness: list[Fraction] | None = None, farkas: Farkas | None = None,
+               p: LPProblem | None = None) -> LPResult:
+    objective = None
+    c = None if p is None else p.exact_view.c
+    if witness is not None and c is not None:
+        objective = sum((parse_exact(cj) * w for cj, w in zip(c, witness, strict=True)),
+                        Fraction(0))
+    return LPResult(status, witness=None if witness is None else _vec(witness), farkas=farkas,
+                    backend=f"certified({name})", exact=True, certified=True,
+                    native_status=native, objective=objective, message=path)
+
+
+def _fallback(p: LPProblem, name: str, native: str, why: str) -> LPResult:
+    """Solve with cdd-gmp and check its answer exactly."""
+    from fmkernel.registry import get_registry
+
+    def error(msg: str) -> LPResult:
+        return LPResult(LPStatus.ERROR, backend=f"certified({name})", exact=False,
+                        certified=False, native_status=native, message=msg)
+
+    try:
+        be = get_registry().lp_backend(FALLBACK_BACKEND)
+    except FmkernelError as exc:
+        return error(f"{why}; the exact fallback is not usable: {exc}")
+    r = be.solve(p)
+    path = f"{PATH_CDD} ({why})"
+    if r.status.has_point and r.witness is not None:
+        x = [parse_exact(v) for v in r.witness]
+        chk = check_witness(p, x)
+        if chk.ok:
+            status = LPStatus.FEASIBLE if p.c is None else r.status
+            return _certified(status, name, native, path, witness=x, p=p)
+        return error(f"{why}; cdd-gmp's point fails the exact check: {chk.reason}")
+    if r.status is LPStatus.INFEASIBLE:
+        if r.farkas is None:
+            return error(f"{why}; cdd-gmp says infeasible but gave no Farkas vector")
+        chk = check_farkas(p, r.farkas)
+        if chk.ok:
+            f = r.farkas
+            exact_f = Farkas(_vec([parse_exact(v) for v in f.eq]),
+                             _vec([parse_exact(v) for v in f.ub]),
+                             _vec([parse_exact(v) for v in f.lower]),
+                             _vec([parse_exact(v) for v in f.upper]), exact=True)
+            return _certified(LPStatus.INFEASIBLE, name, native, path, farkas=exact_f)
+        return error(f"{why}; cdd-gmp's Farkas vector fails the exact check: {chk.reason}")
+    return error(f"{why}; cdd-gmp: {r.status.value} {r.message}".rstrip())
+
+
+def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
+    """Certified mode: a float solve whose verdict is then proved in exact arithmetic.
+
+    Parameters
+    ----------
+    problem : LPProblem
+        Float or exact; the exact problem is the exact value of its data.
+    backend : str, optional
+        The float backend (default ``"highs"``).
+
+    Returns
+    -------
+    LPResult
+        FEASIBLE with an exact witness (object array of Fractions, shape (n,)) or INFEASIBLE
+        with an exact :class:`~fmkernel.lp.Farkas` vector, both checked by
+        :mod:`fmkernel.exactcheck`; ``exact = certified = True``, ``backend =
+        "certified(<float backend>)"`` and ``message`` names the path that certified it.
+        ERROR (``certified = False``) only if even the exact fallback could not decide.
+
+    Raises
+    ------
+    BackendUnavailableError
+        If the float backend is unknown or not usable here.
+    """
+    from fmkernel.registry import get_registry
+
+    name = backend or "highs"
+    be = get_registry().lp_backend(name)
+    s = exact_system(problem)
+    if problem.c is not None:
+        return _fallback(problem, name, "", "objective given: optimum from the exact solver")
+    r = be.solve(problem)
+    native = r.native_status
+    if r.status.has_point and r.witness is not None:
+        if be.exact:
+            x = [Fraction(v) for v in r.witness]
+            if check_witness(s, x).ok:
+                return _certified(LPStatus.FEASIBLE, name, native,
+                                  f"witness from exact backend {name}", witness=x)
+        else:
+            x_f = np.asarray(r.witness, dtype=float)
+            for path, make in ((PATH_FLOAT, lambda: _float_point(problem, x_f)),
+                               (PATH_INSIDE, lambda: witness_moved_inside(problem, r)),
+                               (PATH_BASIS, lambda: witness_from_basis(problem, r))):
+                cand = make()
+                if cand is not None and check_integer_point(s, *cand).ok:
+                    return _certified(LPStatus.FEASIBLE, name, native, path,
+                                      witness=_fractions(cand))
+        return _fallback(problem, name, native, "float point not certified")
+    if r.status is LPStatus.INFEASIBLE and r.farkas is not None:
+        f = (r.farkas if r.farkas.exact else farkas_from_float(problem, r.farkas))
+        if f is not None:
+            chk: Check = check_farkas(s, f)
+            if chk.ok:
+                return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS, farkas=f)
+        return _fallback(problem, name, native, "dual ray not certified")
+    return _fallback(problem, name, native, f"float verdict {r.status.value} without proof")
+
+
+class FlintCertifier:
+    """The ``"flint"`` certifier (see the module docstring)."""
+
+    name = "flint"
+
+    def certify(self, problem: LPProblem, backend: str | None = None) -> LPResult:
+        return certify(problem, backend=backend)
+
+
+@hookimpl
+def fmkernel_register_certifiers(register: Any) -> None:
+    """Register the ``"flint"`` certifier."""
+    register(FlintCertifier())

@@ -1,0 +1,439 @@
+"""Exact certificates: build, serialize, load and verify (DESIGN §9, issue 2 deliverable 7).
+
+A certificate is a JSON object::
+
+    {
+      "format": "fmkernel-certificate",
+      "version": 1,
+      "producer": {"tool": "fmkernel", "version": "0.1.0"},      # informational only
+      "items": [ {"kind": "lp-feasibility", "id": "problem 0", ...}, ... ]
+    }
+
+Every item has a ``kind`` and a unique ``id``; the kind decides the remaining fields and how the
+item is checked.  Kind ``"lp-feasibility"`` (this module) holds an LP in canonical form
+(:mod:`fmkernel.lp`) with exact ``"p/q"`` strings, a ``verdict`` (``"feasible"`` or
+``"infeasible"``) and the proof: a ``witness`` (one value per variable) or a ``farkas`` vector
+``{"eq", "ub", "lower", "upper"}``.  Later stages add kinds with :func:`register_item_kind`.
+
+:func:`check_certificate` re-verifies every item with rational arithmetic only
+(:mod:`fmkernel.exactcheck`; no LP solver).  A structurally broken file raises
+:class:`CertificateFormatError` (exit 2 in the CLI); a well-formed certificate whose proof does
+not hold gives a :class:`CheckReport` with ``valid == False`` naming the item (exit 1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+from .errors import FmkernelError, InputError
+from .exactcheck import Check, check_farkas, check_witness
+from .io import dumps_json
+from .lp import Farkas, LPProblem, LPResult, LPStatus
+from .numbers import Mode, fraction_to_str, load_json_exact, parse_exact
+
+__all__ = [
+    "FORMAT",
+    "KIND_LP",
+    "VERSION",
+    "CertificateFormatError",
+    "CheckReport",
+    "ItemReport",
+    "build_certificate",
+    "check_certificate",
+    "dumps_certificate",
+    "item_kinds",
+    "load_certificate",
+    "lp_item",
+    "problem_from_json",
+    "problem_to_json",
+    "register_item_kind",
+]
+
+FORMAT = "fmkernel-certificate"
+VERSION = 1
+KIND_LP = "lp-feasibility"
+
+PROBLEM_KEYS = ("variables", "A_eq", "b_eq", "A_ub", "b_ub", "bounds")
+
+
+class CertificateFormatError(InputError):
+    """The input is not a certificate at all (bad JSON, wrong format, missing fields)."""
+
+
+@dataclass(frozen=True)
+class ItemReport:
+    """The check of one certificate item.
+
+    Attributes
+    ----------
+    index : int
+        Position in ``items``.
+    id, kind : str
+    verdict : str
+        What the item claims (``"feasible"``/``"infeasible"`` for LP items).
+    ok : bool
+    failed : str or None
+        The row, bound, multiplier or column that failed (see :class:`exactcheck.Check`).
+    reason : str
+    """
+
+    index: int
+    id: str
+    kind: str
+    verdict: str
+    ok: bool
+    failed: str | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class CheckReport:
+    """The check of a whole certificate: valid iff every item holds."""
+
+    items: tuple[ItemReport, ...]
+
+    @property
+    def valid(self) -> bool:
+        return all(it.ok for it in self.items)
+
+    @property
+    def failures(self) -> tuple[ItemReport, ...]:
+        return tuple(it for it in self.items if not it.ok)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"valid": self.valid, "format": FORMAT, "version": VERSION,
+                "items": [{"index": it.index, "id": it.id, "kind": it.kind,
+                           "verdict": it.verdict, "ok": it.ok, "failed": it.failed,
+                           "reason": it.reason} for it in self.items]}
+
+
+#: An item checker: ``(item, where) -> (verdict, Check)``; raises CertificateFormatError when
+#: the item is malformed.
+ItemChecker = Callable[[Mapping[str, Any], str], tuple[str, Check]]
+
+_KINDS: dict[str, ItemChecker] = {}
+
+
+def register_item_kind(kind: str, checker: ItemChecker) -> None:
+    """Teach :func:`check_certificate` a new item kind (later stages: contact states, ...).
+
+    Parameters
+    ----------
+    kind : str
+        The item's ``kind`` value; must not be registered already.
+    checker : callable
+        ``checker(item, where) -> (verdict, Check)`` using rational arithmetic only; raise
+        :class:`CertificateFormatError` (with ``source=where``) for a malformed item.
+    """
+    if kind in _KINDS:
+        raise ValueError(f"certificate item kind {kind!r} is already registered")
+    _KINDS[kind] = checker
+
+
+def item_kinds() -> tuple[str, ...]:
+    """The item kinds :func:`check_certificate` knows."""
+    return tuple(sorted(_KINDS))
+
+
+# --------------------------------------------------------------------------------------------
+# problems as JSON
+# --------------------------------------------------------------------------------------------
+def _err(cls: type[InputError], msg: str, source: str | None, field: str | None,
+         fix: str | None = None) -> InputError:
+    return cls(msg, source=source, field=field, fix=fix)
+
+
+def problem_from_json(obj: Any, *, mode: Mode = Mode.EXACT, source: str | None = None,
+                      error: type[InputError] = InputError) -> LPProblem:
+    """An :class:`~fmkernel.lp.LPProblem` from its JSON form.
+
+    Parameters
+    ----------
+    obj : dict
+        ``{"variables": [names], "A_eq": [[...]], "b_eq": [...], "A_ub": [[...]],
+        "b_ub": [...], "bounds": [[lo, hi] or null per variable]}``; every key but
+        ``variables`` may be absent, a bound side may be null.  Numbers are JSON numbers
+        (``decimal.Decimal`` from :func:`~fmkernel.numbers.load_json_exact`) or strings
+        (integer, decimal, ``"p/q"``).
+    mode : Mode
+        EXACT reads every number exactly (``0.1`` is 1/10); FLOAT rounds to float64.
+    source : str, optional
+        Names the problem in error messages (``"in.json, problem 3"``).
+    error : type
+        The InputError subclass to raise.
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and the field: wrong types, unknown keys, wrong row lengths, NaN or
+        infinite values.
+    """
+    if not isinstance(obj, Mapping):
+        raise _err(error, f"a problem must be a JSON object, got {type(obj).__name__}", source,
+                   None, 'write {"variables": [...], "A_ub": [[...]], "b_ub": [...]}')
+    unknown = sorted(set(obj) - set(PROBLEM_KEYS))
+    if unknown:
+        raise _err(error, f"unknown key {unknown[0]!r}", source, unknown[0],
+                   f"use only {', '.join(PROBLEM_KEYS)}")
+    if "variables" not in obj:
+        raise _err(error, "missing", source, "variables", 'give "variables": [names]')
+    names = obj["variables"]
+    if not isinstance(names, list) or not all(isinstance(v, str) and v for v in names):
+        raise _err(error, "must be a list of non-empty strings", source, "variables")
+    for key in ("A_eq", "A_ub"):
+        A = obj.get(key)
+        if A is None:
+            continue
+        if not isinstance(A, list) or not all(isinstance(r, list) for r in A):
+            raise _err(error, "must be a list of rows (lists of numbers)", source, key)
+    for key in ("b_eq", "b_ub"):
+        b = obj.get(key)
+        if b is not None and not isinstance(b, list):
+            raise _err(error, "must be a list of numbers", source, key)
+    bounds = obj.get("bounds")
+    if bounds is not None:
+        if not isinstance(bounds, list):
+            raise _err(error, "must be a list of [lo, hi] or null", source, "bounds")
+        for j, bd in enumerate(bounds):
+            if bd is not None and not (isinstance(bd, list) and len(bd) == 2):
+                raise _err(error, "a bound must be [lo, hi] or null", source, f"bounds[{j}]",
+                           "write [lo, hi], null for a free side")
+    try:
+        return LPProblem.build(names, A_eq=obj.get("A_eq"), b_eq=obj.get("b_eq"),
+                               A_ub=obj.get("A_ub"), b_ub=obj.get("b_ub"), bounds=bounds,
+                               mode=mode, source=source)
+    except InputError as exc:
+        if isinstance(exc, error):
+            raise
+        raise error(exc.message, source=exc.source or source, field=exc.field,
+                    fix=exc.fix) from None
+
+
+def _strs(values: Any) -> list[str]:
+    return [fraction_to_str(parse_exact(v)) for v in values]
+
+
+def problem_to_json(problem: LPProblem) -> dict[str, Any]:
+    """The JSON form of a problem with every number an exact ``"p/q"`` string.
+
+    Float problems are written at the exact values of their binary floats.
+    """
+    e = problem.exact_view
+    bounds: list[list[str | None] | None] = []
+    for lo, hi in zip(e.lower, e.upper, strict=True):
+        if lo is None and hi is None:
+            bounds.append(None)
+        else:
+            bounds.append([None if lo is None else fraction_to_str(lo),
+                           None if hi is None else fraction_to_str(hi)])
+    return {"variables": list(e.variables),
+            "A_eq": [_strs(r) for r in e.A_eq], "b_eq": _strs(e.b_eq),
+            "A_ub": [_strs(r) for r in e.A_ub], "b_ub": _strs(e.b_ub),
+            "bounds": bounds}
+
+
+# --------------------------------------------------------------------------------------------
+# building
+# --------------------------------------------------------------------------------------------
+def lp_item(problem: LPProblem, result: LPResult, id: str) -> dict[str, Any]:
+    """A ``"lp-feasibility"`` item for an exact verdict, checked before it is written.
+
+    Parameters
+    ----------
+    problem : LPProblem
+    result : LPResult
+        Exact (``result.exact``): FEASIBLE/OPTIMAL with a witness, or INFEASIBLE with a
+        Farkas vector.
+    id : str
+        Unique within the certificate.
+
+    Raises
+    ------
+    FmkernelError
+        If the result is not exact, carries no proof, or its proof fails the exact check.
+    """
+    if not result.exact:
+        raise FmkernelError(f"{id}: a certificate needs an exact verdict (use --certify or an "
+                            "exact backend)")
+    item: dict[str, Any] = {"kind": KIND_LP, "id": id, "problem": problem_to_json(problem)}
+    if result.status.has_point and result.witness is not None:
+        x = [parse_exact(v) for v in result.witness]
+        chk = check_witness(problem, x)
+        item["verdict"] = "feasible"
+        item["witness"] = [fraction_to_str(v) for v in x]
+    elif result.status is LPStatus.INFEASIBLE and result.farkas is not None:
+        f = result.farkas
+        chk = check_farkas(problem, f)
+        item["verdict"] = "infeasible"
+        item["farkas"] = {k: _strs(getattr(f, k)) for k in ("eq", "ub", "lower", "upper")}
+    else:
+        raise FmkernelError(f"{id}: the result ({result.status.value}) carries no exact proof")
+    if not chk.ok:
+        raise FmkernelError(f"{id}: refusing to write a certificate that fails its own check: "
+                            f"{chk.reason}")
+    if result.message:
+        item["note"] = result.message
+    return item
+
+
+def build_certificate(items: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """A certificate object holding ``items`` (ids must be unique)."""
+    ids = [it["id"] for it in items]
+    if len(set(ids)) != len(ids):
+        raise FmkernelError("certificate item ids must be unique")
+    try:
+        version = metadata.version("fmkernel")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
+        version = None
+    return {"format": FORMAT, "version": VERSION,
+            "producer": {"tool": "fmkernel", "version": version},
+            "items": [dict(it) for it in items]}
+
+
+def dumps_certificate(cert: Mapping[str, Any]) -> str:
+    """JSON text of a certificate (indented, trailing newline)."""
+    return dumps_json(cert)
+
+
+# --------------------------------------------------------------------------------------------
+# loading and checking
+# --------------------------------------------------------------------------------------------
+def load_certificate(text: str, *, source: str | None = None) -> dict[str, Any]:
+    """Parse certificate text (numbers exactly) and check its outer structure.
+
+    Raises
+    ------
+    CertificateFormatError
+        Bad JSON (including a truncated file), not an object, wrong ``format`` or
+        ``version``, or ``items`` not a non-empty list.
+    """
+    try:
+        obj = load_json_exact(text)
+    except (ValueError, RecursionError) as exc:
+        raise CertificateFormatError(f"not valid JSON ({exc})", source=source,
+                                     fix="give a certificate written by fmkernel") from None
+    _check_header(obj, source)
+    return obj
+
+
+def _check_header(obj: Any, source: str | None) -> None:
+    if not isinstance(obj, dict):
+        raise CertificateFormatError("a certificate is a JSON object", source=source)
+    if obj.get("format") != FORMAT:
+        raise CertificateFormatError(f"format is {obj.get('format')!r}, not {FORMAT!r}",
+                                     source=source, field="format",
+                                     fix="give a certificate written by fmkernel")
+    if obj.get("version") != VERSION or isinstance(obj.get("version"), bool):
+        raise CertificateFormatError(f"unsupported version {obj.get('version')!r}",
+                                     source=source, field="version",
+                                     fix=f"this fmkernel reads version {VERSION}")
+    items = obj.get("items")
+    if not isinstance(items, list) or not items:
+        raise CertificateFormatError("must be a non-empty list of items", source=source,
+                                     field="items")
+
+
+def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> CheckReport:
+    """Re-verify every item with rational arithmetic only.
+
+    Parameters
+    ----------
+    obj : dict
+        A certificate (from :func:`load_certificate` or :func:`build_certificate`).
+
+    Returns
+    -------
+    CheckReport
+        One :class:`ItemReport` per item, in order.
+
+    Raises
+    ------
+    CertificateFormatError
+        If the object is not a certificate (see :func:`load_certificate`), an item lacks
+        ``kind``/``id``, has an unknown kind, a repeated id, or malformed kind-specific fields.
+    """
+    _check_header(obj, source)
+    reports: list[ItemReport] = []
+    seen: set[str] = set()
+    for k, item in enumerate(obj["items"]):
+        where = f"{source + ': ' if source else ''}item {k}"
+        if not isinstance(item, Mapping):
+            raise CertificateFormatError("an item is a JSON object", source=where)
+        kind, ident = item.get("kind"), item.get("id")
+        if not isinstance(ident, str) or not ident:
+            raise CertificateFormatError("missing or not a string", source=where, field="id")
+        if ident in seen:
+            raise CertificateFormatError(f"id {ident!r} repeats", source=where, field="id")
+        seen.add(ident)
+        where = f"{where} ({ident})"
+        if not isinstance(kind, str) or kind not in _KINDS:
+            raise CertificateFormatError(f"unknown item kind {kind!r}", source=where,
+                                         field="kind",
+                                         fix=f"known kinds: {', '.join(item_kinds())}")
+        verdict, chk = _KINDS[kind](item, where)
+        reports.append(ItemReport(k, ident, kind, verdict, chk.ok, chk.failed, chk.reason))
+    return CheckReport(tuple(reports))
+
+
+def _exact_list(values: Any, n: int, where: str, field: str) -> list[Fraction]:
+    if not isinstance(values, list):
+        raise CertificateFormatError("must be a list of exact numbers", source=where,
+                                     field=field)
+    if len(values) != n:
+        raise CertificateFormatError(f"has {len(values)} entries, needs {n}", source=where,
+                                     field=field)
+    out = []
+    for t, v in enumerate(values):
+        if isinstance(v, float):
+            raise CertificateFormatError("binary floats are not exact", source=where,
+                                         field=f"{field}[{t}]", fix='write "p/q" strings')
+        try:
+            out.append(parse_exact(v))
+        except InputError as exc:
+            raise CertificateFormatError(exc.message, source=where, field=f"{field}[{t}]",
+                                         fix=exc.fix) from None
+    return out
+
+
+def _check_lp_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
+    """Checker of ``"lp-feasibility"`` items (exact witness or Farkas vector)."""
+    allowed = {"kind", "id", "problem", "verdict", "witness", "farkas", "note"}
+    extra = sorted(set(item) - allowed)
+    if extra:
+        raise CertificateFormatError(f"unknown field {extra[0]!r}", source=where,
+                                     field=extra[0])
+    if "problem" not in item:
+        raise CertificateFormatError("missing", source=where, field="problem")
+    p = problem_from_json(item["problem"], mode=Mode.EXACT, source=where,
+                          error=CertificateFormatError)
+    verdict = item.get("verdict")
+    if verdict == "feasible":
+        if "witness" not in item or "farkas" in item:
+            raise CertificateFormatError("a feasible item has a witness and no farkas",
+                                         source=where, field="witness")
+        x = _exact_list(item["witness"], p.n, where, "witness")
+        return verdict, check_witness(p, x)
+    if verdict == "infeasible":
+        if "farkas" not in item or "witness" in item:
+            raise CertificateFormatError("an infeasible item has a farkas vector and no "
+                                         "witness", source=where, field="farkas")
+        fk = item["farkas"]
+        if not isinstance(fk, Mapping) or set(fk) != {"eq", "ub", "lower", "upper"}:
+            raise CertificateFormatError('must be {"eq", "ub", "lower", "upper"}',
+                                         source=where, field="farkas")
+        sizes = {"eq": p.m_eq, "ub": p.m_ub, "lower": p.n, "upper": p.n}
+        parts = {k: np.array(_exact_list(fk[k], sizes[k], where, f"farkas.{k}"), dtype=object)
+                 for k in sizes}
+        return verdict, check_farkas(p, Farkas(parts["eq"], parts["ub"], parts["lower"],
+                                               parts["upper"], exact=True))
+    raise CertificateFormatError(f"verdict is {verdict!r}", source=where, field="verdict",
+                                 fix='use "feasible" or "infeasible"')
+
+
+register_item_kind(KIND_LP, _check_lp_item)

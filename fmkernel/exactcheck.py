@@ -1,0 +1,323 @@
+"""The trusted base: check a witness or a Farkas vector of an LP with rational arithmetic only.
+
+Nothing here calls an LP solver or makes a floating-point decision: every verdict is a sign
+test on exact integers.  This module is what a reader has to trust for a certified verdict
+(DESIGN §9) and for ``fmkernel check-certificate``.
+
+For an :class:`~fmkernel.lp.LPProblem` in canonical form (see :mod:`fmkernel.lp`) the rows
+``A_eq x = b_eq`` and ``A_ub x <= b_ub`` are stacked into one integer matrix::
+
+    G = D · [ A_eq  −b_eq ]          shape (m_eq + m_ub, n + 1)
+            [ A_ub  −b_ub ]
+
+and the finite bounds into integers ``L_j = D·lo_j``, ``H_j = D·hi_j``, where ``D > 0`` is one
+common denominator of all data (a power of two for binary floats).  Then:
+
+* **witness** ``x = p / q`` (integers ``p``, ``q > 0``) is feasible exactly when
+  ``(G·[p; q])_i = 0`` for the equality rows, ``<= 0`` for the inequality rows, and
+  ``L_j q <= D p_j <= H_j q`` for every finite bound;
+* **Farkas vector** ``(y_eq, y_ub, y_lower, y_upper) = (u, v, l, h) / t`` (integers, ``t > 0``,
+  ``v, l, h >= 0``, ``l_j = 0`` / ``h_j = 0`` where the bound is absent) proves infeasibility
+  exactly when, with ``w = [u, v]ᵀ G`` (a row of ``n + 1`` integers),
+  ``w_j − D l_j + D h_j = 0`` for every column ``j < n`` (that is
+  ``y_eq·A_eq + y_ub·A_ub − y_lower + y_upper = 0``) and
+  ``−w_n − Σ l_j L_j + Σ h_j H_j < 0`` (that is
+  ``y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi < 0``).
+
+Each check is one ``flint.fmpz_mat`` product plus integer comparisons.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import flint
+import numpy as np
+
+from .errors import InputError
+from .lp import Farkas, LPProblem
+from .numbers import parse_exact
+
+__all__ = [
+    "Check",
+    "ExactSystem",
+    "check_farkas",
+    "check_integer_point",
+    "check_witness",
+    "dyadic_integers",
+    "exact_system",
+    "fraction_vector_to_integers",
+]
+
+
+@dataclass(frozen=True)
+class Check:
+    """Outcome of an exact check.
+
+    Attributes
+    ----------
+    ok : bool
+    failed : str or None
+        What failed: a row ``"eq[i]"`` / ``"ub[i]"``, a bound ``"lower[j]"`` / ``"upper[j]"``,
+        ``"witness"``, a multiplier ``"farkas.<part>[k]"``, ``"column <variable>"`` or ``"y·b"``.
+    reason : str
+        What is wrong, with the exact values involved.
+    """
+
+    ok: bool
+    failed: str | None = None
+    reason: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class ExactSystem:
+    """The constraints of a problem as exact integers (see the module docstring).
+
+    Attributes
+    ----------
+    variables : tuple of str, length n
+    G : flint.fmpz_mat, shape (m_eq + m_ub, n + 1)
+        ``D·[A | −b]``, equality rows first.
+    entries : list of int, length (m_eq + m_ub)·(n + 1)
+        The entries of ``G`` in row-major order (for building sub-systems).
+    D : int
+        The positive common denominator.
+    m_eq, m_ub : int
+    L, H : tuple of (int or None), length n
+        ``D·lo_j`` and ``D·hi_j`` (None where the bound is absent).
+    """
+
+    variables: tuple[str, ...]
+    G: Any
+    entries: list[int]
+    D: int
+    m_eq: int
+    m_ub: int
+    L: tuple[int | None, ...]
+    H: tuple[int | None, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.variables)
+
+    def bound(self, side: str, j: int) -> Fraction | None:
+        """The exact bound ``lo_j`` (``side="lower"``) or ``hi_j`` (``"upper"``), or None."""
+        v = (self.L if side == "lower" else self.H)[j]
+        return None if v is None else Fraction(v, self.D)
+
+    def label(self, i: int) -> str:
+        """Label of row ``i`` of ``G``: ``"eq[i]"`` or ``"ub[i]"``."""
+        return f"eq[{i}]" if i < self.m_eq else f"ub[{i - self.m_eq}]"
+
+
+_CACHE: weakref.WeakKeyDictionary[LPProblem, ExactSystem] = weakref.WeakKeyDictionary()
+
+
+def dyadic_integers(F: np.ndarray) -> tuple[list[int], int]:
+    """Exact integers ``N`` and ``D = 2^s`` with ``F = N / D`` (finite binary floats).
+
+    Examples
+    --------
+    >>> dyadic_integers(np.array([0.5, -3.0, 0.0]))
+    ([1, -6, 0], 2)
+    """
+    flat = np.ascontiguousarray(F, dtype=float).reshape(-1)
+    nz = flat != 0.0
+    if not nz.any():
+        return [0] * flat.size, 1
+    mant, ex = np.frexp(flat)
+    mint = np.ldexp(mant, 53).astype(np.int64)        # exact: |mant| < 1 has 53 bits
+    tz = np.log2(np.where(nz, mint & -mint, 1)).astype(np.int64)   # trailing zero bits
+    mint = mint >> tz
+    ex = ex.astype(np.int64) - 53 + tz                 # F = mint · 2^ex, mint odd
+    low = int(ex[nz].min())
+    shift = np.where(nz, ex - low, 0)
+    if int(shift.max()) + int(np.abs(mint).max()).bit_length() <= 62:   # fits in int64
+        ints = (mint << shift).tolist()
+    else:
+        ints = (mint.astype(object) << shift.astype(object)).tolist()
+    if low >= 0:
+        return [v << low for v in ints], 1
+    return ints, 1 << (-low)
+
+
+def _fraction_integers(values: Sequence[Fraction]) -> tuple[list[int], int]:
+    """Exact integers ``N`` and a common denominator ``D > 0`` with ``values = N / D``."""
+    D = math.lcm(*(v.denominator for v in values)) if values else 1
+    return [v.numerator * (D // v.denominator) for v in values], D
+
+
+def fraction_vector_to_integers(values: Sequence[Any]) -> tuple[list[int], int]:
+    """Exact numerators and one positive common denominator of a vector of rationals.
+
+    Examples
+    --------
+    >>> fraction_vector_to_integers([Fraction(1, 2), Fraction(-1, 3), 2])
+    ([3, -2, 12], 6)
+    """
+    return _fraction_integers([parse_exact(v) for v in values])
+
+
+def exact_system(problem: LPProblem) -> ExactSystem:
+    """The :class:`ExactSystem` of a problem (cached per problem object).
+
+    Float problems are taken at the exact values of their binary floats, exact problems at
+    their Fractions.
+
+    Parameters
+    ----------
+    problem : LPProblem
+        ``n`` variables, ``m_eq`` equality and ``m_ub`` inequality rows.
+    """
+    cached = _CACHE.get(problem)
+    if cached is not None:
+        return cached
+    n, k = problem.n, problem.m_eq + problem.m_ub
+    lo_idx = [j for j, v in enumerate(problem.lower) if v is not None]
+    hi_idx = [j for j, v in enumerate(problem.upper) if v is not None]
+    if problem.is_exact:
+        flat: list[Fraction] = []
+        for A, b in ((problem.A_eq, problem.b_eq), (problem.A_ub, problem.b_ub)):
+            for i in range(A.shape[0]):
+                flat.extend(parse_exact(v) for v in A[i])
+                flat.append(-parse_exact(b[i]))
+        flat.extend(parse_exact(problem.lower[j]) for j in lo_idx)
+        flat.extend(parse_exact(problem.upper[j]) for j in hi_idx)
+        ints, D = _fraction_integers(flat)
+    else:
+        F = np.zeros(k * (n + 1) + len(lo_idx) + len(hi_idx))
+        top = F[:k * (n + 1)].reshape(k, n + 1)
+        top[:problem.m_eq, :n] = problem.A_eq
+        top[:problem.m_eq, n] = -problem.b_eq
+        top[problem.m_eq:, :n] = problem.A_ub
+        top[problem.m_eq:, n] = -problem.b_ub
+        F[k * (n + 1):] = ([float(problem.lower[j]) for j in lo_idx]
+                           + [float(problem.upper[j]) for j in hi_idx])
+        if not np.all(np.isfinite(F)):
+            raise InputError("NaN or infinite value in the problem data",
+                             fix="give finite numbers")
+        ints, D = dyadic_integers(F)
+    cut = k * (n + 1)
+    L: list[int | None] = [None] * n
+    H: list[int | None] = [None] * n
+    for t, j in enumerate(lo_idx):
+        L[j] = ints[cut + t]
+    for t, j in enumerate(hi_idx):
+        H[j] = ints[cut + len(lo_idx) + t]
+    entries = ints[:cut]
+    G = flint.fmpz_mat(k, n + 1, entries) if k else flint.fmpz_mat(0, n + 1)
+    system = ExactSystem(problem.variables, G, entries, D, problem.m_eq, problem.m_ub,
+                         tuple(L), tuple(H))
+    _CACHE[problem] = system
+    return system
+
+
+def _as_system(obj: LPProblem | ExactSystem) -> ExactSystem:
+    return obj if isinstance(obj, ExactSystem) else exact_system(obj)
+
+
+def check_witness(problem: LPProblem | ExactSystem, x: Sequence[Any]) -> Check:
+    """Check exactly that ``x`` satisfies every row and bound (equalities with equality).
+
+    Parameters
+    ----------
+    problem : LPProblem or ExactSystem
+    x : sequence of n rationals (Fraction, int, ``flint.fmpq`` or exact strings)
+
+    Returns
+    -------
+    Check
+        ``failed`` names the first violated row (``"eq[i]"``, ``"ub[i]"``) or bound
+        (``"lower[j]"``, ``"upper[j]"``); ``reason`` gives the exact violation.
+    """
+    s = _as_system(problem)
+    if len(x) != s.n:
+        return Check(False, "witness", f"has {len(x)} entries for {s.n} variables")
+    num, den = fraction_vector_to_integers(x)
+    return check_integer_point(s, num, den)
+
+
+def check_integer_point(s: ExactSystem, num: Sequence[int], den: int) -> Check:
+    """:func:`check_witness` for the point ``x = num / den`` (n integers, ``den > 0``)."""
+    if den <= 0 or len(num) != s.n:
+        return Check(False, "witness", "needs n numerators and a positive denominator")
+    for j in range(s.n):
+        Lj, Hj = s.L[j], s.H[j]
+        if Lj is not None and s.D * num[j] < Lj * den:
+            return Check(False, f"lower[{j}]", f"{s.variables[j]} = {Fraction(num[j], den)} "
+                         f"is below its lower bound {Fraction(Lj, s.D)}")
+        if Hj is not None and s.D * num[j] > Hj * den:
+            return Check(False, f"upper[{j}]", f"{s.variables[j]} = {Fraction(num[j], den)} "
+                         f"is above its upper bound {Fraction(Hj, s.D)}")
+    if s.m_eq + s.m_ub == 0:
+        return Check(True)
+    R = (s.G * flint.fmpz_mat(s.n + 1, 1, [*num, den])).entries()
+    for i, r in enumerate(R):
+        if (r != 0) if i < s.m_eq else (r > 0):
+            rel = "= 0" if i < s.m_eq else "<= 0"
+            return Check(False, s.label(i), f"row {s.label(i)} violated: a·x − b = "
+                         f"{Fraction(int(r), s.D * den)} (need {rel})")
+    return Check(True)
+
+
+def check_farkas(problem: LPProblem | ExactSystem, farkas: Farkas) -> Check:
+    """Check exactly that ``farkas`` proves infeasibility (the identity of :mod:`fmkernel.lp`).
+
+    Parameters
+    ----------
+    problem : LPProblem or ExactSystem
+    farkas : Farkas
+        ``eq`` (m_eq,), ``ub`` (m_ub,), ``lower`` (n,), ``upper`` (n,); rational entries.
+
+    Returns
+    -------
+    Check
+        ``failed`` is ``"farkas.<part>"`` for a wrong length, ``"farkas.<part>[k]"`` for a
+        negative multiplier or one on an absent bound, ``"column <variable>"`` where
+        ``y_eq·A_eq + y_ub·A_ub − y_lower + y_upper ≠ 0``, or ``"y·b"`` when
+        ``y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi`` is not negative.
+    """
+    s = _as_system(problem)
+    sizes = {"eq": s.m_eq, "ub": s.m_ub, "lower": s.n, "upper": s.n}
+    vals: list[Fraction] = []
+    for key in ("eq", "ub", "lower", "upper"):
+        arr = getattr(farkas, key)
+        part = [parse_exact(a) for a in (arr if arr is not None else [])]
+        if len(part) != sizes[key]:
+            return Check(False, f"farkas.{key}", f"has {len(part)} entries, needs {sizes[key]}")
+        if key != "eq":
+            for t, q in enumerate(part):
+                if q < 0:
+                    return Check(False, f"farkas.{key}[{t}]", f"multiplier {q} is negative")
+        if key in ("lower", "upper"):
+            bounds = s.L if key == "lower" else s.H
+            for j, q in enumerate(part):
+                if q != 0 and bounds[j] is None:
+                    return Check(False, f"farkas.{key}[{j}]", f"multiplier {q} on the absent "
+                                 f"{key} bound of {s.variables[j]}")
+        vals.extend(part)
+    num, t = _fraction_integers(vals)
+    k, n = s.m_eq + s.m_ub, s.n
+    u, lo_m, hi_m = num[:k], num[k:k + n], num[k + n:]
+    w = (flint.fmpz_mat(1, k, u) * s.G).entries() if k else [0] * (n + 1)
+    for j in range(n):
+        c = int(w[j]) - s.D * lo_m[j] + s.D * hi_m[j]
+        if c != 0:
+            return Check(False, f"column {s.variables[j]}",
+                         "y_eq·A_eq + y_ub·A_ub − y_lower + y_upper = "
+                         f"{Fraction(c, s.D * t)} in column {s.variables[j]} (need 0)")
+    value = -int(w[n])
+    for j in range(n):
+        if lo_m[j]:
+            value -= lo_m[j] * s.L[j]                    # type: ignore[operator]
+        if hi_m[j]:
+            value += hi_m[j] * s.H[j]                    # type: ignore[operator]
+    if not value < 0:
+        return Check(False, "y·b", "y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi = "
+                     f"{Fraction(value, s.D * t)} (need < 0)")
+    return Check(True)
