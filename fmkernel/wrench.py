@@ -109,19 +109,19 @@ class WrenchContact:
 
     Attributes
     ----------
-    point : ndarray, shape (p,)
+    point : array_like, shape (p,)
         Contact point ``p_i`` (p = 2 planar ``(x, z)``, p = 3 in 6-dof form), in the same frame
-        as the state's origin; ``r_i = point − origin``.
-    normal : ndarray, shape (p,)
+        as the state's origin; ``r_i = point − origin``.  Numbers or number strings.
+    normal : array_like, shape (p,)
         Contact normal ``n_i`` acting on the moving part (eq. (4)); normalized by the kernel.
-    velocity : ndarray, shape (p,)
+    velocity : array_like, shape (p,)
         The moving part's velocity at the contact, tangent to the contact; normalized to the unit
         velocity ``v_i`` of eq. (4).
     """
 
-    point: np.ndarray
-    normal: np.ndarray
-    velocity: np.ndarray
+    point: Any
+    normal: Any
+    velocity: Any
 
 
 @dataclass(frozen=True, eq=False)
@@ -999,9 +999,11 @@ def plot_jamming_diagram(problem: WrenchProblem, path: str | Path) -> None:
         except InputError as exc:
             raise exc.with_context(source=src) from None
 
-    import matplotlib
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
+    try:
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise InputError("--plot needs matplotlib, which is not installed", field="--plot",
+                         fix='pip install "fmkernel[plot]"') from None
 
     all_lines = [ln for _, _, lines in configs for _, ln in lines]
     pts = [*_vertices(all_lines), (0.0, 0.0)]
@@ -1046,13 +1048,19 @@ def plot_jamming_diagram(problem: WrenchProblem, path: str | Path) -> None:
                 ax.plot(-(cb * grid_b + c0) / ca, grid_b, linestyle=style, color=col, lw=1.6,
                         label=lab)
     ax.plot([0], [0], "k+", ms=10)
+    sigma = configs[0][1]
+    pts_w = [(float(w[0]) / float(w[1]), float(w[2]) / (float(problem.radius) * float(w[1])))
+             for w in problem.wrenches if sigma * float(w[1]) > 0]
+    pts_w = [q for q in pts_w if abs(q[0]) <= a_half and abs(q[1]) <= b_half]
+    if pts_w:
+        ax.plot(*zip(*pts_w, strict=True), "ko", ms=5, mfc="white",
+                label="wrenches of the input file")
     ax.set_xlim(-a_half, a_half)
     ax.set_ylim(-b_half, b_half)
     ax.axhline(0, color="0.6", lw=0.5)
     ax.axvline(0, color="0.6", lw=0.5)
     ax.set_xlabel(r"$F_x\,/\,F_z$")
     ax.set_ylabel(r"$M\,/\,(r\,F_z)$")
-    sigma = configs[0][1]
     ax.set_title(f"Two-point peg jamming diagram (μ = {format_number(problem.mu)}, "
                  f"r = {format_number(problem.radius)}, slice F_z {'<' if sigma < 0 else '>'} 0)",
                  fontsize=10)
