@@ -82,7 +82,7 @@ velocity = [0, -1]
 
 
 def test_examples_run_and_human_output():
-    for f in sorted(EXAMPLES.iterdir()):
+    for f in sorted([*EXAMPLES.glob("*.json"), *EXAMPLES.glob("*.toml")]):
         for extra in ([], ["--exact"]):
             res = run(f, *extra)
             assert res.exit_code == 0, (f, res.output)
