@@ -32,6 +32,7 @@ from fmkernel.numbers import Mode
 
 __all__ = [
     "BASIS_STATUS_NAMES",
+    "DEFAULT_OPTIONS",
     "HIGHS_STATUS_MAP",
     "HighsBackend",
     "farkas_from_dual_ray",
@@ -80,7 +81,19 @@ else:  # pragma: no cover
     HIGHS_STATUS_MAP = {}
     BASIS_STATUS_NAMES = {}
 
+#: HiGHS options of the shared ``Highs`` object, tuned for many tiny dense LPs: no output,
+#: no presolve, one thread (no scheduler hand-offs), no scaling and Dantzig pricing (the
+#: LPs are small and well scaled; these save ~25% of simplex time on the benchmark suite).
+#: Pure feasibility problems (zero costs) are also solved without dual cost perturbation.
+DEFAULT_OPTIONS: dict[str, Any] = {
+    "output_flag": False,
+    "presolve": "off",
+    "threads": 1,
+    "simplex_scale_strategy": 0,
+    "simplex_dual_edge_weight_strategy": 0,
+}
 _INF = float("inf")
+_ZEROS: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # zero costs, integrality by n
 #: Relative tolerance of the float sanity check of a Farkas vector built from a dual ray.
 _FARKAS_RTOL = 1e-9
 
@@ -136,14 +149,27 @@ def _bound_arrays(p: LPProblem) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _csr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Row-wise sparse arrays ``(start, index, value)`` of a dense (m, n) matrix."""
-    rows, cols = np.nonzero(A)
-    start = np.searchsorted(rows, np.arange(A.shape[0])).astype(np.int32)
-    return start, cols.astype(np.int32), A[rows, cols]
+_DENSE_INDEX: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
 
 
-def farkas_from_dual_ray(p: LPProblem, ray: np.ndarray) -> Farkas | None:
+def _dense_rowwise(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row-wise arrays ``(start, index, value)`` of a dense (m, n) matrix, zeros included.
+
+    ``start`` and ``index`` depend only on the shape and are cached; ``value`` is the
+    row-major buffer itself.  HiGHS drops the zero entries (and, as for any entry, those
+    with ``|a| <= small_matrix_value``, 1e-9 by default) when it assesses the matrix.
+    """
+    m, n = A.shape
+    cached = _DENSE_INDEX.get((m, n))
+    if cached is None:
+        cached = (np.arange(0, m * n, n, dtype=np.int32),
+                  np.tile(np.arange(n, dtype=np.int32), m))
+        _DENSE_INDEX[(m, n)] = cached
+    return cached[0], cached[1], np.ascontiguousarray(A, dtype=float).reshape(-1)
+
+
+def farkas_from_dual_ray(p: LPProblem, ray: np.ndarray,
+                         bounds: tuple[np.ndarray, np.ndarray] | None = None) -> Farkas | None:
     """Farkas vector (float) from a HiGHS dual ray, or None if the ray does not certify.
 
     Parameters
@@ -152,6 +178,8 @@ def farkas_from_dual_ray(p: LPProblem, ray: np.ndarray) -> Farkas | None:
         Float problem (``n`` variables, ``m_eq`` + ``m_ub`` rows).
     ray : ndarray, shape (m_eq + m_ub,)
         ``Highs.getDualRay()[2]``: equality rows first, then inequality rows.
+    bounds : (ndarray, ndarray), optional
+        ``(lo, hi)`` of shape (n,) with ∓inf for absent bounds (computed when omitted).
 
     Returns
     -------
@@ -160,24 +188,25 @@ def farkas_from_dual_ray(p: LPProblem, ray: np.ndarray) -> Farkas | None:
         ``y_lower = max(r, 0)``, ``y_upper = max(-r, 0)``; None when a needed bound is absent
         or ``y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi`` is not negative.
     """
+    lo, hi = _bound_arrays(p) if bounds is None else bounds
     y = -np.asarray(ray, dtype=float)
-    y_eq = y[:p.m_eq]
-    y_ub = np.maximum(y[p.m_eq:], 0.0)
+    y_eq, y_ub = y[:p.m_eq], y[p.m_eq:]
+    np.maximum(y_ub, 0.0, out=y_ub)
     r = y_eq @ p.A_eq + y_ub @ p.A_ub
     y_lower = np.maximum(r, 0.0)
-    y_upper = np.maximum(-r, 0.0)
-    lo, hi = _bound_arrays(p)
-    has_lo = np.isfinite(lo)
-    has_hi = np.isfinite(hi)
-    scale = float(np.abs(r).max(initial=0.0)) + float(np.abs(y).max(initial=0.0))
-    tiny = _FARKAS_RTOL * max(scale, 1e-300)
-    # A multiplier on an absent bound: the ray does not close the identity.
-    if np.any(y_lower[~has_lo] > tiny) or np.any(y_upper[~has_hi] > tiny):
-        return None
-    y_lower[~has_lo] = 0.0
-    y_upper[~has_hi] = 0.0
-    value = (y_eq @ p.b_eq + y_ub @ p.b_ub
-             - y_lower[has_lo] @ lo[has_lo] + y_upper[has_hi] @ hi[has_hi])
+    y_upper = y_lower - r                  # = max(-r, 0), exactly
+    has_lo, has_hi = lo > -_INF, hi < _INF
+    if not (has_lo.all() and has_hi.all()):
+        scale = float(np.abs(r).max(initial=0.0)) + float(np.abs(y).max(initial=0.0))
+        tiny = _FARKAS_RTOL * max(scale, 1e-300)
+        # A multiplier on an absent bound: the ray does not close the identity.
+        if np.any(y_lower[~has_lo] > tiny) or np.any(y_upper[~has_hi] > tiny):
+            return None
+        y_lower[~has_lo] = 0.0
+        y_upper[~has_hi] = 0.0
+        lo = np.where(has_lo, lo, 0.0)
+        hi = np.where(has_hi, hi, 0.0)
+    value = y_eq @ p.b_eq + y_ub @ p.b_ub - y_lower @ lo + y_upper @ hi
     if not value < 0:
         return None
     return Farkas(eq=y_eq, ub=y_ub, lower=y_lower, upper=y_upper, exact=False)
@@ -209,8 +238,7 @@ class HighsBackend:
     Parameters
     ----------
     options : dict, optional
-        Extra HiGHS options set on the shared ``Highs`` object (after the defaults
-        ``output_flag=False``, ``presolve="off"``, ``threads=1``).
+        HiGHS options overriding :data:`DEFAULT_OPTIONS` on the shared ``Highs`` object.
 
     Attributes
     ----------
@@ -229,6 +257,9 @@ class HighsBackend:
     def __init__(self, options: dict[str, Any] | None = None) -> None:
         self._options = dict(options or {})
         self._highs: Any = None
+        self._bounds: tuple[np.ndarray, np.ndarray] = (np.zeros(0), np.zeros(0))
+        self._perturbation: float = 1.0
+        self._perturbation_default: float = 1.0
         self.timings: dict[str, float] = {"pass": 0.0, "run": 0.0, "read": 0.0}
 
     # -- plugin protocol ----------------------------------------------------------------------
@@ -295,7 +326,7 @@ class HighsBackend:
                 Ax = p.A_ub[b.m_ub:]
                 k = Ax.shape[0]
                 if k:
-                    start, index, value = _csr(Ax)
+                    start, index, value = _dense_rowwise(Ax)
                     h.addRows(k, np.full(k, -_INF), np.ascontiguousarray(p.b_ub[b.m_ub:]),
                               len(value), start, index, value)
                 try:
@@ -316,11 +347,11 @@ class HighsBackend:
                 raise RuntimeError("highspy not installed: pip install highspy")
             with _stdout_silenced():  # the banner of the first Highs() goes to fd 1
                 h = _highspy.Highs()
-            h.setOptionValue("output_flag", False)
-            h.setOptionValue("presolve", "off")
-            h.setOptionValue("threads", 1)
-            for key, value in self._options.items():
+            for key, value in {**DEFAULT_OPTIONS, **self._options}.items():
                 h.setOptionValue(key, value)
+            _, default = h.getOptionValue("dual_simplex_cost_perturbation_multiplier")
+            self._perturbation_default = float(default)
+            self._perturbation = self._perturbation_default
             self._highs = h
         return self._highs
 
@@ -329,18 +360,34 @@ class HighsBackend:
         h = self._get_highs()
         t0 = time.perf_counter()
         n = p.n
-        A = np.vstack([p.A_eq, p.A_ub]) if p.m_eq and p.m_ub else (p.A_eq if p.m_eq else p.A_ub)
+        A = np.concatenate((p.A_eq, p.A_ub)) if p.m_eq and p.m_ub else (
+            p.A_eq if p.m_eq else p.A_ub)
         m = A.shape[0]
-        row_lo = np.concatenate([p.b_eq, np.full(p.m_ub, -_INF)])
-        row_hi = np.concatenate([p.b_eq, p.b_ub])
-        start, index, value = _csr(np.asarray(A, dtype=float))
-        lo, hi = _bound_arrays(p)
-        cost = np.zeros(n) if p.c is None else np.asarray(p.c, dtype=float)
+        row_lo = np.concatenate((p.b_eq, np.full(p.m_ub, -_INF)))
+        row_hi = np.concatenate((p.b_eq, p.b_ub))
+        start, index, value = _dense_rowwise(A)
+        lo, hi = self._bounds = _bound_arrays(p)
+        zeros = _ZEROS.get(n)
+        if zeros is None:
+            zeros = _ZEROS[n] = (np.zeros(n), np.zeros(n, dtype=np.int32))
+        if p.c is None:
+            cost = zeros[0]
+            self._set_perturbation(0.0)
+        else:
+            cost = np.asarray(p.c, dtype=float)
+            self._set_perturbation(None)
         status = h.passModel(n, m, len(value), 2, 1, 0.0, cost, lo, hi, row_lo, row_hi,
-                             start, index, value, np.zeros(n, dtype=np.int32))
+                             start, index, value, zeros[1])
         self.timings["pass"] += time.perf_counter() - t0
         if status == _highspy.HighsStatus.kError:
             raise RuntimeError("HiGHS rejected the model (passModel returned kError)")
+
+    def _set_perturbation(self, value: float | None) -> None:
+        """Cost perturbation off for feasibility problems (zero costs), default otherwise."""
+        want = self._perturbation_default if value is None else value
+        if want != self._perturbation:
+            self._highs.setOptionValue("dual_simplex_cost_perturbation_multiplier", want)
+            self._perturbation = want
 
     def _run(self) -> Any:
         h = self._highs
@@ -354,7 +401,29 @@ class HighsBackend:
         self.timings["run"] += time.perf_counter() - t0
         return status
 
-    def _basis(self) -> dict[str, list[str]]:
+    def _basis(self, p: LPProblem, x: np.ndarray) -> dict[str, list[str]]:
+        """The simplex basis as strings (docs/lp.md), from ``getBasicVariables``.
+
+        Equivalent to converting ``getBasis()`` (which costs ~20 µs in pybind enum objects
+        here): a basic column or row is "basic"; a nonbasic column sits at the bound nearest
+        its value ("lower"/"upper"; "zero" when free); a nonbasic inequality row is at its
+        upper side ``b_ub`` ("upper"), a nonbasic equality row at ``b_eq`` ("lower").
+        """
+        _, basic = self._highs.getBasicVariables()
+        lo, hi = self._bounds
+        col = [("lower" if l_ > -_INF and (h_ == _INF or v - l_ <= h_ - v)
+                else "upper" if h_ < _INF else "zero")
+               for v, l_, h_ in zip(x.tolist(), lo.tolist(), hi.tolist(), strict=True)]
+        row = ["lower"] * p.m_eq + ["upper"] * p.m_ub
+        for k in basic.tolist():
+            if k >= 0:
+                col[k] = "basic"
+            else:
+                row[-1 - k] = "basic"
+        return {"col_status": col, "row_status": row}
+
+    def _basis_from_get_basis(self) -> dict[str, list[str]]:
+        """The basis converted from ``Highs.getBasis()`` (slow reference path)."""
         basis = self._highs.getBasis()
         names = BASIS_STATUS_NAMES
         return {"col_status": [names[s] for s in basis.col_status],
@@ -374,13 +443,13 @@ class HighsBackend:
                 x = np.array(h.getSolution().col_value, dtype=float)
                 if p.c is None:
                     return LPResult(LPStatus.FEASIBLE, witness=x, backend=self.name,
-                                    native_status=native, basis=self._basis())
+                                    native_status=native, basis=self._basis(p, x))
                 return LPResult(LPStatus.OPTIMAL, witness=x, backend=self.name,
                                 native_status=native, objective=float(p.c @ x),
-                                basis=self._basis())
+                                basis=self._basis(p, x))
             if status is LPStatus.INFEASIBLE:
                 _, has_ray, ray = h.getDualRay()
-                farkas = farkas_from_dual_ray(p, ray) if has_ray else None
+                farkas = farkas_from_dual_ray(p, ray, self._bounds) if has_ray else None
                 msg = "" if farkas is not None else "HiGHS gave no usable dual ray"
                 return LPResult(LPStatus.INFEASIBLE, farkas=farkas, backend=self.name,
                                 native_status=native, message=msg)
