@@ -1,0 +1,253 @@
+"""Affine dimension of a polytope by linear programming (paper §5; DESIGN §5).
+
+The paper calls a contact state *n-dimensional* when the normals of its C-surfaces have rank
+``t + 6 − n`` (:func:`rank_dimension`).  That count ignores the inequalities: a region
+``{A_eq x = b_eq, A_ub x <= b_ub, lo <= x <= hi}`` can be flatter than its equations say when some
+inequalities (or variable bounds) hold with equality at every point, the *implicit equalities*.
+:func:`affine_hull` finds them and returns the true affine dimension
+
+    dim = n − rank([A_eq; rows of the implicit equalities]).
+
+Method (one LP per round, usually two rounds).  Every inequality row ``a_i x <= b_i`` (the
+``A_ub`` rows, then the finite lower and upper bounds as rows ``−x_j <= −lo_j`` and
+``x_j <= hi_j``) still *undecided* gets a slack variable ``0 <= s_i <= 1`` and the row becomes
+``a_i x + s_i <= b_i``; the LP maximizes ``Σ s_i``.  Every row with ``s_i > 0`` at the optimum
+is not an implicit equality and leaves the undecided set; when the optimum is 0 no point of the
+polytope has slack on any undecided row, so all of them are implicit equalities.  Each round
+decides at least one row, so there are at most ``m + 1`` rounds.
+
+The average of the optimal points of all rounds has positive slack on every non-implicit row: it
+is a relative-interior point (returned as :attr:`AffineHull.point`).
+
+In exact mode the LPs are solved in rational arithmetic (``cdd-gmp`` by default) and every
+comparison is exact; in float mode ``s_i > SLACK_TOL`` decides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .errors import FmkernelError
+from .lp import LPProblem, LPResult, LPStatus, solve
+from .numbers import Mode, as_exact_array, to_fmpq_mat
+from .polytope import HPolytope
+
+__all__ = [
+    "SLACK_TOL",
+    "AffineHull",
+    "affine_hull",
+    "inequality_rows",
+    "matrix_rank",
+    "rank_dimension",
+]
+
+#: Float mode: a slack above this value marks a row as not an implicit equality.
+SLACK_TOL = 1e-9
+
+#: Float mode: relative singular-value threshold of :func:`matrix_rank`.
+RANK_RTOL = 1e-9
+
+
+@dataclass(frozen=True, eq=False)
+class AffineHull:
+    """The affine hull of a polytope ``P`` found by :func:`affine_hull`.
+
+    Attributes
+    ----------
+    dimension : int
+        Affine dimension of ``P`` (−1 when ``P`` is empty).
+    implicit : tuple of str
+        Labels of the inequality rows (see :func:`inequality_rows`) that hold with equality on
+        all of ``P``.
+    equalities : ndarray, shape (k, n)
+        ``[A_eq; implicit rows]``: ``P`` spans ``{x : equalities x = rhs}``.
+    rhs : ndarray, shape (k,)
+    point : ndarray of shape (n,), or None
+        A relative-interior point of ``P`` (Fractions in exact mode); None when ``P`` is empty.
+    lp_count : int
+        LPs solved.
+    mode : Mode
+    """
+
+    dimension: int
+    implicit: tuple[str, ...]
+    equalities: np.ndarray
+    rhs: np.ndarray
+    point: np.ndarray | None
+    lp_count: int
+    mode: Mode
+
+    @property
+    def empty(self) -> bool:
+        return self.dimension < 0
+
+
+def matrix_rank(M: Any, mode: Mode) -> int:
+    """Rank of a matrix (shape (k, n)): exact with python-flint, or by SVD in float mode.
+
+    In float mode each row is scaled to unit max-norm first and singular values below
+    ``RANK_RTOL`` times the largest count as zero.
+    """
+    A = np.asarray(M, dtype=object if mode is Mode.EXACT else float)
+    if A.size == 0 or A.shape[0] == 0:
+        return 0
+    if mode is Mode.EXACT:
+        return int(to_fmpq_mat(A).rank())
+    scale = np.abs(A).max(axis=1)
+    keep = scale > 0
+    if not np.any(keep):
+        return 0
+    B = A[keep] / scale[keep, None]
+    s = np.linalg.svd(B, compute_uv=False)
+    return int(np.sum(s > RANK_RTOL * s[0]))
+
+
+def rank_dimension(normals: Any, ambient_dim: int, mode: Mode = Mode.FLOAT) -> int:
+    """The paper's dimension of a contact state (§5): ``ambient_dim − rank(normals)``.
+
+    Parameters
+    ----------
+    normals : array_like, shape (k, n)
+        The C-surface normals ``N_i`` of the state's primitive contacts (eq. (2)/(3) rows).
+    ambient_dim : int
+        ``n = t + 6`` (``t + 3`` in planar mode): the dimension of the generalized C-space.
+    """
+    return ambient_dim - matrix_rank(normals, mode)
+
+
+def inequality_rows(poly: HPolytope) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """All inequality rows of ``poly`` including the finite variable bounds.
+
+    Returns
+    -------
+    A : ndarray, shape (m, n)
+        ``A_ub`` rows, then ``−e_j`` for each finite lower bound, then ``e_j`` for each finite
+        upper bound.
+    b : ndarray, shape (m,)
+    labels : tuple of str
+        The row's label in ``poly`` (``"ub[i]"`` when it has none), ``"lower[name]"``,
+        ``"upper[name]"``.
+    """
+    exact = poly.mode is Mode.EXACT
+    n = poly.space.dim
+    lo, hi = poly.space.bounds(poly.mode)
+    rows: list[list[Any]] = [list(r) for r in poly.A_ub]
+    rhs: list[Any] = list(poly.b_ub)
+    labels = [poly.labels_ub[i] if i < len(poly.labels_ub) and poly.labels_ub[i] else f"ub[{i}]"
+              for i in range(poly.A_ub.shape[0])]
+    zero: Any = Fraction(0) if exact else 0.0
+    one: Any = Fraction(1) if exact else 1.0
+    for j, v in enumerate(lo):
+        if v is not None:
+            r = [zero] * n
+            r[j] = -one
+            rows.append(r)
+            rhs.append(-v)
+            labels.append(f"lower[{poly.space.names[j]}]")
+    for j, v in enumerate(hi):
+        if v is not None:
+            r = [zero] * n
+            r[j] = one
+            rows.append(r)
+            rhs.append(v)
+            labels.append(f"upper[{poly.space.names[j]}]")
+    dt: Any = object if exact else float
+    A = np.array(rows, dtype=dt).reshape(len(rows), n)
+    b = np.array(rhs, dtype=dt).reshape(len(rows))
+    return A, b, tuple(labels)
+
+
+def _slack_lp(poly: HPolytope, A: np.ndarray, b: np.ndarray, undecided: Sequence[int]
+              ) -> LPProblem:
+    """max Σ s_i over ``{A_eq x = b_eq, A x + S s <= b, 0 <= s <= 1}`` (S picks ``undecided``)."""
+    exact = poly.mode is Mode.EXACT
+    n, m, k = poly.space.dim, A.shape[0], len(undecided)
+    dt: Any = object if exact else float
+    zero: Any = Fraction(0) if exact else 0.0
+    one: Any = Fraction(1) if exact else 1.0
+    S = np.full((m, k), zero, dtype=dt)
+    for col, i in enumerate(undecided):
+        S[i, col] = one
+    A_ub = np.concatenate([A, S], axis=1) if m else np.zeros((0, n + k), dtype=dt)
+    A_eq = np.concatenate([poly.A_eq, np.full((poly.A_eq.shape[0], k), zero, dtype=dt)], axis=1)
+    names = list(poly.space.names)
+    svars = [f"_s{i}" for i in range(k)]
+    while set(svars) & set(names):
+        svars = ["_" + s for s in svars]
+    c = [zero] * n + [-one] * k
+    bounds: list[Any] = [None] * n + [[zero, one]] * k
+    return LPProblem.build(names + svars, A_eq=A_eq, b_eq=poly.b_eq, A_ub=A_ub, b_ub=b,
+                           bounds=bounds, c=c, mode=poly.mode)
+
+
+def affine_hull(
+    poly: HPolytope,
+    *,
+    solve_fn: Callable[[LPProblem], LPResult] | None = None,
+    backend: str | None = None,
+) -> AffineHull:
+    """Implicit equalities and true affine dimension of ``poly`` (see the module docstring).
+
+    Parameters
+    ----------
+    poly : HPolytope
+        Float or exact polytope; its space bounds are rows too.
+    solve_fn : callable, optional
+        ``LPProblem -> LPResult``; default :func:`fmkernel.lp.solve` with ``backend``.
+    backend : str, optional
+        LP backend name (default ``"highs"`` for float, ``"cdd-gmp"`` for exact polytopes).
+
+    Returns
+    -------
+    AffineHull
+
+    Raises
+    ------
+    FmkernelError
+        When an LP ends in ERROR or UNBOUNDED (it cannot: the objective is bounded).
+    """
+    exact = poly.mode is Mode.EXACT
+    run = solve_fn if solve_fn is not None else (lambda p: solve(p, backend=backend))
+    A, b, labels = inequality_rows(poly)
+    n, m = poly.space.dim, A.shape[0]
+    undecided = list(range(m))
+    points: list[np.ndarray] = []
+    lps = 0
+    while True:
+        lp = _slack_lp(poly, A, b, undecided)
+        r = run(lp)
+        lps += 1
+        if r.status is LPStatus.INFEASIBLE:
+            if not points:
+                dt: Any = object if exact else float
+                return AffineHull(-1, (), np.zeros((0, n), dtype=dt), np.zeros(0, dtype=dt),
+                                  None, lps, poly.mode)
+            raise FmkernelError("affine_hull: a polytope found feasible became infeasible "
+                                "(inconsistent LP backend answers)")
+        if r.status is not LPStatus.OPTIMAL or r.witness is None:
+            raise FmkernelError(f"affine_hull: LP ended in {r.status.value}: {r.message}")
+        w = as_exact_array(list(r.witness)) if exact else np.asarray(r.witness, dtype=float)
+        points.append(w[:n])
+        s = w[n:]
+        positive = [i for col, i in enumerate(undecided)
+                    if (s[col] > 0 if exact else float(s[col]) > SLACK_TOL)]
+        if not positive:
+            break
+        undecided = [i for i in undecided if i not in set(positive)]
+        if not undecided:
+            break
+    implicit = tuple(undecided)
+    E = np.concatenate([poly.A_eq, A[list(implicit)]], axis=0) if implicit else poly.A_eq
+    e = np.concatenate([poly.b_eq, b[list(implicit)]]) if implicit else poly.b_eq
+    if exact:
+        point = np.array([sum((p[j] for p in points), Fraction(0)) / len(points)
+                          for j in range(n)], dtype=object)
+    else:
+        point = np.mean(np.stack(points), axis=0)
+    dim = n - matrix_rank(E, poly.mode)
+    return AffineHull(dim, tuple(labels[i] for i in implicit), E, e, point, lps, poly.mode)

@@ -1,0 +1,1123 @@
+"""Contact states and the contact-state lattice of one critical point (paper §5; DESIGN §5).
+
+Inputs are abstract, so this module does not depend on how contacts and LEGAL are built:
+
+* a :class:`Contact` is a primitive contact ``P_i``: its polytope ``H_i`` (one equality row, the
+  linearized C-surface ``N_i·X = D_i`` of eq. (2)/(3), plus labeled extent inequalities, §4)
+  and its separated-side halfspace;
+* LEGAL is a list of convex :class:`Cell` s ``L_j`` (§4).  Each cell names, for every contact
+  ``l``, one of its own inequality rows ``a·x <= b`` as the **separation row** of ``l`` in that
+  cell: a row whose *strict* slack ``a·x < b`` proves that ``l`` is not made.  It is ``l``'s
+  C-surface as an inequality (on either side: the separated side above a face, or the far side
+  of a plane the feature is beyond) or the negation of one of ``l``'s extent rows (the feature is
+  past the face boundary).  Soundness of a separation row means ``H_l ⊆ {a·x >= b}``
+  (:func:`check_cells` verifies it by LP).
+
+Cell contract (what the LEGAL construction must deliver): cells are closed convex polytopes
+whose union is LEGAL, and for every legal point ``x`` some cell ``L_j ∋ x`` has a strict
+separation row for every contact not made at ``x``.  Cells may overlap and may repeat the same
+polytope with different separation rows (a point where ``l`` is missed both "beside" and
+"above" a face needs a cell for each way of being missed).  With that contract, "exactly C"
+is decided by ONE LP per (C, cell):
+
+    maximize t  subject to   x ∈ H_i  (i ∈ C),   x ∈ L_j,
+                             a_l·x + ‖a_l‖_∞ t <= b_l   (l ∉ C, separation rows of L_j),
+                             t <= 1                     (t free below).
+
+As ``t`` is free below, the LP is feasible iff ``(∩_{i∈C} H_i) ∩ L_j ≠ ∅`` (C valid in
+``L_j``), and its optimum ``t* > 0`` iff some point of that region keeps every other contact
+strictly separated (C is *exactly* the contact set there).  C is a **contact state** (the
+paper's §5 notion) iff it is exact in some cell.
+
+Number modes
+------------
+* float: HiGHS through a batched path; "exact" means ``t* > FLOAT_SLACK_TOL``.
+* exact: every LP solved in rational arithmetic (``cdd-gmp``), ``t* > 0`` decided exactly.
+* certified: the float answers are proved in exact arithmetic through
+  ``fmkernel.lp.solve(p, certify=True)`` on two feasibility problems per (C, cell):
+
+  - validity: ``P = (∩ H_i) ∩ L_j`` — an exact witness, or an exact Farkas vector (invalid);
+  - exactness: the *homogenized* system over ``(x̃, λ, t)``::
+
+        A_eq x̃ − λ b_eq = 0,   A_ub x̃ − λ b_ub <= 0,   bound rows ``±x̃_j ∓ λ·bound <= 0``,
+        a_l x̃ − λ b_l + t <= 0  (l ∉ C),   λ >= 0,   t >= 1.
+
+    A feasible point with ``λ > 0`` gives ``x = x̃/λ ∈ P`` with ``a_l x < b_l`` for every
+    ``l ∉ C`` (exact).  An exact Farkas vector of it is a Motzkin certificate that no point of
+    ``P`` separates all the other contacts strictly (``t* <= 0``), checkable by
+    ``fmkernel check-certificate`` like any Farkas vector: with multipliers ``y`` on ``P``'s rows
+    and ``z >= 0, z ≠ 0`` on the separation rows, ``yA + zB = 0`` and ``y·b + z·d <= 0``.
+    When ``P`` is bounded ``λ = 0`` is impossible; otherwise a ``λ = 0`` answer is inconclusive
+    and the max-``t`` LP is solved exactly by ``cdd-gmp`` (certificate kind ``"exact-lp"``).
+
+Lattice
+-------
+Valid sets are closed under subsets (a superset of an invalid set is invalid), so the lattice is
+enumerated upward from ∅ level by level (apriori join): a candidate ``C ∪ {l}`` is formed only
+when every subset of one fewer contact is valid, and is tested only in the cells where all those
+subsets are valid.  ∅ and the top element ``{P_1, …, P_n}`` are always nodes (the top is a
+formal element when it is not valid).  Adjacency joins valid sets that differ by one contact.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .dimension import affine_hull, matrix_rank
+from .errors import FmkernelError, InputError
+from .io import write_atomic
+from .lp import LPProblem, LPResult, LPStatus, solve
+from .numbers import Mode, as_exact_array, format_number
+from .polytope import HPolytope
+from .space import Space
+
+__all__ = [
+    "FLOAT_SLACK_TOL",
+    "Cell",
+    "Certificate",
+    "Contact",
+    "ContactState",
+    "LPStats",
+    "Lattice",
+    "Verdict",
+    "check_cells",
+    "contact_lattice",
+    "decide",
+    "homogenized_problem",
+    "lattice_to_dot",
+    "lattice_to_json",
+    "match_state",
+    "match_states",
+    "max_slack_problem",
+    "region",
+    "render",
+]
+
+#: Float mode only: ``t* > FLOAT_SLACK_TOL`` counts as strictly separated.
+FLOAT_SLACK_TOL = 1e-9
+
+_T = "_t"          # the max-slack variable
+_LAMBDA = "_lambda"  # homogenizing variable
+
+
+# ---------------------------------------------------------------------------------------------
+# inputs
+# ---------------------------------------------------------------------------------------------
+
+def _is_multiple(u: np.ndarray, v: np.ndarray, exact: bool) -> bool:
+    """True if ``u = λ v`` for some ``λ ≠ 0`` (both 1-D, same length)."""
+    k = int(np.argmax([abs(x) for x in v]))
+    if v[k] == 0 or u[k] == 0:
+        return False
+    lam = u[k] / v[k]
+    if exact:
+        return all(a == lam * b for a, b in zip(u, v, strict=True))
+    d = np.asarray(u, dtype=float) - float(lam) * np.asarray(v, dtype=float)
+    return bool(np.all(np.abs(d) <= 1e-9 * (1.0 + float(np.abs(np.asarray(u, float)).max()))))
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """A primitive contact ``P_i`` (§4) as the lattice needs it.
+
+    Attributes
+    ----------
+    id : str
+        Unique name.
+    polytope : HPolytope
+        ``H_i``: exactly one equality row (the linearized C-surface, eq. (2)/(3)) and any number
+        of labeled extent rows ``A x <= b``.
+    separated : HPolytope
+        The separated side of the C-surface: one inequality row ``a·x <= b`` whose boundary is
+        the C-surface (``(a, b) = λ (N_i, D_i)``, ``λ ≠ 0``).
+    features : tuple of str
+        Key used to match contacts between critical points (:func:`match_states`), e.g.
+        ``(type, moving feature, stationary feature)``; default ``(id,)``.
+    """
+
+    id: str
+    polytope: HPolytope
+    separated: HPolytope
+    features: tuple[str, ...] = ()
+
+    @classmethod
+    def build(cls, id: str, polytope: HPolytope, separated: HPolytope,
+              features: Sequence[str] = ()) -> Contact:
+        """Validated constructor (:class:`InputError` naming the contact and the fix)."""
+        where = f"contact {id}"
+        if not isinstance(id, str) or not id:
+            raise InputError("a contact needs a non-empty id", field="id")
+        if polytope.A_eq.shape[0] != 1:
+            raise InputError(f"H_i has {polytope.A_eq.shape[0]} equality rows", source=where,
+                             field="polytope", fix="give exactly one row: the C-surface")
+        if separated.A_eq.shape[0] != 0 or separated.A_ub.shape[0] != 1:
+            raise InputError("the separated side must be one inequality row", source=where,
+                             field="separated", fix="give a single row a·x <= b")
+        if separated.mode is not polytope.mode:
+            raise InputError("separated side and polytope in different number modes",
+                             source=where, field="separated", fix="convert with to_mode()")
+        sep = separated.lift(separated.space.join(polytope.space))
+        pol = polytope.lift(sep.space)
+        exact = polytope.mode is Mode.EXACT
+        u = np.concatenate([sep.A_ub[0], [sep.b_ub[0]]])
+        v = np.concatenate([pol.A_eq[0], [pol.b_eq[0]]])
+        if not _is_multiple(u, v, exact):
+            raise InputError("the separated side's boundary is not the C-surface", source=where,
+                             field="separated",
+                             fix="use the C-surface row (or its negation) as the halfspace")
+        return cls(id, polytope, separated, tuple(features) or (id,))
+
+    @property
+    def key(self) -> tuple[str, ...]:
+        return self.features or (self.id,)
+
+    def to_mode(self, mode: Mode) -> Contact:
+        return Contact(self.id, self.polytope.to_mode(mode), self.separated.to_mode(mode),
+                       self.features)
+
+
+@dataclass(frozen=True, eq=False)
+class Cell:
+    """A convex cell ``L_j`` of LEGAL (§4) with the separation row of every contact.
+
+    Attributes
+    ----------
+    id : str
+    polytope : HPolytope
+        The cell's constraints; labels give each row's reason (feature pair, side).
+    separation : Mapping[str, int]
+        Contact id → index into ``polytope.A_ub`` of the row whose strict slack proves the
+        contact is not made in this cell (see the module docstring for the contract).
+    """
+
+    id: str
+    polytope: HPolytope
+    separation: Mapping[str, int] = field(default_factory=dict)
+
+    @classmethod
+    def build(cls, id: str, polytope: HPolytope,
+              separation: Mapping[str, int | str]) -> Cell:
+        """Resolve separation rows given as indices or row labels; checks they exist."""
+        out: dict[str, int] = {}
+        labels = polytope.labels_ub
+        m = polytope.A_ub.shape[0]
+        for cid, row in separation.items():
+            if isinstance(row, str):
+                hits = [i for i, lab in enumerate(labels) if lab == row]
+                if len(hits) != 1:
+                    raise InputError(f"separation row label {row!r} matches {len(hits)} rows",
+                                     source=f"cell {id}", field=f"separation.{cid}",
+                                     fix="give a unique row label or the row index")
+                out[cid] = hits[0]
+            else:
+                if not 0 <= int(row) < m:
+                    raise InputError(f"separation row {row} out of range (cell has {m} rows)",
+                                     source=f"cell {id}", field=f"separation.{cid}",
+                                     fix=f"use an index 0..{m - 1}")
+                out[cid] = int(row)
+        return cls(id, polytope, out)
+
+    def to_mode(self, mode: Mode) -> Cell:
+        return Cell(self.id, self.polytope.to_mode(mode), dict(self.separation))
+
+
+# ---------------------------------------------------------------------------------------------
+# results
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Certificate:
+    """An exact proof of one claim about a (C, cell) pair (certified or exact mode).
+
+    Attributes
+    ----------
+    claim : str
+        ``"valid"``, ``"invalid"``, ``"exact"`` (some point separates every other contact
+        strictly) or ``"not-exact"``.
+    kind : str
+        ``"witness"`` (a point of ``problem``), ``"farkas"`` (a Farkas vector of ``problem``) or
+        ``"exact-lp"`` (the exact optimum of the max-slack LP ``problem``).
+    problem : LPProblem
+        The exact problem the certificate refers to (:func:`region` for valid/invalid,
+        :func:`homogenized_problem` for exact/not-exact, :func:`max_slack_problem` for
+        ``exact-lp``).
+    result : LPResult
+        The exact LP result (witness or Farkas vector, Fractions).
+    """
+
+    claim: str
+    kind: str
+    problem: LPProblem
+    result: LPResult
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    """The answer of the one LP for a contact set ``C`` in a cell ``L_j``.
+
+    Attributes
+    ----------
+    cell : str
+    valid : bool
+        ``(∩_{i∈C} H_i) ∩ L_j ≠ ∅``.
+    exact : bool
+        Some point of that region keeps every other contact strictly separated (``t* > 0``).
+    slack : float or Fraction or None
+        ``t*`` (None when invalid, or when certified without solving the max-slack LP).
+    witness : ndarray of shape (n,), or None
+        A point of the region (in the lattice space order); strictly separating when ``exact``.
+    certificates : tuple of Certificate
+    """
+
+    cell: str
+    valid: bool
+    exact: bool
+    slack: Any = None
+    witness: np.ndarray | None = None
+    certificates: tuple[Certificate, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class ContactState:
+    """A node of the lattice: a set of contacts with its verdicts, witness and dimensions.
+
+    Attributes
+    ----------
+    contacts : tuple of str
+        Contact ids in input order.
+    valid : bool
+        The contacts can coexist without overlap (valid in some cell).
+    exact : bool
+        A contact state in the paper's sense: exactly these contacts somewhere (§5).
+    cells, exact_cells : tuple of str
+        Cells where the set is valid / exact.
+    witness : ndarray or None
+        A pose (space order), taken from the first exact cell, else the first valid cell.
+    witness_cell : str or None
+    rank_dimension : int or None
+        ``n − rank(N_C)``, the paper's dimension (§5; ``n = t + 6``, ``t + 3`` planar).
+    dimension : int or None
+        True affine dimension of the state's region (max over its exact cells, or over its
+        valid cells when not exact); None when not computed or invalid.
+    implicit : tuple of str
+        Implicit-equality rows (labels) in the cell that attains ``dimension``.
+    verdicts : tuple of Verdict
+        Every (C, cell) LP answer computed for this set.
+    """
+
+    contacts: tuple[str, ...]
+    valid: bool
+    exact: bool
+    cells: tuple[str, ...] = ()
+    exact_cells: tuple[str, ...] = ()
+    witness: np.ndarray | None = None
+    witness_cell: str | None = None
+    rank_dimension: int | None = None
+    dimension: int | None = None
+    implicit: tuple[str, ...] = ()
+    verdicts: tuple[Verdict, ...] = ()
+
+    @property
+    def key(self) -> frozenset[str]:
+        return frozenset(self.contacts)
+
+    @property
+    def dimension_differs(self) -> bool:
+        """True when the true affine dimension differs from the rank-based one."""
+        return (self.dimension is not None and self.rank_dimension is not None
+                and self.dimension != self.rank_dimension)
+
+
+@dataclass
+class LPStats:
+    """How many LPs a lattice took (mutable counter, frozen into the Lattice at the end).
+
+    Attributes
+    ----------
+    lattice_lps : int
+        Max-slack LPs (one per tested (C, cell)).
+    certify_lps : int
+        Certified feasibility solves (certified mode).
+    exact_lps : int
+        Extra exact LPs of the certified ``exact-lp`` fallback.
+    dimension_lps : int
+        LPs of :func:`fmkernel.dimension.affine_hull`.
+    candidates : int
+        Candidate sets formed by the apriori join (each tested in ≥ 1 cell, or pruned).
+    pruned : int
+        Candidate sets dropped without an LP (no cell where all their subsets are valid).
+    batched : str
+        The batch path used: ``"extra-rows"``, ``"solve_many"`` or ``"per-problem"``.
+    seconds : float
+    """
+
+    lattice_lps: int = 0
+    certify_lps: int = 0
+    exact_lps: int = 0
+    dimension_lps: int = 0
+    candidates: int = 0
+    pruned: int = 0
+    batched: str = ""
+    seconds: float = 0.0
+
+    @property
+    def total(self) -> int:
+        return self.lattice_lps + self.certify_lps + self.exact_lps + self.dimension_lps
+
+
+@dataclass(frozen=True, eq=False)
+class Lattice:
+    """The contact-state lattice of one critical point (§5).
+
+    Attributes
+    ----------
+    space : Space
+        The generalized C-space (joined from every contact and cell).
+    contacts : tuple of Contact
+    cells : tuple of Cell
+    states : tuple of ContactState
+        Every valid set of contacts (closed under subsets), by size then input order, then the
+        top element when it is not valid (``valid=False``, a formal node).
+    edges : tuple of (int, int)
+        Index pairs ``(i, j)`` into ``states``: valid sets with ``states[j] = states[i] + one
+        contact``.
+    mode : Mode
+    certified : bool
+    stats : LPStats
+    critical_point : str or None
+    """
+
+    space: Space
+    contacts: tuple[Contact, ...]
+    cells: tuple[Cell, ...]
+    states: tuple[ContactState, ...]
+    edges: tuple[tuple[int, int], ...]
+    mode: Mode
+    certified: bool
+    stats: LPStats
+    critical_point: str | None = None
+
+    def state(self, contacts: Iterable[str]) -> ContactState | None:
+        """The node with exactly these contact ids, or None if it is not a node."""
+        key = frozenset(contacts)
+        for s in self.states:
+            if s.key == key:
+                return s
+        return None
+
+    @property
+    def contact_states(self) -> tuple[ContactState, ...]:
+        """The nodes that are contact states in the paper's sense (``exact``)."""
+        return tuple(s for s in self.states if s.exact)
+
+    def adjacent(self, state: ContactState, *, exact_only: bool = False
+                 ) -> tuple[ContactState, ...]:
+        """Nodes joined to ``state`` by an edge (adding or removing one contact)."""
+        idx = next(i for i, s in enumerate(self.states) if s.key == state.key)
+        out = [self.states[j if i == idx else i] for i, j in self.edges if idx in (i, j)]
+        return tuple(s for s in out if s.exact or not exact_only)
+
+
+# ---------------------------------------------------------------------------------------------
+# the LPs
+# ---------------------------------------------------------------------------------------------
+
+def _fresh(name: str, taken: Iterable[str]) -> str:
+    used = set(taken)
+    while name in used:
+        name = "_" + name
+    return name
+
+
+def _scale(row: np.ndarray, exact: bool) -> Any:
+    s = max(abs(v) for v in row)
+    if s == 0:
+        raise InputError("a separation row is zero", fix="give a non-zero row")
+    return s if exact else float(s)
+
+
+def region(contacts: Sequence[Contact], cell: Cell, space: Space | None = None) -> HPolytope:
+    """``(∩_{i∈C} H_i) ∩ L_j`` as one polytope (lifted to ``space`` when given)."""
+    poly = cell.polytope
+    if contacts:
+        poly = poly.intersect(*(c.polytope for c in contacts))
+    return poly.lift(space) if space is not None else poly
+
+
+def _sep_rows(others: Sequence[Contact], cell: Cell, space: Space
+              ) -> tuple[np.ndarray, np.ndarray]:
+    P = cell.polytope.lift(space)
+    idx = [cell.separation[c.id] for c in others]
+    dt: Any = object if P.mode is Mode.EXACT else float
+    if not idx:
+        return np.zeros((0, space.dim), dtype=dt), np.zeros(0, dtype=dt)
+    return np.asarray(P.A_ub[idx], dtype=dt), np.asarray(P.b_ub[idx], dtype=dt)
+
+
+def max_slack_problem(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cell,
+                      space: Space) -> LPProblem:
+    """The max-``t`` LP of the module docstring (variables: ``space`` names, then ``_t``).
+
+    Returns
+    -------
+    LPProblem
+        ``minimize −t`` over ``x ∈ (∩_{i∈C} H_i) ∩ L_j``, ``a_l x + ‖a_l‖_∞ t <= b_l`` for the
+        separation rows of ``others`` in ``cell``, ``t <= 1``.
+    """
+    P = region(in_c, cell, space)
+    exact = P.mode is Mode.EXACT
+    dt: Any = object if exact else float
+    zero: Any = Fraction(0) if exact else 0.0
+    one: Any = Fraction(1) if exact else 1.0
+    B, d = _sep_rows(others, cell, space)
+    s = np.array([_scale(r, exact) for r in B], dtype=dt).reshape(-1, 1)
+    Aub = np.concatenate([
+        np.concatenate([P.A_ub, np.full((P.A_ub.shape[0], 1), zero, dtype=dt)], axis=1),
+        np.concatenate([B, s], axis=1)], axis=0)
+    bub = np.concatenate([P.b_ub, d])
+    Aeq = np.concatenate([P.A_eq, np.full((P.A_eq.shape[0], 1), zero, dtype=dt)], axis=1)
+    lo, hi = space.bounds(P.mode)
+    t = _fresh(_T, space.names)
+    labels_ub = tuple(P.labels_ub) + tuple(f"sep[{c.id}]" for c in others)
+    return LPProblem.build(
+        [*list(space.names), t], A_eq=Aeq, b_eq=P.b_eq, A_ub=Aub, b_ub=bub,
+        bounds=[*zip(lo, hi, strict=True), (None, one)], c=[zero] * space.dim + [-one],
+        mode=P.mode, labels_eq=P.labels_eq, labels_ub=labels_ub)
+
+
+def homogenized_problem(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cell,
+                        space: Space) -> LPProblem:
+    """The homogenized exactness system of the module docstring (exact, no objective).
+
+    Variables: ``space`` names (the ``x̃``), ``_lambda >= 0``, ``_t >= 1``.  It is feasible with
+    ``λ > 0`` iff some ``x = x̃/λ`` of the region keeps every separation row of ``others``
+    strict; a Farkas vector of it proves that none does (a Motzkin certificate).
+    """
+    P = region(in_c, cell, space).to_mode(Mode.EXACT)
+    B, d = _sep_rows(others, cell.to_mode(Mode.EXACT), space)
+    n = space.dim
+    zero, one = Fraction(0), Fraction(1)
+    lo, hi = space.bounds(Mode.EXACT)
+    rows_ub: list[list[Any]] = []
+    labels: list[str] = []
+    for i in range(P.A_ub.shape[0]):
+        rows_ub.append([*list(P.A_ub[i]), -P.b_ub[i], zero])
+        labels.append(P.labels_ub[i] if i < len(P.labels_ub) else "")
+    for j in range(n):
+        e = [zero] * n
+        if lo[j] is not None:
+            e2 = list(e)
+            e2[j] = -one
+            rows_ub.append([*e2, lo[j], zero])
+            labels.append(f"lower[{space.names[j]}]")
+        if hi[j] is not None:
+            e2 = list(e)
+            e2[j] = one
+            rows_ub.append([*e2, -hi[j], zero])
+            labels.append(f"upper[{space.names[j]}]")
+    for k, c in enumerate(others):
+        rows_ub.append([*list(B[k]), -d[k], one])
+        labels.append(f"sep[{c.id}]")
+    rows_eq = [[*list(P.A_eq[i]), -P.b_eq[i], zero] for i in range(P.A_eq.shape[0])]
+    lam = _fresh(_LAMBDA, space.names)
+    t = _fresh(_T, [*space.names, lam])
+    bounds: list[Any] = [None] * n + [(zero, None), (one, None)]
+    return LPProblem.build(
+        [*list(space.names), lam, t], A_eq=rows_eq or None, b_eq=[zero] * len(rows_eq),
+        A_ub=rows_ub or None, b_ub=[zero] * len(rows_ub), bounds=bounds, mode=Mode.EXACT,
+        labels_eq=P.labels_eq, labels_ub=labels)
+
+
+class _Runner:
+    """Solves the LPs of one lattice through the cheapest path the backend offers."""
+
+    def __init__(self, mode: Mode, certify: bool, backend: str | None,
+                 stats: LPStats) -> None:
+        from .registry import get_registry
+
+        self.mode, self.certify, self.stats = mode, certify, stats
+        self.float_name = backend or "highs"
+        exact_solve = mode is Mode.EXACT and not certify
+        self.name = (backend or "cdd-gmp") if exact_solve else self.float_name
+        self.backend = get_registry().lp_backend(self.name)
+        if hasattr(self.backend, "solve_with_extra_rows") and not exact_solve:
+            stats.batched = "extra-rows"
+        elif hasattr(self.backend, "solve_many"):
+            stats.batched = "solve_many"
+        else:
+            stats.batched = "per-problem"
+
+    def max_slack(self, base: LPProblem, blocks: Sequence[tuple[np.ndarray, np.ndarray]],
+                  full: Callable[[int], LPProblem]) -> list[LPResult]:
+        """Solve ``base`` + each block of extra rows (``full(k)`` builds problem k whole)."""
+        self.stats.lattice_lps += len(blocks)
+        if self.stats.batched == "extra-rows":
+            return list(self.backend.solve_with_extra_rows(base, blocks))
+        problems = [full(k) for k in range(len(blocks))]
+        if self.stats.batched == "solve_many":
+            return list(self.backend.solve_many(problems))
+        return [self.backend.solve(p) for p in problems]
+
+    def certified(self, p: LPProblem) -> LPResult:
+        self.stats.certify_lps += 1
+        return solve(p, backend=self.float_name, certify=True)
+
+    def exact_lp(self, p: LPProblem) -> LPResult:
+        self.stats.exact_lps += 1
+        return solve(p.to_mode(Mode.EXACT), backend="cdd-gmp")
+
+    def dimension_solve(self, p: LPProblem) -> LPResult:
+        self.stats.dimension_lps += 1
+        if p.is_exact:
+            return solve(p, backend="cdd-gmp")
+        return solve(p, backend=self.float_name)
+
+
+def _check(r: LPResult, what: str) -> None:
+    if r.status is LPStatus.ERROR or r.status is LPStatus.UNBOUNDED:
+        raise FmkernelError(f"{what}: LP ended in {r.status.value} "
+                            f"({r.backend}: {r.message or r.native_status})")
+
+
+def _float_verdict(r: LPResult, cell: Cell, n: int, exact: bool, what: str) -> Verdict:
+    _check(r, what)
+    if r.status is LPStatus.INFEASIBLE:
+        return Verdict(cell.id, False, False)
+    assert r.witness is not None
+    if exact:
+        w = as_exact_array(list(r.witness))
+        t = w[n]
+        return Verdict(cell.id, True, bool(t > 0), t, w[:n])
+    w = np.asarray(r.witness, dtype=float)
+    t = float(w[n])
+    return Verdict(cell.id, True, t > FLOAT_SLACK_TOL, t, w[:n])
+
+
+def _certify_verdict(fv: Verdict, in_c: Sequence[Contact], others: Sequence[Contact],
+                     cell: Cell, space: Space, run: _Runner, what: str) -> Verdict:
+    """Prove (or correct) a float verdict in exact arithmetic; see the module docstring."""
+    n = space.dim
+    certs: list[Certificate] = []
+    hom = homogenized_problem(in_c, others, cell, space)
+
+    def try_hom() -> tuple[bool | None, np.ndarray | None]:
+        r = run.certified(hom)
+        _check(r, what)
+        if r.status is LPStatus.INFEASIBLE:
+            certs.append(Certificate("not-exact", "farkas", hom, r))
+            return False, None
+        assert r.witness is not None
+        w = as_exact_array(list(r.witness))
+        lam = w[n]
+        if lam > 0:
+            certs.append(Certificate("exact", "witness", hom, r))
+            return True, np.array([v / lam for v in w[:n]], dtype=object)
+        return None, None
+
+    if fv.exact and others:
+        ok, x = try_hom()
+        if ok:
+            return Verdict(cell.id, True, True, fv.slack, x, tuple(certs))
+        certs.clear()
+    preg = region(in_c, cell, space).to_mode(Mode.EXACT).to_lp()
+    rp = run.certified(preg)
+    _check(rp, what)
+    if rp.status is LPStatus.INFEASIBLE:
+        return Verdict(cell.id, False, False, None, None,
+                       (Certificate("invalid", "farkas", preg, rp),))
+    certs.append(Certificate("valid", "witness", preg, rp))
+    assert rp.witness is not None
+    xw = as_exact_array(list(rp.witness))
+    if not others:  # nothing else to keep separated: exactly C wherever C is valid
+        return Verdict(cell.id, True, True, fv.slack, xw, tuple(certs))
+    ok, x = try_hom()
+    if ok is True:
+        return Verdict(cell.id, True, True, fv.slack, x, tuple(certs))
+    if ok is False:
+        return Verdict(cell.id, True, False, fv.slack, xw, tuple(certs))
+    # λ = 0: unbounded region, inconclusive — solve the max-slack LP exactly.
+    ms = max_slack_problem(in_c, others, cell.to_mode(Mode.EXACT), space).to_mode(Mode.EXACT)
+    re = run.exact_lp(ms)
+    v = _float_verdict(re, cell, n, True, what)
+    certs.append(Certificate("exact" if v.exact else "not-exact", "exact-lp", ms, re))
+    return Verdict(cell.id, True, v.exact, v.slack, v.witness, tuple(certs))
+
+
+def decide(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cell, space: Space, *,
+           mode: Mode = Mode.FLOAT, certify: bool = False, backend: str | None = None
+           ) -> Verdict:
+    """One (C, cell) verdict: valid? exactly C? (ONE max-slack LP; certified: see module doc)."""
+    stats = LPStats()
+    run = _Runner(mode, certify, backend, stats)
+    m = Mode.EXACT if mode is Mode.EXACT and not certify else Mode.FLOAT
+    p = max_slack_problem([c.to_mode(m) for c in in_c], [c.to_mode(m) for c in others],
+                          cell.to_mode(m), space)
+    r = solve(p, backend=run.name)
+    fv = _float_verdict(r, cell, space.dim, m is Mode.EXACT, f"cell {cell.id}")
+    if certify:
+        return _certify_verdict(fv, in_c, others, cell, space, run, f"cell {cell.id}")
+    return fv
+
+
+# ---------------------------------------------------------------------------------------------
+# the lattice
+# ---------------------------------------------------------------------------------------------
+
+def _check_inputs(contacts: Sequence[Contact], cells: Sequence[Cell]) -> Space:
+    ids = [c.id for c in contacts]
+    if len(set(ids)) != len(ids):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise InputError(f"contact ids repeat: {', '.join(dup)}", field="contacts",
+                         fix="give every contact a unique id")
+    cids = [c.id for c in cells]
+    if len(set(cids)) != len(cids):
+        raise InputError("cell ids repeat", field="cells", fix="give every cell a unique id")
+    if not cells:
+        raise InputError("LEGAL has no cells", field="cells",
+                         fix="give at least one convex cell of LEGAL")
+    space = cells[0].polytope.space
+    for c in contacts:
+        space = space.join(c.polytope.space).join(c.separated.space)
+    for cell in cells:
+        space = space.join(cell.polytope.space)
+        missing = [i for i in ids if i not in cell.separation]
+        if missing:
+            raise InputError(f"cell {cell.id} has no separation row for {', '.join(missing)}",
+                             field=f"cells.{cell.id}.separation",
+                             fix="name, for every contact, the cell row that keeps it unmade")
+        extra = [i for i in cell.separation if i not in ids]
+        if extra:
+            raise InputError(f"cell {cell.id} names unknown contacts {', '.join(extra)}",
+                             field=f"cells.{cell.id}.separation",
+                             fix=f"use contact ids: {', '.join(ids)}")
+    return space
+
+
+def _blocks(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cell, space: Space
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Extra rows (float) over ``space + t`` for C: ``±`` C-surfaces, extents, slack rows."""
+    n = space.dim
+    rows: list[np.ndarray] = []
+    rhs: list[np.ndarray] = []
+    for c in in_c:
+        H = c.polytope.lift(space).to_mode(Mode.FLOAT)
+        for A, b in ((H.A_eq, H.b_eq), (-H.A_eq, -H.b_eq), (H.A_ub, H.b_ub)):
+            if A.shape[0]:
+                rows.append(np.concatenate([A, np.zeros((A.shape[0], 1))], axis=1))
+                rhs.append(np.asarray(b, dtype=float))
+    B, d = _sep_rows(others, cell, space)
+    if B.shape[0]:
+        s = np.array([_scale(r, False) for r in B]).reshape(-1, 1)
+        rows.append(np.concatenate([np.asarray(B, dtype=float), s], axis=1))
+        rhs.append(np.asarray(d, dtype=float))
+    if not rows:
+        return np.zeros((0, n + 1)), np.zeros(0)
+    return np.concatenate(rows, axis=0), np.concatenate(rhs)
+
+
+def _cell_base(cell: Cell, space: Space) -> LPProblem:
+    return max_slack_problem([], [], cell, space)
+
+
+def contact_lattice(
+    contacts: Sequence[Contact],
+    cells: Sequence[Cell],
+    *,
+    mode: Mode = Mode.FLOAT,
+    certify: bool = False,
+    backend: str | None = None,
+    dimensions: bool = True,
+    critical_point: str | None = None,
+    max_size: int | None = None,
+) -> Lattice:
+    """Enumerate the contact-state lattice of one critical point (§5).
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+        The primitive contacts ``P_1 … P_n``.
+    cells : sequence of Cell
+        The convex cells of LEGAL, with separation rows for every contact.
+    mode : Mode
+        ``FLOAT`` (HiGHS, batched) or ``EXACT`` (every LP in rationals, ``cdd-gmp``).
+    certify : bool
+        Float solves, every verdict proved exactly (certificates attached to the verdicts).
+    backend : str, optional
+        LP backend (default ``"highs"``; ``"cdd-gmp"`` for exact mode).
+    dimensions : bool
+        Compute true affine dimensions (:func:`fmkernel.dimension.affine_hull`).
+    critical_point : str, optional
+        Name stored in the lattice.
+    max_size : int, optional
+        Stop enumerating above this many contacts per set.
+
+    Returns
+    -------
+    Lattice
+    """
+    t0 = time.perf_counter()
+    space = _check_inputs(contacts, cells)
+    work = Mode.EXACT if mode is Mode.EXACT and not certify else Mode.FLOAT
+    out_mode = Mode.EXACT if (mode is Mode.EXACT or certify) else Mode.FLOAT
+    cts = [c.to_mode(work) for c in contacts]
+    cls_ = [c.to_mode(work) for c in cells]
+    cts_exact = [c.to_mode(Mode.EXACT) for c in contacts] if certify else cts
+    cls_exact = [c.to_mode(Mode.EXACT) for c in cells] if certify else cls_
+    stats = LPStats()
+    run = _Runner(mode, certify, backend, stats)
+    n = space.dim
+    bases = {cell.id: _cell_base(cell, space) for cell in cls_}
+
+    verdicts: dict[frozenset[int], list[Verdict]] = {}
+    valid_cells: dict[frozenset[int], set[int]] = {}
+    level: dict[frozenset[int], set[int]] = {frozenset(): set(range(len(cls_)))}
+    stats.candidates = 1
+    size = 0
+    while level:
+        # one batch per cell: every candidate of this level that is to be tested in it
+        per_cell: dict[int, list[frozenset[int]]] = {}
+        for C, cand in level.items():
+            for j in sorted(cand):
+                per_cell.setdefault(j, []).append(C)
+        got: dict[frozenset[int], list[Verdict]] = {C: [] for C in level}
+        for j, sets in sorted(per_cell.items()):
+            cell = cls_[j]
+            members = [([cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C])
+                       for C in sets]
+            blocks = [_blocks(a, b, cell, space) for a, b in members]
+
+            def full(k: int, m: list[Any] = members, ce: Cell = cell) -> LPProblem:
+                return max_slack_problem(m[k][0], m[k][1], ce, space)
+
+            results = run.max_slack(bases[cell.id], blocks, full)
+            for C, (a, _b), r in zip(sets, members, results, strict=True):
+                what = f"cell {cell.id}, contacts {{{', '.join(c.id for c in a)}}}"
+                v = _float_verdict(r, cell, n, work is Mode.EXACT, what)
+                if certify:
+                    ce = cls_exact[j]
+                    v = _certify_verdict(v, [cts_exact[i] for i in sorted(C)],
+                                         [c for k, c in enumerate(cts_exact) if k not in C],
+                                         ce, space, run, what)
+                got[C].append(v)
+        valid_level: list[frozenset[int]] = []
+        for C, vs in got.items():
+            verdicts[C] = vs
+            cells_ok = {next(k for k, c in enumerate(cls_) if c.id == v.cell)
+                        for v in vs if v.valid}
+            if cells_ok:
+                valid_cells[C] = cells_ok
+                valid_level.append(C)
+        size += 1
+        if max_size is not None and size > max_size:
+            break
+        # apriori join: C ∪ {l}, l after max(C), every (size-1)-subset valid
+        nxt: dict[frozenset[int], set[int]] = {}
+        for C in valid_level:
+            top = max(C) if C else -1
+            for ell in range(top + 1, len(cts)):
+                D = C | {ell}
+                cand = set(valid_cells[C])
+                for k in D:
+                    sub = D - {k}
+                    if sub not in valid_cells:
+                        cand = set()
+                        break
+                    cand &= valid_cells[sub]
+                    if not cand:
+                        break
+                stats.candidates += 1
+                if not cand:
+                    stats.pruned += 1
+                    continue
+                nxt[D] = cand
+        level = nxt
+
+    states: list[ContactState] = []
+    keys = sorted(valid_cells, key=lambda C: (len(C), sorted(C)))
+    for C in keys:
+        states.append(_make_state(C, verdicts[C], cts, cls_exact if certify else cls_,
+                                  cts_exact if certify else cts, space, run, dimensions,
+                                  out_mode))
+    top_set = frozenset(range(len(cts)))
+    if top_set not in valid_cells:
+        states.append(ContactState(tuple(c.id for c in cts), False, False,
+                                   verdicts=tuple(verdicts.get(top_set, ()))))
+    index = {s.key: k for k, s in enumerate(states)}
+    edges: list[tuple[int, int]] = []
+    for k, s in enumerate(states):
+        if not s.valid:
+            continue
+        for cid in s.contacts:
+            below = index.get(s.key - {cid})
+            if below is not None and states[below].valid:
+                edges.append((below, k))
+    edges.sort()
+    stats.seconds = time.perf_counter() - t0
+    return Lattice(space, tuple(contacts), tuple(cells), tuple(states), tuple(edges),
+                   out_mode, certify, stats, critical_point)
+
+
+def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact],
+                cells: Sequence[Cell], dim_cts: Sequence[Contact], space: Space, run: _Runner,
+                dimensions: bool, out_mode: Mode) -> ContactState:
+    ids = tuple(cts[i].id for i in sorted(C))
+    valid = [v for v in vs if v.valid]
+    exact = [v for v in valid if v.exact]
+    pick = exact[0] if exact else valid[0]
+    witness = pick.witness
+    if witness is not None and out_mode is Mode.EXACT:
+        witness = as_exact_array(list(witness))
+    normals = [dim_cts[i].polytope.lift(space).A_eq[0] for i in sorted(C)]
+    rank_dim = space.dim - matrix_rank(np.array(normals).reshape(len(normals), space.dim),
+                                       dim_cts[0].polytope.mode if dim_cts else Mode.FLOAT)
+    dim: int | None = None
+    implicit: tuple[str, ...] = ()
+    if dimensions:
+        cell_by_id = {c.id: c for c in cells}
+        for v in (exact or valid):
+            P = region([dim_cts[i] for i in sorted(C)], cell_by_id[v.cell], space)
+            if out_mode is Mode.EXACT:
+                P = P.to_mode(Mode.EXACT)
+            hull = affine_hull(P, solve_fn=run.dimension_solve)
+            if dim is None or hull.dimension > dim:
+                dim, implicit = hull.dimension, hull.implicit
+    return ContactState(ids, True, bool(exact), tuple(v.cell for v in valid),
+                        tuple(v.cell for v in exact), witness, pick.cell, rank_dim, dim,
+                        implicit, tuple(vs))
+
+
+def check_cells(contacts: Sequence[Contact], cells: Sequence[Cell], *,
+                backend: str | None = None) -> list[str]:
+    """Soundness of every separation row: ``min over H_l of a·x >= b`` (one LP per pair).
+
+    Returns
+    -------
+    list of str
+        One message per unsound separation row (empty when all are sound).  A row is sound when
+        its strict slack really proves that the contact is not made (``H_l ⊆ {a·x >= b}``).
+    """
+    space = _check_inputs(contacts, cells)
+    bad: list[str] = []
+    for cell in cells:
+        P = cell.polytope.lift(space)
+        for c in contacts:
+            i = cell.separation[c.id]
+            H = c.polytope.lift(space).to_mode(P.mode)
+            r = solve(H.to_lp(list(P.A_ub[i])), backend=backend)
+            if r.status is LPStatus.INFEASIBLE:
+                continue
+            if r.status is not LPStatus.OPTIMAL:
+                bad.append(f"cell {cell.id}, contact {c.id}: a·x is unbounded below on H_l")
+                continue
+            val, b = r.objective, P.b_ub[i]
+            ok = val >= b if P.mode is Mode.EXACT else float(val) >= float(b) - 1e-9
+            if not ok:
+                bad.append(f"cell {cell.id}, contact {c.id}: row {i} "
+                           f"({P.labels_ub[i] if i < len(P.labels_ub) else ''}) has slack "
+                           f"on H_l (min a·x = {val} < {b})")
+    return bad
+
+
+# ---------------------------------------------------------------------------------------------
+# global transit (§8)
+# ---------------------------------------------------------------------------------------------
+
+def _state_keys(lat: Lattice, s: ContactState) -> frozenset[tuple[str, ...]]:
+    by_id = {c.id: c for c in lat.contacts}
+    return frozenset(by_id[i].key for i in s.contacts)
+
+
+def match_state(state: ContactState, lattice_a: Lattice, lattice_b: Lattice
+                ) -> ContactState | None:
+    """The contact state of ``lattice_b`` with the same contact feature pairs as ``state``.
+
+    ``state`` belongs to ``lattice_a``; contacts are compared by :attr:`Contact.key` (feature
+    pairs), not by id.  Returns None if ``lattice_b`` has no such contact state (``exact``).
+    """
+    key = _state_keys(lattice_a, state)
+    for s in lattice_b.contact_states:
+        if _state_keys(lattice_b, s) == key:
+            return s
+    return None
+
+
+def match_states(lattice_a: Lattice, lattice_b: Lattice
+                 ) -> list[tuple[ContactState, ContactState]]:
+    """Every pair of contact states shared by two successive critical points (§8 global transit).
+
+    Returns
+    -------
+    list of (ContactState, ContactState)
+        ``(state in a, state in b)`` with equal sets of contact feature pairs, in ``a``'s order.
+    """
+    out = []
+    for s in lattice_a.contact_states:
+        t = match_state(s, lattice_a, lattice_b)
+        if t is not None:
+            out.append((s, t))
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# outputs
+# ---------------------------------------------------------------------------------------------
+
+def _state_id(k: int) -> str:
+    return f"s{k}"
+
+
+def _vec_json(x: Any) -> list[str] | None:
+    return None if x is None else [format_number(v) for v in x]
+
+
+def _cert_json(c: Certificate) -> dict[str, Any]:
+    r = c.result
+    out: dict[str, Any] = {"claim": c.claim, "kind": c.kind, "variables": list(c.problem.variables),
+                           "backend": r.backend, "message": r.message}
+    if r.witness is not None:
+        out["witness"] = _vec_json(r.witness)
+    if r.farkas is not None:
+        f = r.farkas
+        out["farkas"] = {"eq": _vec_json(f.eq), "ub": _vec_json(f.ub),
+                         "lower": _vec_json(f.lower), "upper": _vec_json(f.upper)}
+    return out
+
+
+def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
+    """The lattice as a JSON-ready dict (numbers as ``"p/q"`` strings in exact mode).
+
+    Keys: ``critical_point``, ``mode``, ``certified``, ``space`` (variable names), ``contacts``
+    (id, features), ``cells`` (id, separation rows by label), ``states`` (id, contacts, valid,
+    exact, cells, exact_cells, witness {name: value}, witness_cell, rank_dimension, dimension,
+    dimension_differs, implicit_equalities, adjacent state ids, verdicts with certificates),
+    ``edges`` (pairs of state ids) and ``lp_stats``.
+    """
+    names = lattice.space.names
+    adj: dict[int, list[str]] = {k: [] for k in range(len(lattice.states))}
+    for i, j in lattice.edges:
+        adj[i].append(_state_id(j))
+        adj[j].append(_state_id(i))
+    states = []
+    for k, s in enumerate(lattice.states):
+        states.append({
+            "id": _state_id(k),
+            "contacts": list(s.contacts),
+            "valid": s.valid,
+            "exact": s.exact,
+            "cells": list(s.cells),
+            "exact_cells": list(s.exact_cells),
+            "witness": None if s.witness is None else {
+                nm: format_number(v) for nm, v in zip(names, s.witness, strict=True)},
+            "witness_cell": s.witness_cell,
+            "rank_dimension": s.rank_dimension,
+            "dimension": s.dimension,
+            "dimension_differs": s.dimension_differs,
+            "implicit_equalities": list(s.implicit),
+            "adjacent": sorted(adj[k], key=lambda x: int(x[1:])),
+            "verdicts": [{
+                "cell": v.cell, "valid": v.valid, "exact": v.exact,
+                "slack": None if v.slack is None else format_number(v.slack),
+                "certificates": [_cert_json(c) for c in v.certificates],
+            } for v in s.verdicts],
+        })
+    st = lattice.stats
+    return {
+        "critical_point": lattice.critical_point,
+        "mode": lattice.mode.value,
+        "certified": lattice.certified,
+        "space": list(names),
+        "contacts": [{"id": c.id, "features": list(c.key)} for c in lattice.contacts],
+        "cells": [{"id": c.id, "separation": {
+            cid: (c.polytope.labels_ub[i] if i < len(c.polytope.labels_ub)
+                  and c.polytope.labels_ub[i] else f"ub[{i}]")
+            for cid, i in c.separation.items()}} for c in lattice.cells],
+        "states": states,
+        "edges": [[_state_id(i), _state_id(j)] for i, j in lattice.edges],
+        "lp_stats": {"lattice_lps": st.lattice_lps, "certify_lps": st.certify_lps,
+                     "exact_lps": st.exact_lps, "dimension_lps": st.dimension_lps,
+                     "total": st.total, "candidates": st.candidates, "pruned": st.pruned,
+                     "batched": st.batched, "seconds": st.seconds},
+    }
+
+
+def _dot_escape(s: str) -> str:
+    return s.replace("\\", "\\\\").replace('"', '\\"')
+
+
+def lattice_to_dot(lattice: Lattice) -> str:
+    """Graphviz DOT text of the lattice (bottom ∅, top ``{P_1 … P_n}``).
+
+    Each node is labeled by its contacts and dimension (``dim d``, with ``rank d'`` when the
+    rank-based dimension differs).  Contact states (exact) are solid boxes; valid sets that
+    always come with more contacts are dashed grey; an invalid top is dotted, joined by dotted
+    edges to the maximal valid sets.
+    """
+    lines = ["digraph lattice {", "  rankdir=BT;", '  node [shape=box, fontname="Helvetica"];']
+    if lattice.critical_point:
+        lines.append(f'  label="critical point {_dot_escape(lattice.critical_point)}";')
+    by_size: dict[int, list[int]] = {}
+    for k, s in enumerate(lattice.states):
+        by_size.setdefault(len(s.contacts), []).append(k)
+        label = "{" + ", ".join(s.contacts) + "}" if s.contacts else "∅"
+        if s.valid:
+            d = s.dimension if s.dimension is not None else s.rank_dimension
+            label += f"\\ndim {d}"
+            if s.dimension_differs:
+                label += f" (rank {s.rank_dimension})"
+        else:
+            label += "\\n(not valid)"
+        style = ('style=solid' if s.exact else
+                 'style=dashed, color=grey40, fontcolor=grey40' if s.valid else
+                 'style=dotted, color=grey60, fontcolor=grey60')
+        lines.append(f'  {_state_id(k)} [label="{_dot_escape(label)}", {style}];'
+                     .replace("\\\\n", "\\n"))
+    for _size, ks in sorted(by_size.items()):
+        lines.append("  { rank=same; " + " ".join(_state_id(k) for k in ks) + "; }")
+    for i, j in lattice.edges:
+        lines.append(f"  {_state_id(i)} -> {_state_id(j)} [arrowhead=none];")
+    top = next((k for k, s in enumerate(lattice.states) if not s.valid), None)
+    if top is not None:
+        has_super = {i for i, _ in lattice.edges}
+        for k, s in enumerate(lattice.states):
+            if s.valid and k not in has_super:
+                lines.append(f"  {_state_id(k)} -> {_state_id(top)} "
+                             "[arrowhead=none, style=dotted, color=grey60];")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def render(dot: str, path: str | Path) -> None:
+    """Write ``dot`` to ``path``: as is for ``.dot``/``.gv``, else through graphviz ``dot``.
+
+    Raises
+    ------
+    InputError
+        Unknown suffix, or the ``dot`` program is not installed (with how to install it).
+    """
+    p = Path(path)
+    fmt = p.suffix.lower().lstrip(".")
+    if fmt in ("dot", "gv"):
+        write_atomic(p, dot)
+        return
+    if fmt not in ("svg", "png", "pdf"):
+        raise InputError(f"cannot draw a lattice as .{fmt}", source=str(p),
+                         fix="use a .dot, .svg, .png or .pdf file name")
+    exe = shutil.which("dot")
+    if exe is None:
+        raise InputError("the graphviz 'dot' program is not installed", source=str(p),
+                         fix="install graphviz (apt-get install graphviz, brew install "
+                             "graphviz or conda install graphviz), or write a .dot file")
+    proc = subprocess.run([exe, f"-T{fmt}"], input=dot.encode(), capture_output=True,
+                          check=False)
+    if proc.returncode != 0:
+        raise FmkernelError(f"graphviz dot failed: {proc.stderr.decode(errors='replace')}")
+    write_atomic(p, proc.stdout)
