@@ -198,9 +198,10 @@ class Halfspace:
     offset: Any
     sense: Sense
 
-    def value(self, w: np.ndarray) -> Any:
-        """``normal · w``."""
-        return _dot(self.normal, w)
+    def value(self, w: Any) -> Any:
+        """``normal · w`` for a wrench w, array_like of shape (d,)."""
+        wv = np.asarray(w)
+        return _dot(self.normal, wv if wv.dtype.kind in "fiO" else np.asarray(w, dtype=object))
 
     def contains(self, w: np.ndarray) -> bool:
         """Whether the wrench ``w`` (shape (d,)) satisfies the halfspace."""
@@ -831,7 +832,8 @@ def _numbers(x: Any) -> list[str]:
 
 
 def _halfspace_json(h: Halfspace) -> dict[str, Any]:
-    return {"normal": _numbers(h.normal), "offset": format_number(h.offset),
+    return {"normal": _numbers(h.normal),
+            "offset": format_number(h.offset) if h.offset != 0 else "0",
             "sense": h.sense.value}
 
 
@@ -879,15 +881,16 @@ def mirror_planar_contacts(
     -------
     tuple of WrenchContact
     """
-    o = np.asarray(origin, dtype=object)
+    def num(x: Any) -> Any:
+        return x if isinstance(x, float | int | Fraction | np.number) else parse_exact(x)
+
+    o = [num(x) for x in list(origin)]
     out = []
     for c in contacts:
-        pt = np.array([2 * o[0] - c.point[0], c.point[1]], dtype=np.asarray(c.point).dtype)
-        out.append(WrenchContact(point=pt,
-                                 normal=np.array([-c.normal[0], c.normal[1]],
-                                                 dtype=np.asarray(c.normal).dtype),
-                                 velocity=np.array([-c.velocity[0], c.velocity[1]],
-                                                   dtype=np.asarray(c.velocity).dtype)))
+        pt, n, v = ([num(x) for x in list(y)] for y in (c.point, c.normal, c.velocity))
+        out.append(WrenchContact(point=np.array([2 * o[0] - pt[0], pt[1]], dtype=object),
+                                 normal=np.array([-n[0], n[1]], dtype=object),
+                                 velocity=np.array([-v[0], v[1]], dtype=object)))
     return tuple(out)
 
 

@@ -58,6 +58,8 @@ def test_exact_json_matches_hand_derivation(tmp_path):
 def test_float_json_close_to_exact_and_toml_equivalent(tmp_path):
     exact = json.loads(run(PEG, "--exact", "--json").stdout)
     flt = json.loads(run(PEG, "--json").stdout)
+    assert flt["jamming"][0]["offset"] == "0" and flt["jamming"][0]["sense"] == ">="
+    assert [h["sense"] for h in flt["maintenance"]] == [">", ">"]
     for a, b in zip(exact["jamming"][0]["normal"], flt["jamming"][0]["normal"], strict=True):
         assert float(b) == pytest.approx(float(Q(a)), rel=1e-12)
     assert [c["result"] for c in exact["classification"]] == \

@@ -475,3 +475,34 @@ def test_exact_irrational_normal_is_rejected_with_a_rational_suggestion():
     c = wrench_constraints_for_state([contact([0, 0], [1, 1], [1, -1], exact=False)], 0,
                                      planar=True)
     assert c.state.n[0] == pytest.approx([2 ** -0.5, 2 ** -0.5])
+
+
+@pytest.mark.parametrize("k,planar,n_extra", [(2, True, 0), (3, False, 0), (2, False, 1),
+                                              (5, False, 0)])
+def test_exact_classification_agrees_with_exact_linear_solve(k, planar, n_extra):
+    # Exact ground truth by sympy Gaussian elimination (independent of the Gram–Schmidt code):
+    # solve [u_1 … u_k, s, e_j, basis of span{u, s, e}^⊥] x = w in rationals.
+    import sympy
+
+    rng = random.Random(77 + k + 10 * n_extra)
+    c = exact_state(rng, k, planar, n_extra)
+    st = c.state
+    cols = [*st.U, st.s, *st.E]
+    N = sympy.Matrix([[sympy.Rational(x.numerator, x.denominator) for x in col] for col in cols])
+    perp = N.nullspace()
+    M = sympy.Matrix.hstack(N.T, *perp)
+    d = st.dimension
+    seen = set()
+    for _ in range(150):
+        w = [Q(rng.randint(-60, 60), rng.randint(1, 6)) for _ in range(d)]
+        x = M.LUsolve(sympy.Matrix([sympy.Rational(q.numerator, q.denominator) for q in w]))
+        f = [Q(int(sympy.fraction(x[i])[0]), int(sympy.fraction(x[i])[1])) for i in range(k)]
+        delta = Q(int(sympy.fraction(x[k])[0]), int(sympy.fraction(x[k])[1]))
+        cl = classify_wrench(c, w)
+        assert list(cl.f) == f and cl.delta == delta
+        lost = tuple(i for i in range(k) if f[i] <= 0)
+        truth = (Verdict.BREAKS if lost else Verdict.JAMS if delta < 0 else Verdict.SLIDES)
+        assert cl.result is truth and cl.contacts_lost == lost
+        assert c.jamming.contains(w) == (delta >= 0)
+        seen.add(truth)
+    assert Verdict.BREAKS in seen
