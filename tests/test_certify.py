@@ -1,0 +1,254 @@
+"""Certified mode on problems whose answer is known by construction.
+
+Every certified answer is verified here with Fractions by hand (``_feasible`` /
+``_farkas_ok``), independently of :mod:`fmkernel.exactcheck`.
+"""
+
+from __future__ import annotations
+
+import random
+from fractions import Fraction as Fr
+
+import numpy as np
+import pytest
+from fmkernel_plugins import certifier_flint
+from fmkernel_plugins.certifier_flint import certify
+
+from fmkernel.hookspecs import hookimpl
+from fmkernel.lp import LPProblem, LPResult, LPStatus, solve
+from fmkernel.numbers import Mode
+from fmkernel.registry import get_registry
+
+
+def _dot(r, x):
+    return sum((Fr(a) * Fr(v) for a, v in zip(r, x, strict=True)), Fr(0))
+
+
+def _feasible(p: LPProblem, x) -> bool:
+    e = p.exact_view
+    return (all(_dot(e.A_eq[i], x) == e.b_eq[i] for i in range(e.m_eq))
+            and all(_dot(e.A_ub[i], x) <= e.b_ub[i] for i in range(e.m_ub))
+            and all(lo is None or v >= lo for v, lo in zip(x, e.lower, strict=True))
+            and all(hi is None or v <= hi for v, hi in zip(x, e.upper, strict=True)))
+
+
+def _farkas_ok(p: LPProblem, f) -> bool:
+    e = p.exact_view
+    if any(v < 0 for v in [*f.ub, *f.lower, *f.upper]):
+        return False
+    for j in range(e.n):
+        if (e.lower[j] is None and f.lower[j]) or (e.upper[j] is None and f.upper[j]):
+            return False
+        col = (_dot([e.A_eq[i][j] for i in range(e.m_eq)], f.eq)
+               + _dot([e.A_ub[i][j] for i in range(e.m_ub)], f.ub) - f.lower[j] + f.upper[j])
+        if col != 0:
+            return False
+    val = (_dot(e.b_eq, f.eq) + _dot(e.b_ub, f.ub)
+           - sum((f.lower[j] * e.lower[j] for j in range(e.n) if e.lower[j] is not None), Fr(0))
+           + sum((f.upper[j] * e.upper[j] for j in range(e.n) if e.upper[j] is not None), Fr(0)))
+    return val < 0
+
+
+def _assert_certified(p: LPProblem, r: LPResult, feasible: bool) -> None:
+    assert r.certified and r.exact
+    assert r.backend.startswith("certified(")
+    if feasible:
+        assert r.status is LPStatus.FEASIBLE
+        assert all(isinstance(v, Fr) for v in r.witness)
+        assert _feasible(p, r.witness)
+    else:
+        assert r.status is LPStatus.INFEASIBLE
+        assert r.farkas is not None and r.farkas.exact
+        assert all(isinstance(v, Fr) for part in (r.farkas.eq, r.farkas.ub, r.farkas.lower,
+                                                  r.farkas.upper) for v in part)
+        assert _farkas_ok(p, r.farkas)
+
+
+def single_point(rng: np.random.Generator, n: int, gap: Fr = Fr(0), mode: Mode = Mode.EXACT):
+    """``A x <= A x0`` and ``−1ᵀA x <= −1ᵀA x0 − gap``: exactly {x0} for gap 0 (A invertible),
+    empty for gap > 0, a tiny simplex for gap < 0.  x0 has thirds (not binary)."""
+    while True:
+        A = rng.integers(-9, 10, (n, n))
+        if abs(np.linalg.det(A)) > 0.5:
+            break
+    x0 = [Fr(int(v), 3) for v in rng.integers(-20, 21, n)]
+    b = [_dot(r, x0) for r in A.tolist()]
+    s = A.sum(axis=0)
+    A_ub = [*A.tolist(), (-s).tolist()]
+    b_ub = [*b, -sum(b) - gap]
+    p = LPProblem.build([f"x{j}" for j in range(n)], A_ub=A_ub, b_ub=[str(v) for v in b_ub],
+                        bounds=[[-10, 10]] * n, mode=mode)
+    return p, x0
+
+
+def test_single_point_feasible_set_gives_the_exact_point():
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        p, x0 = single_point(rng, 12)
+        float_r = get_registry().lp_backend("highs").solve(p)
+        assert float_r.status is LPStatus.FEASIBLE
+        # the float point cannot be x0 (thirds are not binary): the float answer is inexact
+        assert [Fr(v) for v in float_r.witness] != x0
+        r = certify(p)
+        _assert_certified(p, r, feasible=True)
+        assert list(r.witness) == x0
+        assert r.message == certifier_flint.PATH_BASIS
+
+
+def test_infeasible_by_a_hair_is_certified_infeasible_although_highs_says_feasible():
+    rng = np.random.default_rng(6)
+    wrong_float = 0
+    for _ in range(4):
+        p, _ = single_point(rng, 12, gap=Fr(1, 10**12))
+        float_r = get_registry().lp_backend("highs").solve(p)
+        wrong_float += float_r.status is not LPStatus.INFEASIBLE
+        r = certify(p)
+        _assert_certified(p, r, feasible=False)
+    assert wrong_float > 0          # HiGHS' tolerance (1e-7) misjudges these: the test bites
+
+
+def test_feasible_by_a_hair_is_certified_feasible():
+    rng = np.random.default_rng(7)
+    for _ in range(4):
+        p, _ = single_point(rng, 12, gap=Fr(-1, 10**12))
+        _assert_certified(p, certify(p), feasible=True)
+
+
+def test_float_problem_is_certified_at_its_binary_values():
+    # x + y = 0.3 and x >= 0.1, y >= 0.2: true for the decimals, but in binary
+    # fl(0.1) + fl(0.2) > fl(0.3), so the float problem is infeasible.
+    assert Fr(0.1) + Fr(0.2) > Fr(0.3)
+    p = LPProblem.build(["x", "y"], A_eq=[[1, 1]], b_eq=[0.3], bounds=[[0.1, 1], [0.2, 1]])
+    r = certify(p)
+    _assert_certified(p, r, feasible=False)
+    pe = LPProblem.build(["x", "y"], A_eq=[[1, 1]], b_eq=["0.3"],
+                         bounds=[["0.1", 1], ["0.2", 1]], mode=Mode.EXACT)
+    r = certify(pe)
+    _assert_certified(pe, r, feasible=True)
+    assert list(r.witness) == [Fr(1, 10), Fr(2, 10)]
+
+
+def test_each_path_is_taken():
+    # interior point, no equalities: the float point itself
+    p = LPProblem.build(["x", "y"], A_ub=[[1, 1]], b_ub=[1], bounds=[[0, 1], [0, 1]],
+                        mode=Mode.EXACT)
+    r = certify(p)
+    _assert_certified(p, r, True)
+    assert r.message == certifier_flint.PATH_FLOAT
+    # a vertex of a full-dimensional set with an equality: moved inside
+    p = LPProblem.build(["x", "y", "z"], A_eq=[["1/3", 1, 1]], b_eq=["1/7"],
+                        A_ub=[[1, -1, 0]], b_ub=["1/11"], bounds=[[-1, 1]] * 3,
+                        mode=Mode.EXACT)
+    r = certify(p)
+    _assert_certified(p, r, True)
+    assert r.message == certifier_flint.PATH_INSIDE
+    # infeasible with a clear margin: the dual ray
+    p = LPProblem.build(["x", "y"], A_ub=[[1, 1], [-1, -1]], b_ub=[1, -2],
+                        bounds=[[0, None], [None, None]], mode=Mode.EXACT)
+    r = certify(p)
+    _assert_certified(p, r, False)
+    assert r.message == certifier_flint.PATH_FARKAS
+
+
+def test_messages_cover_the_named_paths():
+    seen = set()
+    rng = np.random.default_rng(8)
+    for gap in (Fr(0), Fr(1, 10**12), Fr(-1, 10**3), Fr(1)):
+        p, _ = single_point(rng, 8, gap=gap)
+        seen.add(certify(p).message.split(" (")[0])
+    assert certifier_flint.PATH_BASIS in seen
+    assert certifier_flint.PATH_CDD in seen
+    assert certifier_flint.PATH_FARKAS in seen
+
+
+def _random_box_problem(rnd: random.Random, kind: str) -> LPProblem:
+    """Kernel-sized problems (12–18 variables, 1–4 equalities, a box, 26–60 rows)."""
+    n = rnd.randint(12, 18)
+    m_eq = rnd.randint(1, 4)
+    m_ub = rnd.randint(26, 60) - 2 * n if rnd.random() < 0.5 else rnd.randint(10, 30)
+    m_ub = max(m_ub, 4)
+    q = lambda: Fr(rnd.randint(-999, 999), 1000)  # noqa: E731
+    x0 = [q() / 2 for _ in range(n)]
+    A_eq = [[q() for _ in range(n)] for _ in range(m_eq)]
+    A_ub = [[q() for _ in range(n)] for _ in range(m_ub)]
+    b_eq = [_dot(r, x0) for r in A_eq]
+    b_ub = [_dot(r, x0) + abs(q()) for r in A_ub]
+    if kind == "shifted-cut":                       # x0's cut pushed past the whole box
+        A_ub.append([-v for v in A_ub[0]])
+        b_ub.append(-b_ub[0] - Fr(1, 100))
+    return LPProblem.build([f"x{j}" for j in range(n)], A_eq=A_eq, b_eq=b_eq, A_ub=A_ub,
+                           b_ub=b_ub, bounds=[[-1, 1]] * n, mode=Mode.EXACT)
+
+
+@pytest.mark.parametrize("kind", ["interior", "shifted-cut"])
+def test_kernel_sized_random_problems_agree_with_construction(kind):
+    rnd = random.Random(21)
+    for _ in range(15):
+        p = _random_box_problem(rnd, kind)
+        r = certify(p)
+        _assert_certified(p, r, feasible=(kind == "interior"))
+
+
+def test_float_problems_agree_with_cdd_gmp():
+    rnd = random.Random(22)
+    cdd = get_registry().lp_backend("cdd-gmp")
+    for k in range(12):
+        pe = _random_box_problem(rnd, "interior" if k % 2 else "shifted-cut")
+        p = pe.float_view                           # binary values
+        r = certify(p)
+        truth = cdd.solve(p)
+        assert r.status.has_point == truth.status.has_point
+        _assert_certified(p, r, feasible=truth.status.has_point)
+
+
+def test_float_backend_choice_and_exact_backend():
+    p = LPProblem.build(["x"], A_ub=[[3]], b_ub=[1], bounds=[[0, None]], mode=Mode.EXACT)
+    r = certify(p, backend="cdd")
+    _assert_certified(p, r, True)
+    assert r.backend == "certified(cdd)"
+    r = certify(p, backend="cdd-gmp")
+    _assert_certified(p, r, True)
+    r = solve(p, certify=True)                      # through fmkernel.lp.solve
+    _assert_certified(p, r, True)
+
+
+def test_objective_is_solved_exactly_by_the_fallback():
+    # minimize −x − y over x + 2y <= 1, 3x + y <= 1, x, y >= 0: optimum at (1/5, 2/5)
+    p = LPProblem.build(["x", "y"], A_ub=[[1, 2], [3, 1]], b_ub=[1, 1],
+                        bounds=[[0, None], [0, None]], c=[-1, -1], mode=Mode.EXACT)
+    r = certify(p)
+    assert r.certified and r.status is LPStatus.OPTIMAL
+    assert list(r.witness) == [Fr(1, 5), Fr(2, 5)] and r.objective == Fr(-3, 5)
+    assert r.message.startswith(certifier_flint.PATH_CDD)
+
+
+class _FloatOnlyPlugin:
+    """highs and the certifier, but no cdd-gmp: the fallback is unavailable."""
+
+    @hookimpl
+    def fmkernel_register_lp_backends(self, register):
+        from fmkernel_plugins.lp_highs import HighsBackend
+        register(HighsBackend())
+
+    @hookimpl
+    def fmkernel_register_certifiers(self, register):
+        register(certifier_flint.FlintCertifier())
+
+
+def test_missing_fallback_gives_an_error_not_a_float_verdict(fresh_registry):
+    fresh_registry.reset_registry(plugins=[_FloatOnlyPlugin()], load_entry_points=False)
+    p, _ = single_point(np.random.default_rng(9), 8, gap=Fr(1, 10**12))
+    r = certify(p)
+    assert r.status is LPStatus.ERROR and not r.certified and not r.exact
+    assert "cdd-gmp" in r.message
+    # an easy problem still certifies without the fallback
+    q = LPProblem.build(["x"], A_ub=[[1]], b_ub=[1], bounds=[[0, None]], mode=Mode.EXACT)
+    _assert_certified(q, certify(q), True)
+
+
+def test_unknown_float_backend_raises():
+    from fmkernel.errors import BackendUnavailableError
+
+    p = LPProblem.build(["x"], A_ub=[[1]], b_ub=[1])
+    with pytest.raises(BackendUnavailableError, match="nope"):
+        certify(p, backend="nope")
