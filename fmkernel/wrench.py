@@ -425,11 +425,29 @@ def _vec(values: Any, length: int, mode: Mode, field: str, form: str) -> np.ndar
     if len(items) != length:
         raise InputError(f"has {len(items)} components, expected {length}", field=field,
                          fix=f"give {length} numbers ({form})")
-    parse: Callable[..., Any] = parse_exact if mode is Mode.EXACT else parse_float
+    parse = _parser(mode)
     out = np.empty(length, dtype=object if mode is Mode.EXACT else float)
     for i, x in enumerate(items):
         out[i] = parse(x, field=f"{field}[{i}]")
     return out
+
+
+def _parser(mode: Mode) -> Callable[..., Any]:
+    """``parse_exact`` or ``parse_float``; a number too large for float64 is an InputError."""
+    if mode is Mode.EXACT:
+        return parse_exact
+
+    def parse(value: Any, *, field: str) -> float:
+        try:
+            x = parse_float(value, field=field)
+        except OverflowError:
+            x = math.inf
+        if not math.isfinite(x):
+            raise InputError(f"not a finite float64 number: {value!r}", field=field,
+                             fix="give a finite number (|x| < 1.8e308)")
+        return x
+
+    return parse
 
 
 def _forms(planar: bool) -> tuple[int, int, str, str]:
@@ -477,7 +495,7 @@ def wrench_state(
         extras (H would contain the sticking direction).
     """
     p, d, form, wform = _forms(planar)
-    parse: Callable[..., Any] = parse_exact if mode is Mode.EXACT else parse_float
+    parse = _parser(mode)
     mu_v = parse(mu, field="mu")
     if mu_v < 0:
         raise InputError(f"friction coefficient μ = {format_number(mu_v)} is negative",
@@ -523,10 +541,15 @@ def wrench_state(
     if dep:
         i = dep[0]
         raise InputError(
-            f"[A_{i + 1};B_{i + 1}] of contact {i} lies in the span of the earlier contacts' "
-            "[A_j;B_j]: the contacts' wrench vectors are linearly dependent, so the normal "
-            "forces f_i are not determined", field=f"contacts[{i}]",
+            f"the wrench vector [A;B] of contacts[{i}] lies in the span of the earlier "
+            "contacts' [A_j;B_j]: the contacts' wrench vectors are linearly dependent, so the "
+            "normal forces f_i are not determined", field=f"contacts[{i}]",
             fix="remove the redundant contact or fix its point/normal/velocity")
+    if all(x == 0 for x in s.tolist()):
+        raise InputError(
+            "[V;W] = 0 (the contact velocities and their moments cancel): there is no "
+            "acceleratory-sliding direction, so the sticking region is not separated from S",
+            field="contacts", fix="check the contact velocities")
     if _is_zero(residual(s, orth), s):
         raise InputError(
             "[V;W] lies in the sliding subspace S = span{[A_i;B_i]}: every hyperplane "
@@ -783,7 +806,7 @@ def _problem(data: Any, source: str, mode: Mode) -> WrenchProblem:
         raise InputError(f"expected true or false, got {planar!r}", field="planar",
                          fix="write planar = true or false")
     pdim, d, form, wform = _forms(planar)
-    parse: Callable[..., Any] = parse_exact if mode is Mode.EXACT else parse_float
+    parse = _parser(mode)
     mu = parse(data["mu"], field="mu")
     origin = (_vec(data["origin"], pdim, mode, "origin", form) if "origin" in data
               else _vec([0] * pdim, pdim, mode, "origin", form))

@@ -128,6 +128,7 @@ def bad_cases():
         ("extra contains [V;W]", mod(set_(["extra_vectors"], [[0, -2, 0]])),
          "extra_vectors[0]"),
         ("NaN literal", json.dumps(PEG_DATA).replace('"1/2"', "NaN"), None),
+        ("overflow", json.dumps(PEG_DATA).replace('"1/2"', "1e400"), "mu"),
         ("NaN string", mod(set_(["contacts", 0, "point", 0], "nan")), "contacts[0].point[0]"),
         ("short vector", mod(set_(["contacts", 0, "point"], [1])), "contacts[0].point"),
         ("long wrench", mod(set_(["wrenches", 0], [1, 2, 3, 4])), "wrenches[0]"),

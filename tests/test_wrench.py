@@ -464,6 +464,12 @@ def test_bad_states(mode):
     assert err([ok], extra_vectors=[[0, 1, 0]]).field == "extra_vectors[0]"
     assert err([ok], origin=[0, 0]).field == "origin"
     assert err([[[1, 0, 0], ["nan", 0, 1], [0, 1, 0]]]).field == "contacts[0].normal[0]"
+    # squeezed at one point between two faces: u0 + u1 = (2μ, 0, 0) ∥ s = (2, 0, 0), so s ∈ S
+    e = err([[[0, 0], [0, 1], [1, 0]], [[0, 0], [0, -1], [1, 0]]], planar=True)
+    assert e.field == "contacts" and "sliding subspace" in e.message
+    # opposite velocities whose moments cancel: V = 0, W = 0 + (1·0 − 0·(−1)) = 0
+    e = err([[[0, 0], [0, 1], [1, 0]], [[1, 0], [0, -1], [-1, 0]]], planar=True)
+    assert e.field == "contacts" and "[V;W] = 0" in e.message
 
 
 def test_exact_irrational_normal_is_rejected_with_a_rational_suggestion():
