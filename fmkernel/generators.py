@@ -54,6 +54,7 @@ __all__ = [
     "planar_polygon",
     "planar_slot",
     "prism",
+    "prism_with_hole",
 ]
 
 
@@ -139,11 +140,15 @@ def _attach(
 ) -> Part:
     tol_len = DEFAULT_TOL * part.scale
     found: dict[str, str] = {}
+    normals = np.array([f.normal for f in part.faces])
+    offsets = np.array([f.offset for f in part.faces])
     for alias, (n_given, p) in face_aliases.items():
         n = np.asarray(n_given, dtype=np.float64)
         n = n / np.linalg.norm(n)
-        hits = [f for f in part.faces
-                if f.normal @ n > 1 - 1e-9 and points_in_face(f, np.asarray(p), tol_len)[0]]
+        q = np.asarray(p, dtype=np.float64)
+        cand = np.flatnonzero((normals @ n > 1 - 1e-9) & (np.abs(normals @ q - offsets)
+                                                           <= tol_len))
+        hits = [part.faces[i] for i in cand if points_in_face(part.faces[i], q, tol_len)[0]]
         if len(hits) != 1:
             raise AssertionError(f"generator alias {alias} matched {len(hits)} faces")
         found[alias] = hits[0].name
@@ -427,6 +432,88 @@ def prism(name: str, polygon: Any, height: Any, z0: Any = 0.0) -> Part:
     return _attach(part, aliases, {"sides": [f"side_{i}" for i in range(k)]}, None)
 
 
+def prism_with_hole(name: str, polygon: Any, hole: Any, height: Any, z0: Any = 0.0) -> Part:
+    """A prism with a through-hole: an outer and an inner polygon in x–y extruded along +z.
+
+    The two polygons have the same number of corners ``k`` and are matched corner to corner:
+    every quad ``polygon[i], polygon[i+1], hole[i+1], hole[i]`` must be convex (e.g. two
+    concentric regular k-gons, or a square block around a square hole), so the annular caps are
+    quad strips.
+
+    Parameters
+    ----------
+    name : str
+    polygon, hole : array_like, shape (k, 2)
+        Outer and inner corners, both in the same boundary order (either orientation).
+    height : float > 0
+    z0 : float
+        z of the bottom face.
+
+    Returns
+    -------
+    Part
+        Face aliases ``top``, ``bottom`` (annuli), ``side_<i>`` (outside, through corners ``i``
+        and ``i+1``), ``wall_<i>`` (hole walls, normals into the hole); groups ``sides``,
+        ``walls``.
+    """
+    from .parts import _check_simple_polygon, _signed_area_2d
+
+    P = _poly2(polygon, "polygon")
+    H = _poly2(hole, "hole")
+    h = _num(height, "height", positive=True)
+    zlo = _num(z0, "z0")
+    if len(P) != len(H):
+        raise InputError(f"polygon has {len(P)} corners but hole has {len(H)}", field="hole",
+                         fix="give the hole with one corner per outer corner")
+    scale = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0
+    if not scale > 0:
+        raise InputError("the polygon has zero size", field="polygon",
+                         fix="give at least three distinct corners")
+    _check_simple_polygon(P, "", "polygon", DEFAULT_TOL * scale)
+    _check_simple_polygon(H, "", "hole", DEFAULT_TOL * scale)
+    if (_signed_area_2d(P) > 0) != (_signed_area_2d(H) > 0):
+        raise InputError("polygon and hole run in opposite directions", field="hole",
+                         fix="list both in the same (counter-)clockwise order")
+    k = len(P)
+    if _signed_area_2d(P) < 0:
+        P, H = P[::-1].copy(), H[::-1].copy()
+        flipped = True
+    else:
+        flipped = False
+    for i in range(k):
+        q = np.array([P[i], P[(i + 1) % k], H[(i + 1) % k], H[i]])
+        cr = [np.cross(q[(j + 1) % 4] - q[j], q[(j + 2) % 4] - q[(j + 1) % 4]) for j in range(4)]
+        if min(cr) <= 0:
+            raise InputError(f"the cap quad between corners {i} and {i + 1} is not convex "
+                             "(the hole must lie inside the polygon, corner matched to corner)",
+                             field="hole", fix="give a hole similar to the polygon, e.g. a "
+                             "scaled copy about an interior point")
+    zt = zlo + h
+    up, down = np.array([0, 0, 1.0]), np.array([0, 0, -1.0])
+    pieces: list[tuple[np.ndarray, np.ndarray]] = []
+    aliases: dict[str, tuple[Any, Any]] = {}
+    for i in range(k):
+        j = (i + 1) % k
+        for z, n in ((zt, up), (zlo, down)):
+            quad = np.array([[*P[i], z], [*P[j], z], [*H[j], z], [*H[i], z]])
+            pieces.append((quad, n))
+        d = P[j] - P[i]
+        n_out = np.array([d[1], -d[0], 0.0])
+        pieces.append((np.array([[*P[i], zlo], [*P[j], zlo], [*P[j], zt], [*P[i], zt]]), n_out))
+        dh = H[j] - H[i]
+        n_in = -np.array([dh[1], -dh[0], 0.0])
+        pieces.append((np.array([[*H[i], zlo], [*H[j], zlo], [*H[j], zt], [*H[i], zt]]), n_in))
+        label = (k - 1 - i - 1) % k if flipped else i  # index in the order given
+        aliases[f"side_{label}"] = (n_out, [*((P[i] + P[j]) / 2), (zlo + zt) / 2])
+        aliases[f"wall_{label}"] = (n_in, [*((H[i] + H[j]) / 2), (zlo + zt) / 2])
+    cap = (P[0] + P[1] + H[0] + H[1]) / 4
+    aliases["top"] = (up, [*cap, zt])
+    aliases["bottom"] = (down, [*cap, zlo])
+    src = _src("prism_with_hole", polygon=P.tolist(), hole=H.tolist(), height=h, z0=zlo)
+    groups = {"sides": [f"side_{i}" for i in range(k)], "walls": [f"wall_{i}" for i in range(k)]}
+    return _solid(name, pieces, src, aliases, groups)
+
+
 # --------------------------------------------------------------------------------------------
 # Planar generators (x–z plane)
 # --------------------------------------------------------------------------------------------
@@ -601,6 +688,10 @@ GENERATORS: dict[str, Generator] = {
     ),
     "prism": Generator(prism, ("polygon", "height"), ("z0",),
                        "polygon [[x, y], ...] extruded by height"),
+    "prism_with_hole": Generator(
+        prism_with_hole, ("polygon", "hole", "height"), ("z0",),
+        "polygon [[x, y], ...] with a corner-matched hole polygon, extruded by height",
+    ),
     "planar_polygon": Generator(planar_polygon, ("vertices",), (),
                                 "planar polygon [[x, z], ...]"),
     "planar_peg": Generator(planar_peg, ("width", "height"), (), "planar rectangular peg"),

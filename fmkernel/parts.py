@@ -485,25 +485,6 @@ def _validate_mesh(mesh: trimesh.Trimesh, src: str, repair: bool, tol_len: float
     return changes
 
 
-class _UnionFind:
-    def __init__(self, n: int) -> None:
-        self.parent = np.arange(n)
-
-    def find(self, i: int) -> int:
-        p = self.parent
-        root = i
-        while p[root] != root:
-            root = p[root]
-        while p[i] != root:
-            p[i], i = root, p[i]
-        return int(root)
-
-    def union(self, a: int, b: int) -> None:
-        ra, rb = self.find(a), self.find(b)
-        if ra != rb:
-            self.parent[max(ra, rb)] = min(ra, rb)
-
-
 def _key(p: np.ndarray, scale: float) -> tuple[int, ...]:
     return tuple(int(x) for x in np.round(np.asarray(p) / scale * _ROUND))
 
@@ -534,8 +515,9 @@ def part_from_trimesh(
     source : str
         File or generator name for messages.
     tol : float
-        Length tolerance relative to the bounding-box diagonal: triangles whose far vertex is
-        within ``tol·scale`` of a neighbour's plane are coplanar.
+        Length tolerance relative to the bounding-box diagonal: adjacent triangles whose
+        vertices lie within ``tol·scale`` of a face's plane (that of its largest triangle) are
+        merged into that face.
 
     Raises
     ------
@@ -559,25 +541,41 @@ def part_from_trimesh(
     T = np.asarray(mesh.faces)
     tri_n = np.asarray(mesh.face_normals)
     # --- merge coplanar adjacent triangles -------------------------------------------------
+    # Region growing from the largest triangles: a neighbour joins a face when its three
+    # vertices lie within tol_len of the seed triangle's plane (a large triangle's plane is
+    # well conditioned; sliver triangles' normals are not).
     adj = np.asarray(mesh.face_adjacency)
     adj_edges = np.asarray(mesh.face_adjacency_edges)
-    unshared = np.asarray(mesh.face_adjacency_unshared)  # (m, 2): far vertex of each triangle
-    d_b = np.abs(np.einsum("ij,ij->i", tri_n[adj[:, 0]], V[unshared[:, 1]] - V[adj_edges[:, 0]]))
-    d_a = np.abs(np.einsum("ij,ij->i", tri_n[adj[:, 1]], V[unshared[:, 0]] - V[adj_edges[:, 0]]))
-    same_side = np.einsum("ij,ij->i", tri_n[adj[:, 0]], tri_n[adj[:, 1]]) > 0
-    coplanar = (d_a <= tol_len) & (d_b <= tol_len) & same_side
-    uf = _UnionFind(len(T))
-    for a, b in adj[coplanar]:
-        uf.union(int(a), int(b))
-    roots = np.array([uf.find(i) for i in range(len(T))])
-    _, group = np.unique(roots, return_inverse=True)
-    n_groups = int(group.max()) + 1
-    members: list[list[int]] = [[] for _ in range(n_groups)]
-    for ti, g in enumerate(group):
-        members[g].append(ti)
-
-    # face planes: area-weighted normal, area centroid
     areas = np.asarray(mesh.area_faces)
+    nbrs: list[list[int]] = [[] for _ in range(len(T))]
+    for a, b in adj:
+        nbrs[int(a)].append(int(b))
+        nbrs[int(b)].append(int(a))
+    group = np.full(len(T), -1, dtype=np.int64)
+    n_groups = 0
+    Vt = V[T]  # (m, 3, 3)
+    for seed in np.argsort(-areas, kind="stable"):
+        if group[seed] >= 0:
+            continue
+        g = n_groups
+        n_groups += 1
+        n_seed = tri_n[seed]
+        off = float(n_seed @ V[T[seed, 0]])
+        group[seed] = g
+        stack = [int(seed)]
+        while stack:
+            tri_cur = stack.pop()
+            for u in nbrs[tri_cur]:
+                if group[u] >= 0 or tri_n[u] @ n_seed <= 0:
+                    continue
+                if np.max(np.abs(Vt[u] @ n_seed - off)) <= tol_len:
+                    group[u] = g
+                    stack.append(u)
+    members: list[list[int]] = [[] for _ in range(n_groups)]
+    for ti, g_of in enumerate(group):
+        members[int(g_of)].append(ti)
+
+    # face planes: area-weighted normal
     g_normal = np.zeros((n_groups, 3))
     np.add.at(g_normal, group, tri_n * areas[:, None])
     g_normal /= np.linalg.norm(g_normal, axis=1)[:, None]
@@ -585,22 +583,10 @@ def part_from_trimesh(
     g_normal[np.abs(g_normal) < 1e-15] = 0.0
     g_normal /= np.linalg.norm(g_normal, axis=1)[:, None]
 
-    # planarity check of each merged face
     vert_groups: list[set[int]] = [set() for _ in range(len(V))]
     for ti, tri in enumerate(T):
         for vi in tri:
             vert_groups[vi].add(int(group[ti]))
-    for g in range(n_groups):
-        vids = np.unique(T[members[g]])
-        dev = (V[vids] - V[vids[0]]) @ g_normal[g]
-        if np.ptp(dev) > 4 * tol_len:
-            raise InputError(
-                f"a surface of {len(members[g])} nearly coplanar triangles is curved by "
-                f"{np.ptp(dev):.3g} (more than the tolerance {tol_len:.3g}); it cannot be one "
-                "planar face",
-                source=src, fix="use a coarser tessellation (fewer, larger facets) or a smaller "
-                "tolerance",
-            )
 
     solid_vertex = np.array([len(s) >= 3 for s in vert_groups])
 
@@ -667,11 +653,11 @@ def part_from_trimesh(
             for first in graph[start]:
                 prev, cur = start, first
                 while not solid_vertex[cur]:
-                    nbrs = [w for w in graph[cur] if w != prev]
-                    if len(nbrs) != 1:
+                    nxt_v = [w for w in graph[cur] if w != prev]
+                    if len(nxt_v) != 1:
                         raise InputError("an edge between two faces branches", source=src,
                                          fix="check the mesh for non-manifold geometry")
-                    prev, cur = cur, nbrs[0]
+                    prev, cur = cur, nxt_v[0]
                 ekey = (ga, gb, min(start, cur), max(start, cur))
                 if ekey in uniq:
                     continue
@@ -835,22 +821,6 @@ def _signed_area_2d(P: np.ndarray) -> float:
     return float(0.5 * (x @ np.roll(y, -1) - np.roll(x, -1) @ y))
 
 
-def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray,
-                    eps: float) -> bool:
-    def orient(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> float:
-        return float((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
-
-    o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
-    if o1 * o2 < -eps and o3 * o4 < -eps:
-        return True
-
-    def on(p: np.ndarray, q: np.ndarray, r: np.ndarray, o: float) -> bool:
-        return abs(o) <= eps and min(p[0], q[0]) - eps <= r[0] <= max(p[0], q[0]) + eps and \
-            min(p[1], q[1]) - eps <= r[1] <= max(p[1], q[1]) + eps
-
-    return on(a, b, c, o1) or on(a, b, d, o2) or on(c, d, a, o3) or on(c, d, b, o4)
-
-
 def _check_simple_polygon(P: np.ndarray, src: str, fld: str, tol_len: float) -> None:
     k = len(P)
     if k < 3:
@@ -868,15 +838,33 @@ def _check_simple_polygon(P: np.ndarray, src: str, fld: str, tol_len: float) -> 
         if abs(cr) <= tol_len * max(np.linalg.norm(b - a), np.linalg.norm(c - b)):
             raise InputError(f"polygon vertex {i} is collinear with its neighbours", source=src,
                              field=fld, fix=f"remove vertex {i}: it is not a corner")
+    A, B = P, np.roll(P, -1, axis=0)
     eps = tol_len * tol_len
-    for i in range(k):
-        for j in range(i + 1, k):
-            if j == i + 1 or (i == 0 and j == k - 1):
-                continue
-            if _segments_cross(P[i], P[(i + 1) % k], P[j], P[(j + 1) % k], eps):
-                raise InputError(f"polygon sides {i} and {j} intersect (the polygon is not "
-                                 "simple)", source=src, field=fld,
-                                 fix="order the vertices along the boundary without crossings")
+
+    def orient(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (
+            r[..., 0] - p[..., 0])
+
+    for i in range(k - 2):
+        js = np.arange(i + 2, k if i > 0 else k - 1)
+        if js.size == 0:
+            continue
+        a, b, c, d = A[i], B[i], A[js], B[js]
+        o1, o2 = orient(a, b, c), orient(a, b, d)
+        o3, o4 = orient(c, d, a[None]), orient(c, d, b[None])
+        proper = (o1 * o2 < -eps) & (o3 * o4 < -eps)
+        touching = np.zeros(js.size, dtype=bool)
+        for p_, q_, r_, o in ((a, b, c, o1), (a, b, d, o2), (c, d, a[None], o3),
+                              (c, d, b[None], o4)):
+            lo = np.minimum(p_, q_) - tol_len
+            hi = np.maximum(p_, q_) + tol_len
+            touching |= (np.abs(o) <= eps) & np.all((r_ >= lo) & (r_ <= hi), axis=-1)
+        bad = np.flatnonzero(proper | touching)
+        if bad.size:
+            j = int(js[bad[0]])
+            raise InputError(f"polygon sides {i} and {j} intersect (the polygon is not "
+                             "simple)", source=src, field=fld,
+                             fix="order the vertices along the boundary without crossings")
 
 
 def triangulate_simple_polygon(P: Any) -> np.ndarray:
@@ -896,33 +884,34 @@ def triangulate_simple_polygon(P: Any) -> np.ndarray:
     idx = list(range(len(P)))
     tris: list[tuple[int, int, int]] = []
 
-    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-        return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    def cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (
+            b[..., 0] - o[..., 0])
 
-    guard = 0
     while len(idx) > 3:
-        guard += 1
-        if guard > 4 * len(P) ** 2:
-            raise InputError("cannot triangulate the polygon (is it simple and "
-                             "counter-clockwise?)", fix="give a simple polygon")
-        m = len(idx)
-        for k in range(m):
-            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
-            a, b, c = P[i0], P[i1], P[i2]
-            if cross(a, b, c) <= 0:
-                continue
-            inside = False
-            for j in idx:
-                if j in (i0, i1, i2):
+        cur = np.array(idx)
+        Q = P[cur]
+        prev, nxt = np.roll(Q, 1, axis=0), np.roll(Q, -1, axis=0)
+        turn = cross(prev, Q, nxt)
+        reflex = Q[turn <= 0]
+        clipped = False
+        for k in np.flatnonzero(turn > 0):
+            a, b, c = prev[k], Q[k], nxt[k]
+            if len(reflex):
+                inside = (cross(a, b, reflex) >= 0) & (cross(b, c, reflex) >= 0) & (
+                    cross(c, a, reflex) >= 0)
+                # the ear's own corners are not "inside"
+                own = (np.all(reflex == a, axis=1) | np.all(reflex == c, axis=1))
+                if np.any(inside & ~own):
                     continue
-                p = P[j]
-                if cross(a, b, p) >= 0 and cross(b, c, p) >= 0 and cross(c, a, p) >= 0:
-                    inside = True
-                    break
-            if not inside:
-                tris.append((i0, i1, i2))
-                idx.pop(k)
-                break
+            m = len(idx)
+            tris.append((idx[(k - 1) % m], idx[k], idx[(k + 1) % m]))
+            idx.pop(int(k))
+            clipped = True
+            break
+        if not clipped:
+            raise InputError("cannot triangulate the polygon (is it simple?)",
+                             fix="give a simple polygon without repeated corners")
     tris.append((idx[0], idx[1], idx[2]))
     return np.array(tris, dtype=np.int64)
 
