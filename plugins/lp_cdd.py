@@ -20,7 +20,10 @@ arithmetic::
           y_eq b_eq + z_ub b_ub - z_lo lo + z_hi hi = -1    (normalization)
 
 which is feasible exactly when the problem is infeasible, and check the result: exactly with
-Fractions for ``cdd-gmp`` (``exact=True``), within a float tolerance for ``cdd``.
+Fractions for ``cdd-gmp`` (``exact=True``); for ``cdd`` the multipliers of rounding-level
+negative sign are clipped, the bound multipliers are recomputed from the column combination
+(``y_lower - y_upper = y_eq A_eq + y_ub A_ub``), and the identity is checked within a float
+tolerance.
 """
 
 from __future__ import annotations
@@ -308,9 +311,25 @@ class CddBackend:
         k = m_eq + m_ub
         y_lower[lo_idx] = u[k:k + lo_idx.size]
         y_upper[hi_idx] = u[k + lo_idx.size:]
-        f = Farkas(eq=u[:m_eq], ub=u[m_eq:k], lower=y_lower, upper=y_upper, exact=self.exact)
-        ok = check_farkas_exact(p, f) if self.exact else _check_farkas_float(p, f)
-        return f if ok else None
+        if self.exact:
+            f = Farkas(eq=u[:m_eq], ub=u[m_eq:k], lower=y_lower, upper=y_upper, exact=True)
+            return f if check_farkas_exact(p, f) else None
+        # float: clip the rounding-level negative multipliers and let the bounds absorb the
+        # column combination r = y_eq A_eq + y_ub A_ub (y_lower - y_upper = r), as for HiGHS
+        y_eq = u[:m_eq]
+        y_ub = np.maximum(u[m_eq:k], 0.0)
+        r = y_eq @ p.A_eq + y_ub @ p.A_ub
+        y_lower = np.maximum(r, 0.0)
+        y_upper = y_lower - r
+        absent_lo = np.array([v is None for v in p.lower], dtype=bool)
+        absent_hi = np.array([v is None for v in p.upper], dtype=bool)
+        tiny = _FLOAT_TOL * (1.0 + float(np.abs(u).max(initial=0.0)))
+        if np.any(y_lower[absent_lo] > tiny) or np.any(y_upper[absent_hi] > tiny):
+            return None
+        y_lower[absent_lo] = 0.0
+        y_upper[absent_hi] = 0.0
+        f = Farkas(eq=y_eq, ub=y_ub, lower=y_lower, upper=y_upper, exact=False)
+        return f if _check_farkas_float(p, f) else None
 
 
 @hookimpl
