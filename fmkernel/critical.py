@@ -177,10 +177,11 @@ def critical_points_of(asm: Assembly) -> list[CriticalPoint]:
         found = find_critical_points(asm)
         if not found:
             segs = _translation_segments(plan.trajectory)
-            raise InputError(
+            raise plan.error(
+                "critical_points",
                 'critical_points = "auto" found no change of the touching features along the '
                 f"trajectory ({len(segs)} of {len(plan.trajectory) - 1} segments are pure "
-                "translations and were searched)", source=plan.source, field="critical_points",
+                "translations and were searched)",
                 fix="check the trajectory reaches the stationary part, or give "
                 "[[critical_points]] explicitly")
         return found
@@ -487,10 +488,10 @@ def check_trajectory(asm: Assembly) -> None:
     for i, pose in enumerate(asm.plan.trajectory):
         hit = interpenetration(asm.moving_at(pose), asm.stationary)
         if hit is not None:
-            raise InputError(
+            raise asm.plan.error(
+                f"trajectory.poses[{i}]",
                 f"trajectory pose {i} interpenetrates the parts: the point {_fmt(hit[0])} is "
                 f"{hit[1]:.3g} deep inside both {asm.moving.name} and {asm.stationary.name}",
-                source=asm.plan.source, field=f"trajectory.poses[{i}]",
                 fix="move the pose so the parts touch or are apart")
 
 
@@ -503,8 +504,8 @@ def check_critical_points(asm: Assembly) -> None:
                 where = "critical_points"
             else:
                 where = f"critical_points[{k}].{'pose' if cp.origin == 'given' else 'at'}"
-            raise InputError(
+            raise asm.plan.error(
+                where,
                 f"critical point {cp.id!r} interpenetrates the parts: the point {_fmt(hit[0])} "
                 f"is {hit[1]:.3g} deep inside both {asm.moving.name} and {asm.stationary.name}",
-                source=asm.plan.source, field=where,
                 fix="a critical point is a pose where the parts touch without overlapping")

@@ -260,6 +260,7 @@ class Plan:
     clearances: tuple[ClearanceSpec, ...] = ()
     tolerances: tuple[ToleranceSpec, ...] = ()
     title: str = ""
+    text: str = field(default="", compare=False, repr=False)
 
     @property
     def moving(self) -> PartSpec:
@@ -272,6 +273,10 @@ class Plan:
     @property
     def tolerance_names(self) -> tuple[str, ...]:
         return tuple(t.name for t in self.tolerances)
+
+    def error(self, field_path: str, message: str, fix: str | None = None) -> InputError:
+        """An InputError for a field of this plan (file, line when located, field, fix)."""
+        return _Reader(self.text, self.source).error(field_path, message, fix)
 
     def space(self) -> Space:
         """The generalized C-space: pose twist variables, then one tolerance variable per
@@ -595,6 +600,8 @@ def _rotation(rd: _Reader, value: Any, where: str, planar: bool) -> tuple[Matrix
                        fix="use rotation = {angle_deg = θ}")
     if exact_orth:
         return rows, True  # type: ignore[return-value]
+    if np.max(np.abs(m.T @ m - np.eye(3))) <= 1e-14:
+        return rows, False  # type: ignore[return-value]  # a float rotation, kept as written
     u, _, vt = np.linalg.svd(m)
     r = u @ vt
     return tuple(tuple(Fraction(float(v)) for v in row) for row in r), False  # type: ignore
@@ -674,7 +681,7 @@ def _parts(rd: _Reader, value: Any, base_dir: Path, planar: bool) -> tuple[PartS
             path = (base_dir / fname) if not Path(fname).is_absolute() else Path(fname)
             scale = _num(rd, p["scale"], f"{where}.scale") if "scale" in p else Fraction(1)
             if scale <= 0:
-                raise rd.error(f"{where}.scale", f"scale must be positive, got {scale}",
+                raise rd.error(f"{where}.scale", f"scale must be positive, got {_show(scale)}",
                                fix="give a positive scale factor")
             units = None
             if "units" in p:
@@ -798,7 +805,7 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
                     raise rd.error(f"{where}.at", "at refers to the trajectory, which is missing",
                                    fix="add [trajectory] poses, or give pose instead of at")
                 if not 0 <= at <= len(trajectory) - 1:
-                    raise rd.error(f"{where}.at", f"at = {at} is outside the trajectory "
+                    raise rd.error(f"{where}.at", f"at = {_show(at)} is outside the trajectory "
                                    f"(0 .. {len(trajectory) - 1})",
                                    fix="give a pose index or parameter within the trajectory")
                 cps.append(CriticalPointSpec(id=cid, at=at))
@@ -819,7 +826,7 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
                            f"{where}.features")
         dc = _num(rd, _require(rd, c, "dc", where, "add dc = 0.01"), f"{where}.dc")
         if dc < 0:
-            raise rd.error(f"{where}.dc", f"negative clearance {dc}",
+            raise rd.error(f"{where}.dc", f"negative clearance {_show(dc)}",
                            fix="a clearance is a recession dc >= 0; to make a face grow use a "
                            "tolerance variable")
         clearances.append(ClearanceSpec(features=feats, dc=dc))
@@ -843,7 +850,8 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
                            fix="give every tolerance variable a unique name")
         bound = _num(rd, _require(rd, c, "bound", where, "add bound = 0.002"), f"{where}.bound")
         if bound <= 0:
-            raise rd.error(f"{where}.bound", f"tolerance bound must be positive, got {bound}",
+            raise rd.error(f"{where}.bound",
+                           f"tolerance bound must be positive, got {_show(bound)}",
                            fix="give the half-width ε > 0 of |τ| <= ε")
         disp_raw = _require(rd, c, "displaces", where,
                             'add displaces = [{feature = "hole.wall_xp", offset = 1.0}]')
@@ -876,7 +884,8 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
 
     return Plan(source=source, units=units, planar=planar, reference_point=ref, parts=parts,
                 trajectory=trajectory, critical_points=tuple(cps), critical_auto=auto,
-                clearances=tuple(clearances), tolerances=tuple(tolerances), title=title)
+                clearances=tuple(clearances), tolerances=tuple(tolerances), title=title,
+                text=text)
 
 
 def _syntax_line(text: str, msg: str) -> int | None:
@@ -943,6 +952,11 @@ def _toml_num(q: Fraction) -> str:
     s = str(n).rjust(digits + 1, "0")
     text = f"{s[:-digits]}.{s[-digits:]}"
     return ("-" if q < 0 else "") + text
+
+
+def _show(q: Fraction) -> str:
+    """A number for messages: its decimal when it terminates, else p/q."""
+    return _toml_num(q).strip('"')
 
 
 def _toml_value(v: Any) -> str:
@@ -1033,6 +1047,23 @@ def dumps_plan(plan: Plan) -> str:
 # ------------------------------------------------------------------------------------------------
 # Assembly
 # ------------------------------------------------------------------------------------------------
+def _plan_error(plan: Plan, field_path: str, message: str, fix: str | None = None
+                ) -> InputError:
+    """An InputError for a plan field, with the line when the plan text locates it."""
+    return _Reader(plan.text, plan.source).error(field_path, message, fix)
+
+
+def _relocate(plan: Plan, exc: InputError, field_prefix: str | None = None) -> InputError:
+    """``exc`` with the plan as its source (plus the line of its field) unless it names another
+    file (a mesh)."""
+    exc = exc.with_context(field_prefix=field_prefix)
+    if exc.source and exc.source != plan.source:
+        return exc
+    line = _locate(plan.text.splitlines(), exc.field) if exc.field and plan.text else None
+    src = f"{plan.source}:{line}" if line else plan.source
+    return InputError(exc.message, source=src, field=exc.field, fix=exc.fix)
+
+
 def _build_part(plan: Plan, spec: PartSpec) -> Any:
     where = f"parts.{spec.name}"
     if spec.file is not None:
@@ -1044,13 +1075,13 @@ def _build_part(plan: Plan, spec: PartSpec) -> Any:
                              fix="install a version of fmkernel with fmkernel.parts") from None
         factor = spec.scale * UNITS[spec.units or plan.units] / UNITS[plan.units]
         if not Path(spec.file).exists():
-            raise InputError(f"mesh file not found: {spec.file}", source=plan.source,
-                             field=f"{where}.file",
-                             fix="give a path relative to the plan file, or an absolute path")
+            raise _relocate(plan, InputError(
+                f"mesh file not found: {spec.file}", source=plan.source, field=f"{where}.file",
+                             fix="give a path relative to the plan file, or an absolute path"))
         try:
             part = load_part(spec.file, spec.name, scale=float(factor), repair=spec.repair)
         except InputError as exc:
-            raise exc.with_context(source=plan.source, field_prefix=where) from None
+            raise _relocate(plan, exc, where) from None
     else:
         try:
             from .generators import build_part
@@ -1060,15 +1091,16 @@ def _build_part(plan: Plan, spec: PartSpec) -> Any:
                              fix="install a version of fmkernel with fmkernel.generators"
                              ) from None
         params = {k: _plain(v) for k, v in spec.params}
+        assert spec.generator is not None
         try:
             part = build_part(spec.generator, params, spec.name, where)
         except InputError as exc:
-            raise exc.with_context(source=plan.source) from None
+            raise _relocate(plan, exc) from None
     if bool(getattr(part, "planar", False)) != plan.planar:
-        raise InputError(
+        raise _relocate(plan, InputError(
             f"part {spec.name!r} is {'planar' if part.planar else 'a 3-D solid'} but the plan "
             f"has planar = {'true' if plan.planar else 'false'}", source=plan.source,
-            field=where, fix="use planar generators with planar = true, 3-D parts otherwise")
+            field=where, fix="use planar generators with planar = true, 3-D parts otherwise"))
     if spec.pose != Pose():
         part = part.transformed(spec.pose.R, spec.pose.t)
     return part
@@ -1086,10 +1118,21 @@ def _plain(v: Any) -> Any:
 
 
 def _select(plan: Plan, parts: Sequence[Any], selector: str, where: str) -> list[tuple[Any, str]]:
-    """(part, feature name) pairs a selector matches in either part."""
+    """(part, feature name) pairs a selector matches.  A selector starting with a part name and a
+    dot searches that part only; otherwise (``*.F1``) both."""
+    named = [p for p in parts if selector.startswith(p.name + ".")]
+    if not named and "." in selector and not any(ch in selector.split(".")[0] for ch in "*?["):
+        prefix = selector.split(".")[0]
+        close = difflib.get_close_matches(prefix, [p.name for p in parts], n=1)
+        raise _relocate(plan, InputError(
+            f"selector {selector!r}: there is no part {prefix!r} (the parts are "
+            f"{', '.join(p.name for p in parts)})", source=plan.source, field=where,
+            fix=(f"did you mean {close[0]}.{selector.split('.', 1)[1]}? " if close else "")
+            + "feature names start with the part name"))
+    search = named or list(parts)
     hits: list[tuple[Any, str]] = []
     errors: list[InputError] = []
-    for part in parts:
+    for part in search:
         try:
             names = part.select(selector)
         except InputError as exc:
@@ -1099,12 +1142,14 @@ def _select(plan: Plan, parts: Sequence[Any], selector: str, where: str) -> list
             n = n if isinstance(n, str) else n.name
             hits.append((part, n))
     if not hits:
-        hint = "; ".join(e.message + (f" ({e.fix})" if e.fix else "") for e in errors)
-        raise InputError(f"selector {selector!r} matches no feature of "
-                         f"{' or '.join(p.name for p in parts)}" + (f": {hint}" if hint else ""),
-                         source=plan.source, field=where,
-                         fix="use feature names such as peg.F3, hole.wall_xp or a glob such as "
-                         "hole.wall_*")
+        if len(errors) == 1:
+            raise _relocate(plan, InputError(errors[0].message, source=plan.source,
+                                             field=where, fix=errors[0].fix))
+        raise _relocate(plan, InputError(
+            f"selector {selector!r} matches no feature of "
+            f"{' or '.join(p.name for p in search)}", source=plan.source, field=where,
+            fix="use feature names such as peg.F3, block.wall_xp or a glob such as "
+            "block.wall_*"))
     return hits
 
 
@@ -1150,15 +1195,16 @@ def load_assembly(plan: Plan, *, check_poses: bool = True) -> Assembly:
         for sel in cl.features:
             for part, name in _select(plan, parts, sel, where):
                 if not _is_face(part, name, plan.planar):
-                    raise InputError(f"clearances apply to faces; {name!r} is not a {kind}",
+                    raise _relocate(plan, InputError(
+                                     f"clearances apply to faces; {name!r} is not a {kind}",
                                      source=plan.source, field=where,
                                      fix="select faces only (vertex and edge clearances follow "
-                                     "from their faces)")
+                                     "from their faces)"))
                 key = _canonical(part, name)
                 if key in clearance:
-                    raise InputError(f"face {key!r} is given a clearance twice",
+                    raise _relocate(plan, InputError(f"face {key!r} is given a clearance twice",
                                      source=plan.source, field=where,
-                                     fix="give each face at most one clearance")
+                                     fix="give each face at most one clearance"))
                 clearance[key] = cl.dc
 
     t = len(plan.tolerances)
@@ -1171,11 +1217,11 @@ def load_assembly(plan: Plan, *, check_poses: bool = True) -> Assembly:
                 key = _canonical(part, name)
                 if d.offset is not None:
                     if not _is_face(part, name, plan.planar):
-                        raise InputError(
+                        raise _relocate(plan, InputError(
                             f"offset moves a face along its normal; {name!r} is not a {kind}",
                             source=plan.source, field=where,
                             fix="select faces, or give direction = [x, y, z] for vertices "
-                            "and edges")
+                            "and edges"))
                     vec = face_offsets.setdefault(key, np.zeros(t))
                     vec[k] += float(d.offset)
                 else:

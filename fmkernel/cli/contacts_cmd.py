@@ -19,7 +19,7 @@ __all__ = ["contacts_report", "register"]
 def _num(x: Any, mode: Mode) -> str:
     if mode is Mode.EXACT:
         return format_number(x)
-    return repr(float(x))
+    return repr(float(x) + 0.0)  # + 0.0: no "-0.0"
 
 
 def _strings(obj: Any, mode: Mode) -> Any:
@@ -72,8 +72,15 @@ def contacts_report(asm: Assembly, cp_ids: list[str], mode: Mode) -> dict[str, A
 
 
 def _row_text(row: dict[str, str], rhs: str) -> str:
-    terms = [f"{c}*{n}" for n, c in row.items() if float(_frac(c)) != 0.0]
-    return (" + ".join(terms) or "0") + f" = {rhs}"
+    text = ""
+    for n, c in row.items():
+        if _frac(c) == 0.0:
+            continue
+        neg = c.startswith("-")
+        mag = c[1:] if neg else c
+        sign = ("-" if neg else "") if not text else (" - " if neg else " + ")
+        text += f"{sign}{mag}*{n}"
+    return (text or "0") + f" = {rhs}"
 
 
 def _frac(s: str) -> float:
