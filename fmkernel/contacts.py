@@ -501,8 +501,9 @@ class ContactGeometry:
     moving, stationary : mapping
         Feature dictionaries ``{"name", "kind", ...}``: a vertex has ``position`` (3,); a face
         ``normal`` (3,) unit outward, ``point`` (3,), ``loops`` (outer loop counter-clockwise
-        about the normal, then holes clockwise; arrays (k, 3)) and ``loop_edges`` (per loop, the
-        edge name of each segment ``i -> i+1`` or None); an edge ``p0``, ``p1`` (3,),
+        about the normal, then holes clockwise; arrays (k, 3)), ``loop_edges`` (per loop, the
+        edge name of each segment ``i -> i+1`` or None) and ``loop_vertices`` (per loop, the
+        vertex name of each corner or None); an edge ``p0``, ``p1`` (3,),
         ``face_normals`` (outward normals of its two faces) and, in planar mode, ``normal``.
         Numbers are floats (float mode) or Fractions (exact mode).
     reference_point : ndarray, shape (3,)
@@ -849,7 +850,8 @@ class PolygonSide:
     The piece lies where ``(point − x) · m >= 0``.  ``kind`` is ``"real"`` (a polygon segment:
     ``loop``, ``index`` of the segment ``index -> index+1``; the plane contains the segment and is
     perpendicular to the face) or ``"cut"`` (an artificial split along the coordinate plane
-    ``x[axis] = point[axis]``: an imaginary face).
+    ``x[axis] = point[axis]``: an imaginary face through the polygon vertex ``loop``, ``index``,
+    which it moves with under model error).
     """
 
     kind: str
@@ -928,7 +930,9 @@ def convex_pieces(loops: Sequence[np.ndarray], normal: Any, tol: float = 0.0
         point[X] = x
         m = np.array([zero, zero, zero], dtype=point.dtype)
         m[X] = out
-        return PolygonSide("cut", point, m, axis=X)
+        # the cut passes through a polygon vertex; it moves with that vertex
+        src = next(sg for sg in segs if abs(sg[2][X] - x) <= tol)
+        return PolygonSide("cut", point, m, loop=src[0], index=src[1], axis=X)
 
     finished: list[tuple[PolygonSide, ...]] = []
     open_: list[dict[str, Any]] = []
@@ -1066,6 +1070,19 @@ def _loop_edge_names(part: Any, face: Any, loop: np.ndarray) -> list[str | None]
     return names
 
 
+def _loop_vertex_names(part: Any, loops: Sequence[np.ndarray]) -> list[list[str | None]]:
+    pos = [(v.name, np.asarray(v.position, float)) for v in part.vertices]
+    tol = 1e-6 * max(float(getattr(part, "scale", 1.0)), 1e-12)
+    out: list[list[str | None]] = []
+    for L in loops:
+        row: list[str | None] = []
+        for P in L:
+            Pf = np.asarray(P, dtype=float)
+            row.append(next((n for n, x in pos if np.linalg.norm(x - Pf) <= tol), None))
+        out.append(row)
+    return out
+
+
 def feature_geometry(part: Any, name: str, mode: Mode = Mode.FLOAT,
                      changes: list[ModelChange] | None = None) -> dict[str, Any]:
     """The world geometry of a part feature as a :class:`ContactGeometry` feature dictionary.
@@ -1085,7 +1102,8 @@ def feature_geometry(part: Any, name: str, mode: Mode = Mode.FLOAT,
         nrm = _face_normal(part, feat, mode, changes)
         return {"name": feat.name, "kind": "face", "normal": nrm,
                 "point": loops[0][0], "polygon": loops[0], "holes": loops[1:], "loops": loops,
-                "loop_edges": [_loop_edge_names(part, feat, L) for L in loops]}
+                "loop_edges": [_loop_edge_names(part, feat, L) for L in loops],
+                "loop_vertices": _loop_vertex_names(part, loops)}
     if hasattr(feat, "p0"):
         d: dict[str, Any] = {"name": feat.name, "kind": "edge", "p0": _point(feat.p0, mode),
                              "p1": _point(feat.p1, mode)}

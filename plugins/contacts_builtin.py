@@ -233,10 +233,17 @@ def _loop(L: Any, mode: Mode) -> np.ndarray:
 
 
 def _side_label(face: Mapping[str, Any], sd: PolygonSide) -> tuple[str, str | None]:
+    """Label of a polygon side and the feature whose displacement moves its barrier plane."""
     if sd.kind == "cut":
         axis = "xyz"[sd.axis]
-        return (f"artificial cut {axis} = {sd.point[sd.axis]} (imaginary face) of {face['name']}",
-                None)
+        verts = face.get("loop_vertices")
+        vname = None
+        if verts is not None and sd.loop < len(verts):
+            vname = verts[sd.loop][sd.index]
+        through = f" through {vname}" if vname else ""
+        at = f"{float(sd.point[sd.axis]):g}"
+        return (f"artificial cut {axis} = {at}{through} (imaginary face) of {face['name']}",
+                vname)
     names = face.get("loop_edges")
     edge = None
     if names is not None and sd.loop < len(names) and names[sd.loop] is not None:
