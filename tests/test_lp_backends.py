@@ -7,8 +7,10 @@ verified with the exact checkers of ``lp_cases`` (no backend or certifier code).
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
+import types
 from fractions import Fraction
 
 import highspy
@@ -16,6 +18,7 @@ import numpy as np
 import pytest
 from fmkernel_plugins import lp_cdd, lp_highs
 from lp_cases import (
+    REPO,
     Case,
     exact_farkas,
     farkas_defect,
@@ -25,7 +28,8 @@ from lp_cases import (
     witness_violation,
 )
 
-from fmkernel.lp import Farkas, LPProblem, LPStatus
+from fmkernel.errors import BackendUnavailableError
+from fmkernel.lp import Farkas, LPProblem, LPStatus, solve
 from fmkernel.numbers import Mode
 
 BACKENDS = ["highs", "cdd", "cdd-gmp"]
@@ -486,8 +490,6 @@ def test_plugins_register_their_backends(fresh_registry) -> None:
     reg = fresh_registry.reset_registry(plugins=[lp_highs, lp_cdd], load_entry_points=False)
     assert {"highs", "cdd", "cdd-gmp"} <= set(reg.lp_backends)
     assert reg.lp_backends["cdd-gmp"].exact and not reg.lp_backends["highs"].exact
-    from fmkernel.lp import solve
-
     case = next(c for c in hand_cases() if c.name == "thirds_gap")
     r = solve(case.problem)                       # exact problem → cdd-gmp by default
     assert r.backend == "cdd-gmp" and r.status is LPStatus.INFEASIBLE
@@ -509,3 +511,46 @@ def test_benchmark_quick_mode_prints_the_table(repo_root) -> None:
         # agreement with the exact answer wherever the gap exceeds 1e-6
         assert int(rows["all"][-1]) == 0, solver
     assert "certified" in out.stdout
+
+
+# ------------------------------------------------------------------------------------------
+# the worked example plugin of docs/lp.md
+# ------------------------------------------------------------------------------------------
+def example_plugin() -> types.ModuleType:
+    text = (REPO / "docs" / "lp.md").read_text(encoding="utf-8")
+    m = re.search(r"<!-- example-plugin -->\s*```python\n(.*?)```", text, re.S)
+    assert m, "docs/lp.md lost its example plugin block"
+    mod = types.ModuleType("scipy_backend_example")
+    exec(compile(m.group(1), "docs/lp.md:example-plugin", "exec"), mod.__dict__)
+    return mod
+
+
+def test_docs_example_plugin_registers_and_solves(fresh_registry) -> None:
+    reg = fresh_registry.reset_registry(plugins=[example_plugin()], load_entry_points=False)
+    assert set(reg.lp_backends) == {"scipy-linprog"}
+    be = reg.lp_backend("scipy-linprog")
+    assert be.available() == (True, "") and be.exact is False
+    for case in hand_cases():
+        if not case.feasible and case.gap <= 1e-6:
+            continue  # only an exact solver must see a 1e-12 gap
+        r = solve(case.problem, backend="scipy-linprog")
+        assert r.backend == "scipy-linprog"
+        if case.feasible:
+            assert r.status is LPStatus.FEASIBLE, case.name
+            assert witness_violation(case.problem, r.witness) <= Fraction(1, 10**6)
+        else:
+            assert r.status is LPStatus.INFEASIBLE, case.name
+            assert r.farkas is None          # the example attaches no certificate
+    # optimization and unbounded: min -x - 2y on the triangle is -2 at (0, 1)
+    tri = next(c for c in hand_cases() if c.name == "triangle").problem
+    r = solve(tri.with_objective([-1, -2]), backend="scipy-linprog")
+    assert r.status is LPStatus.OPTIMAL and r.objective == pytest.approx(-2.0)
+    unb = LPProblem.build(["x"], bounds=[[0, None]], c=[-1])
+    assert solve(unb, backend="scipy-linprog").status is LPStatus.UNBOUNDED
+    # the built-in backends are not there: only what was registered by hand
+    with pytest.raises(BackendUnavailableError):
+        solve(tri, backend="highs")
+    # the construction of the hand cases is itself right (no solver involved)
+    clash = next(c for c in hand_cases() if c.name == "equality_clash")
+    sign, identity, value = farkas_defect(clash.problem, clash.farkas)
+    assert (sign, identity, value) == (0, 0, -1)
