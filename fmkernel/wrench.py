@@ -35,6 +35,7 @@ unnormalized: orthogonal, rational); float mode in float64 with the same unnorma
 
 from __future__ import annotations
 
+import dataclasses
 import decimal
 import enum
 import io
@@ -84,6 +85,15 @@ FLOAT_TOL = 1e-9
 
 _TOP_KEYS = ("mu", "planar", "origin", "contacts", "extra_vectors", "wrenches", "radius")
 _CONTACT_KEYS = ("point", "normal", "velocity")
+
+
+def _freeze(obj: Any) -> None:
+    """Make the ndarray fields of a value dataclass read-only (values are immutable)."""
+    for f in dataclasses.fields(obj):
+        x = getattr(obj, f.name)
+        for a in (x if isinstance(x, tuple) else (x,)):
+            if isinstance(a, np.ndarray):
+                a.flags.writeable = False
 
 
 class Sense(enum.Enum):
@@ -172,6 +182,9 @@ class WrenchState:
     E: np.ndarray
     extras_dropped: tuple[int, ...]
 
+    def __post_init__(self) -> None:
+        _freeze(self)
+
     @property
     def k(self) -> int:
         """Number of contacts."""
@@ -197,6 +210,9 @@ class Halfspace:
     normal: np.ndarray
     offset: Any
     sense: Sense
+
+    def __post_init__(self) -> None:
+        _freeze(self)
 
     def value(self, w: Any) -> Any:
         """``normal · w`` for a wrench w, array_like of shape (d,)."""
@@ -233,6 +249,9 @@ class WrenchConstraints:
     maintenance: tuple[Halfspace, ...]
     extra_duals: np.ndarray
 
+    def __post_init__(self) -> None:
+        _freeze(self)
+
 
 @dataclass(frozen=True, eq=False)
 class Classification:
@@ -261,6 +280,9 @@ class Classification:
     delta: Any
     g: tuple[Any, ...]
     unresolved: np.ndarray
+
+    def __post_init__(self) -> None:
+        _freeze(self)
 
 
 @dataclass(frozen=True, eq=False)
@@ -291,6 +313,9 @@ class WrenchProblem:
     extra_vectors: tuple[np.ndarray, ...]
     wrenches: tuple[np.ndarray, ...]
     radius: Any
+
+    def __post_init__(self) -> None:
+        _freeze(self)
 
 
 # --------------------------------------------------------------------------------------------
