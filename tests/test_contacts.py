@@ -10,7 +10,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 from fractions import Fraction
+from pathlib import Path
 from types import SimpleNamespace
 
 import fmkernel_plugins.contacts_builtin as cb
@@ -21,8 +23,11 @@ import sympy as sp
 from fmkernel import generators as G
 from fmkernel.contacts import (
     ContactGeometry,
+    ContactType,
     build_contact,
+    compile_function,
     convex_pieces,
+    get_contact_type,
     linearize,
     linearize_contact,
 )
@@ -311,9 +316,7 @@ def test_edge_edge_full_row_against_finite_differences_with_tolerances():
     M2 = np.array([[0.5, 0.1], [0.0, 1.0], [-2.0, 0.4]])
     [c] = linearize_contact(cb.EdgeEdge(), g, space=SPACE_T2,
                             displacements={"M.E": M1, "S.E": M2})
-    f = cb.EDGE_EDGE_GAP
-    from fmkernel.contacts import compile_function
-    gap = compile_function(f)
+    gap = compile_function(cb.EDGE_EDGE_GAP)
     params = cb.EdgeEdge().gap_term(g).params
     rng = np.random.default_rng(4)
     for _ in range(50):
@@ -420,3 +423,63 @@ def test_bad_pairs_are_input_errors():
                           displacements={"S.F": [1.0, 2.0, 3.0]})
     with pytest.raises(InputError, match="unknown side"):
         linearize_contact(cb.VertexFace(), vf_geometry(), space=Space.pose())[0].halfspace("up")
+
+
+# ------------------------------------------------------------------------------------------------
+# the worked third-party plugin (docs/contacts.md), end to end
+# ------------------------------------------------------------------------------------------------
+
+def load_example_plugin():
+    path = Path(__file__).parent / "example_plugins" / "vertex_cylinder.py"
+    spec = importlib.util.spec_from_file_location("vertex_cylinder", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_third_party_vertex_cylinder_plugin_end_to_end(fresh_registry):
+    mod = load_example_plugin()
+    reg = fresh_registry.reset_registry(plugins=[mod], load_entry_points=False)
+    assert set(reg.contact_types) == {"vertex_cylinder"}
+    ct = get_contact_type("vertex_cylinder")
+    assert isinstance(ct, ContactType)
+    # a hole of radius 1 along z through (0, 0, −3), 3 deep; the vertex touches the wall at
+    # (0.6, 0.8, −1); reference point p = (0, 0, 1); one tolerance variable moves the vertex
+    # by (1, 0, 0)·τ and the wall by 0.5·τ along its outward normal (towards the axis)
+    V = {"name": "peg.V0", "kind": "vertex", "position": np.array([0.6, 0.8, -1.0])}
+    C = {"name": "hole.cyl", "kind": "cylinder", "center": np.array([0, 0, -3.0]),
+         "axis": np.array([0, 0, 1.0]), "radius": 1.0, "length": 3.0}
+    geom = ContactGeometry(V, C, np.array([0, 0, 1.0]))
+    space = Space.pose().extend([Variable("tau", -0.01, 0.01, kind="tolerance")])
+    [c] = linearize_contact(ct, geom, space=space,
+                            displacements={"peg.V0": np.array([[1.0], [0], [0]]),
+                                           "hole.cyl": np.array([0.5])})
+    # hand derivation: g ≈ ρ − |d| − ρ̂ · (dx + δx × r + dr) − w, ρ̂ = (0.6, 0.8, 0), r = V − p
+    rho_hat = np.array([0.6, 0.8, 0.0])
+    r = np.array([0.6, 0.8, -2.0])
+    expect = np.concatenate([-rho_hat, -np.cross(r, rho_hat), [-0.6 - 0.5]])
+    assert np.allclose(c.row, expect) and c.rhs == pytest.approx(0, abs=1e-15)
+    # extent: 0 <= z_V + 3 <= 3, i.e. the vertex may go down 2 and up 1
+    for dz, ok in ((-1.9, True), (0.9, True), (-2.1, False), (1.1, False)):
+        X = np.array([0, 0, dz, 0, 0, 0, 0])
+        assert bool(np.all(c.extent_A @ X <= c.extent_b)) is ok
+    # the row against central differences of the plugin's nonlinear gap
+    gap = compile_function(ct.gap)
+    params = ct.gap_term(geom).params
+    rng = np.random.default_rng(8)
+    for _ in range(50):
+        X = rng.normal(size=7)
+        h = 1e-6
+
+        def at(s, X=X):
+            x = s * X
+            return gap(x[:6], params, {"dr": np.array([x[6], 0, 0]), "w": 0.5 * x[6]})
+
+        assert (at(h) - at(-h)) / (2 * h) == pytest.approx(float(c.row @ X), rel=1e-6, abs=1e-8)
+    # H_i as a polytope: a pose on the C-surface inside the extent belongs to it
+    on = np.array([0.06, 0.08, 0, 0, 0, 0, 0])  # slide radially: g drops by 0.1 → penetrating
+    assert c.gap(on) == pytest.approx(-0.1)
+    assert c.halfspace("penetrating").contains(on)
+    tangent = np.array([-0.8, 0.6, 0.5, 0, 0, 0, 0]) * 0.01  # tangential: stays on the surface
+    assert c.polytope().contains(tangent)
