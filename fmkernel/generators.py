@@ -482,8 +482,9 @@ def prism_with_hole(name: str, polygon: Any, hole: Any, height: Any, z0: Any = 0
         flipped = False
     for i in range(k):
         q = np.array([P[i], P[(i + 1) % k], H[(i + 1) % k], H[i]])
-        cr = [np.cross(q[(j + 1) % 4] - q[j], q[(j + 2) % 4] - q[(j + 1) % 4]) for j in range(4)]
-        if min(cr) <= 0:
+        u = np.roll(q, -1, axis=0) - q
+        cr = u[:, 0] * np.roll(u, -1, axis=0)[:, 1] - u[:, 1] * np.roll(u, -1, axis=0)[:, 0]
+        if cr.min() <= 0:
             raise InputError(f"the cap quad between corners {i} and {i + 1} is not convex "
                              "(the hole must lie inside the polygon, corner matched to corner)",
                              field="hole", fix="give a hole similar to the polygon, e.g. a "
