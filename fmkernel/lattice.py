@@ -394,6 +394,10 @@ class Lattice:
     certified : bool
     stats : LPStats
     critical_point : str or None
+    invalid : tuple of ContactState
+        The candidate sets that were tested and found invalid in every candidate cell (each
+        a minimal invalid set among the candidates), with their verdicts — in certified mode
+        each verdict carries its Farkas certificate.
     """
 
     space: Space
@@ -405,6 +409,7 @@ class Lattice:
     certified: bool
     stats: LPStats
     critical_point: str | None = None
+    invalid: tuple[ContactState, ...] = ()
 
     def state(self, contacts: Iterable[str]) -> ContactState | None:
         """The node with exactly these contact ids, or None if it is not a node."""
@@ -847,6 +852,10 @@ def contact_lattice(
         states.append(_make_state(C, verdicts[C], cts, cls_exact if certify else cls_,
                                   cts_exact if certify else cts, space, run, dimensions,
                                   out_mode))
+    invalid = tuple(
+        ContactState(tuple(cts[i].id for i in sorted(C)), False, False, verdicts=tuple(vs))
+        for C, vs in sorted(verdicts.items(), key=lambda kv: (len(kv[0]), sorted(kv[0])))
+        if C not in valid_cells)
     top_set = frozenset(range(len(cts)))
     if top_set not in valid_cells:
         states.append(ContactState(tuple(c.id for c in cts), False, False,
@@ -863,7 +872,7 @@ def contact_lattice(
     edges.sort()
     stats.seconds = time.perf_counter() - t0
     return Lattice(space, tuple(contacts), tuple(cells), tuple(states), tuple(edges),
-                   out_mode, certify, stats, critical_point)
+                   out_mode, certify, stats, critical_point, invalid)
 
 
 def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact],
@@ -999,7 +1008,8 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
     (id, features), ``cells`` (id, separation rows by label), ``states`` (id, contacts, valid,
     exact, cells, exact_cells, witness {name: value}, witness_cell, rank_dimension, dimension,
     dimension_differs, implicit_equalities, adjacent state ids, verdicts with certificates),
-    ``edges`` (pairs of state ids) and ``lp_stats``.
+    ``invalid_sets`` (tested candidates found invalid, with their certificates), ``edges``
+    (pairs of state ids) and ``lp_stats``.
     """
     names = lattice.space.names
     adj: dict[int, list[str]] = {k: [] for k in range(len(lattice.states))}
@@ -1041,6 +1051,11 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
                   and c.polytope.labels_ub[i] else f"ub[{i}]")
             for cid, i in c.separation.items()}} for c in lattice.cells],
         "states": states,
+        "invalid_sets": [{
+            "contacts": list(s.contacts),
+            "verdicts": [{"cell": v.cell, "certificates": [_cert_json(c) for c in v.certificates]}
+                         for v in s.verdicts],
+        } for s in lattice.invalid],
         "edges": [[_state_id(i), _state_id(j)] for i, j in lattice.edges],
         "lp_stats": {"lattice_lps": st.lattice_lps, "certify_lps": st.certify_lps,
                      "exact_lps": st.exact_lps, "dimension_lps": st.dimension_lps,
