@@ -1226,6 +1226,12 @@ def load_assembly(plan: Plan, *, check_poses: bool = True) -> Assembly:
                     vec[k] += float(d.offset)
                 else:
                     assert d.direction is not None
+                    if not plan.planar and _is_face(part, name, plan.planar):
+                        raise _relocate(plan, InputError(
+                            f"direction moves a vertex or an edge; {name!r} is a face",
+                            source=plan.source, field=where,
+                            fix="give offset = m for faces (the face moves by m·τ along its "
+                            "outward normal)"))
                     mat = directions.setdefault(key, np.zeros((3, t)))
                     mat[:, k] += [float(v) for v in d.direction]
     for arr in (*face_offsets.values(), *directions.values()):

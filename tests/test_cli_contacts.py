@@ -385,3 +385,50 @@ def test_numbers_are_strings_in_json() -> None:
     walk(rep["critical_points"])
     c = rep["critical_points"][1]["contacts"][0]
     assert c["rhs"] == "-1/100"
+
+
+def test_explicit_vertex_direction_enters_eq2(tmp_path: Path) -> None:
+    """A tolerance variable moving the peg's base corner at world (8, 8, 0) by d·τ: eq. (2)
+    gives it the coefficient n·d on the rim (n = +z), here d = (1, 0, 2) → 2."""
+    asm = load_assembly(load_plan(BOX))
+    corner = next(v.name for v in asm.moving.vertices if tuple(v.position) == (5.0, 5.0, 0.0))
+    text = BOX.read_text() + (
+        '\n[[tolerances]]\nname = "tau_v"\nbound = 0.01\n'
+        f'displaces = [{{feature = "{corner}", direction = [1, 0, 2]}}]\n')
+    plan = tmp_path / "plan.toml"
+    plan.write_text(text)
+    rep = run(plan, "--exact")
+    for c in rep["critical_points"][0]["contacts"]:
+        want = F(2) if c["moving"] == corner and c["type"] == "vertex_face" else F(0)
+        assert num(c["row"]["tau_v"]) == want, c["id"]
+    assert any(c["moving"] == corner for c in rep["critical_points"][0]["contacts"])
+
+
+def test_stl_export_gives_the_same_contacts(tmp_path: Path) -> None:
+    """The peg and block exported to STL and loaded as mesh parts give the same contacts (types,
+    feature geometry) and rows as the generated parts."""
+    asm = load_assembly(load_plan(BOX))
+    asm.moving.mesh.export(tmp_path / "peg.stl")
+    asm.stationary.mesh.export(tmp_path / "block.stl")
+    text = BOX.read_text()
+    text = text.replace('generator = "box"\nsize = [10, 10, 20]\ncenter = [0, 0, 10]',
+                        'file = "peg.stl"')
+    text = text.replace('generator = "block_with_hole"\nsize = [40, 40, 20]\nhole = [10, 10]',
+                        'file = "block.stl"')
+    gen = asm.stationary
+    for alias in ("walls", "wall_xp", "wall_xn", "wall_yp", "wall_yn"):
+        names = gen.select(f"block.{alias}")
+        text = text.replace(f'"block.{alias}"', "[" + ", ".join(f'"{n}"' for n in names) + "]"
+                            if len(names) > 1 else f'"{names[0]}"')
+    text = text.replace('feature = ["', 'feature = "').replace('"], offset', '", offset')
+    plan = tmp_path / "plan.toml"
+    plan.write_text(text)
+    a = run(BOX)["critical_points"][0]["contacts"]
+    b = run(plan)["critical_points"][0]["contacts"]
+
+    def key(c: dict[str, Any]) -> tuple[Any, ...]:
+        f = c["features"]["moving"]
+        geo = tuple(tuple(f[k]) for k in ("position", "p0", "p1") if k in f)
+        return (c["type"], geo, c["stationary"], tuple(sorted(c["row"].items())), c["rhs"])
+
+    assert sorted(map(key, a)) == sorted(map(key, b))
