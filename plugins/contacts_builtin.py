@@ -10,7 +10,7 @@ documented in ``docs/contacts.md``.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from fractions import Fraction
 from typing import Any
 
@@ -177,7 +177,7 @@ def _xz(v: np.ndarray) -> np.ndarray:
     return v[[0, 2]]
 
 
-def _dot(a: Sequence[Any], b: Sequence[Any]) -> Any:
+def _dot(a: Any, b: Any) -> Any:
     return sum((x * y for x, y in zip(a, b, strict=True)), 0 * a[0])
 
 
