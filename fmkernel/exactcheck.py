@@ -127,6 +127,10 @@ def dyadic_integers(F: np.ndarray) -> tuple[list[int], int]:
     ([1, -6, 0], 2)
     """
     flat = np.ascontiguousarray(F, dtype=float).reshape(-1)
+    if flat.size <= 64:                                # short vectors: plain Python is faster
+        ratios = [v.as_integer_ratio() for v in flat.tolist()]
+        D = max((q for _, q in ratios), default=1)     # powers of two: the lcm is the max
+        return [p * (D // q) for p, q in ratios], D
     nz = flat != 0.0
     if not nz.any():
         return [0] * flat.size, 1

@@ -16,7 +16,11 @@ Feasible (float), tried in order, each candidate checked exactly on every row:
 3. **witness from basis**: fix the active set (nonbasic columns at their bound, nonbasic rows
    at their right-hand side, all equalities), solve that square system for the basic columns
    exactly with python-flint (``fmpz_mat.solve``; ``rref`` when it is rank deficient);
-4. **fallback cdd-gmp**: the exact cddlib solver, its answer checked exactly as well.
+4. **Farkas from basis**: when the exact basic solution violates a row ``r``, the float
+   solver accepted a point infeasible by less than its tolerance; ``a_r`` written in the active
+   rows (an exact transposed solve) gives row multipliers that are turned into a Farkas vector
+   as below;
+5. **fallback cdd-gmp**: the exact cddlib solver, its answer checked exactly as well.
 
 Infeasible (float): **Farkas from dual ray**.  ``y_eq``, ``y_ub`` (negatives clipped to 0) of
 the float Farkas vector are taken at their exact binary values, ``r = y_eq A_eq + y_ub A_ub``
@@ -40,7 +44,6 @@ import numpy as np
 
 from fmkernel.errors import FmkernelError
 from fmkernel.exactcheck import (
-    Check,
     ExactSystem,
     check_farkas,
     check_integer_point,
@@ -58,10 +61,12 @@ __all__ = [
     "PATH_BASIS",
     "PATH_CDD",
     "PATH_FARKAS",
+    "PATH_FARKAS_BASIS",
     "PATH_FLOAT",
     "PATH_INSIDE",
     "FlintCertifier",
     "certify",
+    "farkas_from_basis",
     "farkas_from_float",
     "fmkernel_register_certifiers",
     "witness_from_basis",
@@ -73,6 +78,7 @@ PATH_FLOAT = "witness from float point"
 PATH_INSIDE = "witness from float point (moved inside)"
 PATH_BASIS = "witness from basis"
 PATH_FARKAS = "Farkas from dual ray"
+PATH_FARKAS_BASIS = "Farkas from basis"
 PATH_CDD = "fallback cdd-gmp"
 
 def _rows(s: ExactSystem, rows: Any = None) -> list[list[int]]:
@@ -188,46 +194,44 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
     """
     if result.basis is None or result.witness is None:
         return None
-    s = exact_system(p)
     x = np.asarray(result.witness, dtype=float)
     A, b, lo, hi = _float_arrays(p)
     col = result.basis["col_status"]
     row = result.basis["row_status"]
-    basic = np.array([c == "basic" for c in col], dtype=bool)
-    free = ~basic & (hi > lo)
-    up = free & np.isfinite(lo) & (~np.isfinite(hi) | (x - lo <= hi - x))
-    down = free & ~up & np.isfinite(hi)
-    d = np.where(up, 1.0, 0.0) - np.where(down, 1.0, 0.0)   # off the active bounds
-    if basic.any():
-        Rr = np.array([i for i in range(A.shape[0]) if row[i] != "basic"], dtype=int)
-        if Rr.size == 0:
-            return None
+    m_eq = p.m_eq
+    d = np.zeros(p.n)
+    B: list[int] = []
+    for j, c in enumerate(col):                 # off the active bounds, into the box
+        if c == "basic":
+            B.append(j)
+        elif hi[j] > lo[j]:
+            d[j] = 1.0 if x[j] - lo[j] <= hi[j] - x[j] else -1.0
+    if B:
+        Rr = [*range(m_eq), *(i for i in range(m_eq, len(row)) if row[i] != "basic")]
         AR = A[Rr]
-        t = np.where(Rr < p.m_eq, 0.0, -np.maximum(np.abs(AR).sum(axis=1), 1e-300))
-        rhs = t - AR @ d
-        M = AR[:, basic]
+        t = -np.abs(AR).sum(axis=1)             # slope −|a_i|₁ for active rows, 0 for eqs
+        t[:m_eq] = 0.0
+        M = AR[:, B]
         try:
-            dB = (np.linalg.solve(M, rhs) if M.shape[0] == M.shape[1]
-                  else np.linalg.lstsq(M, rhs, rcond=None)[0])
+            d[B] = (np.linalg.solve(M, t - AR @ d) if M.shape[0] == M.shape[1]
+                    else np.linalg.lstsq(M, t - AR @ d, rcond=None)[0])
         except np.linalg.LinAlgError:
             return None
-        d[basic] = dB
-    if not np.any(d):
-        return None
-    # slacks and their rates of change along d: inequality rows, then bounds
-    Aub, bub = A[p.m_eq:], b[p.m_eq:]
-    slack = np.concatenate([bub - Aub @ x, x - lo, hi - x])
+    # slacks and their rates of change along d: inequality rows, then the bounds
+    Aub = A[m_eq:]
+    slack = np.concatenate([b[m_eq:] - Aub @ x, x - lo, hi - x])
     rate = np.concatenate([Aub @ d, -d, d])
-    fin = np.isfinite(slack)
-    if not np.all(slack[fin] >= -1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)))):
-        return None
-    block = fin & (rate > 0)
-    if np.any(block & (slack <= 0)):
+    block = (rate > 0) & np.isfinite(slack)
+    sb = slack[block]
+    if sb.size == 0:
+        eps = 1.0
+    elif np.all(sb > 0):
+        eps = 0.5 * float(np.min(sb / rate[block]))   # half-way to the first blocking row
+    else:
         return None                             # a degenerate active row would be crossed
-    eps = 0.5 * float(np.min(slack[block] / rate[block])) if block.any() else 1.0
-    if not eps > 0:
+    if not (eps > 0 and np.all(slack + 1e-9 * (1.0 + np.abs(slack)) >= 0)):
         return None
-    return _solve_eq_exactly(s, p, x + eps * d)
+    return _solve_eq_exactly(exact_system(p), p, x + eps * d)
 
 
 def _nonbasic_value(status: str, j: int, x: float, s: ExactSystem) -> Fraction:
@@ -326,11 +330,21 @@ def farkas_from_float(p: LPProblem, farkas: Farkas) -> Farkas | None:
     top = int(ex[y != 0].max())
     y = np.where(ex < top - 900, 0.0, y)               # keep the exponent range bounded
     num, scale = dyadic_integers(y)
+    return _absorbed(s, num, scale)
+
+
+def _absorbed(s: ExactSystem, num: list[int], scale: int) -> Farkas | None:
+    """Farkas candidate from row multipliers ``y = num / scale`` (eq rows, then ub rows):
+    the column combination ``r = y·A`` is computed exactly and absorbed into the bound
+    multipliers ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``; None if a needed bound is
+    absent."""
+    if not any(num):
+        return None
     w = (flint.fmpz_mat(1, len(num), num) * s.G).entries()   # D·scale·[r | −y·b]
-    y_lower = [Fraction(0)] * p.n
-    y_upper = [Fraction(0)] * p.n
+    y_lower = [Fraction(0)] * s.n
+    y_upper = [Fraction(0)] * s.n
     Ds = s.D * scale
-    for j in range(p.n):
+    for j in range(s.n):
         r = int(w[j])
         if r > 0:
             if s.L[j] is None:
@@ -341,9 +355,59 @@ def farkas_from_float(p: LPProblem, farkas: Farkas) -> Farkas | None:
                 return None
             y_upper[j] = Fraction(-r, Ds)
     yq = [Fraction(v, scale) for v in num]
-    return Farkas(eq=np.array(yq[:p.m_eq], dtype=object), ub=np.array(yq[p.m_eq:], dtype=object),
-                  lower=np.array(y_lower, dtype=object), upper=np.array(y_upper, dtype=object),
-                  exact=True)
+    return Farkas(eq=_vec(yq[:s.m_eq]), ub=_vec(yq[s.m_eq:]), lower=_vec(y_lower),
+                  upper=_vec(y_upper), exact=True)
+
+
+def farkas_from_basis(p: LPProblem, result: LPResult, failed: str) -> Farkas | None:
+    """Farkas candidate when the exact basic solution violates the row ``failed``.
+
+    The float solver accepted a point that is infeasible by less than its tolerance.  At the
+    basis (active rows ``R``, basic columns ``B``) write the violated row ``a_r`` as a
+    combination of the active rows on the basic columns, ``G_R[:, B]ᵀ λ = a_r[B]`` (exact
+    solve); then ``y = e_r − λ`` (negative inequality multipliers clipped to 0) combines to
+    zero on ``B``, the remaining columns are absorbed into bound multipliers as in
+    :func:`farkas_from_float`, and ``y·b = b_r − a_r·x_B < 0`` when the signs are right.
+
+    Parameters
+    ----------
+    failed : str
+        ``"ub[i]"``, ``"lower[j]"`` or ``"upper[j]"`` from :func:`exactcheck.check_integer_point`.
+    """
+    if result.basis is None or not failed.endswith("]"):
+        return None
+    s = exact_system(p)
+    col = result.basis["col_status"]
+    row = result.basis["row_status"]
+    B = [j for j in range(p.n) if col[j] == "basic"]
+    R = [*range(p.m_eq), *(i for i in range(p.m_eq, p.m_eq + p.m_ub) if row[i] != "basic")]
+    if not B or len(R) != len(B):
+        return None
+    kind, idx = failed[:-1].split("[")
+    k = int(idx)
+    start = [0] * (p.m_eq + p.m_ub)
+    if kind == "ub":
+        a = _rows(s, [p.m_eq + k])[0]
+        start[p.m_eq + k] = 1
+    elif kind in ("lower", "upper"):
+        a = [0] * (p.n + 1)
+        a[k] = -s.D if kind == "lower" else s.D
+    else:
+        return None
+    rows = _rows(s, R)
+    MT = flint.fmpz_mat([[r[j] for r in rows] for j in B])      # G_R[:, B]ᵀ
+    try:
+        lam = MT.solve(flint.fmpz_mat(len(B), 1, [a[j] for j in B]))
+    except ZeroDivisionError:
+        return None
+    lams = [lam[t, 0] for t in range(len(R))]
+    q = math.lcm(*(int(v.q) for v in lams))
+    num = [v * q for v in start]
+    for t, i in enumerate(R):
+        num[i] -= int(lams[t].p) * (q // int(lams[t].q))
+    for i in range(p.m_eq, len(num)):
+        num[i] = max(num[i], 0)
+    return _absorbed(s, num, q)
 
 
 # --------------------------------------------------------------------------------------------
@@ -449,14 +513,23 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
                                (PATH_INSIDE, lambda: witness_moved_inside(problem, r)),
                                (PATH_BASIS, lambda: witness_from_basis(problem, r))):
                 cand = make()
-                if cand is not None and check_integer_point(s, *cand).ok:
+                if cand is None:
+                    continue
+                chk = check_integer_point(s, *cand)
+                if chk.ok:
                     return _certified(LPStatus.FEASIBLE, name, native, path,
                                       witness=_fractions(cand))
+                if path == PATH_BASIS and chk.failed:
+                    # the float solver accepted a point infeasible by less than its tolerance
+                    f = farkas_from_basis(problem, r, chk.failed)
+                    if f is not None and check_farkas(s, f).ok:
+                        return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS_BASIS,
+                                          farkas=f)
         return _fallback(problem, name, native, "float point not certified")
     if r.status is LPStatus.INFEASIBLE and r.farkas is not None:
         f = (r.farkas if r.farkas.exact else farkas_from_float(problem, r.farkas))
         if f is not None:
-            chk: Check = check_farkas(s, f)
+            chk = check_farkas(s, f)
             if chk.ok:
                 return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS, farkas=f)
         return _fallback(problem, name, native, "dual ray not certified")

@@ -155,10 +155,45 @@ def test_messages_cover_the_named_paths():
     rng = np.random.default_rng(8)
     for gap in (Fr(0), Fr(1, 10**12), Fr(-1, 10**3), Fr(1)):
         p, _ = single_point(rng, 8, gap=gap)
-        seen.add(certify(p).message.split(" (")[0])
+        seen.add(certify(p).message)
     assert certifier_flint.PATH_BASIS in seen
-    assert certifier_flint.PATH_CDD in seen
     assert certifier_flint.PATH_FARKAS in seen
+    # infeasible by 1e-12: HiGHS accepts a point, the exact basis solution violates a row,
+    # and that row written in the active rows gives the Farkas vector
+    assert certifier_flint.PATH_FARKAS_BASIS in seen
+
+
+class _Broken:
+    """A float backend that always fails: certified mode must still decide, exactly."""
+
+    name = "broken"
+    exact = False
+
+    def available(self):
+        return True, ""
+
+    def solve(self, problem):
+        return LPResult(LPStatus.ERROR, backend=self.name, native_status="boom",
+                        message="always fails")
+
+
+class _BrokenPlugin:
+    @hookimpl
+    def fmkernel_register_lp_backends(self, register):
+        register(_Broken())
+
+
+def test_fallback_cdd_gmp_when_the_float_solve_fails(fresh_registry):
+    fresh_registry.reset_registry(plugins=[_BrokenPlugin()], load_entry_points=True)
+    rng = np.random.default_rng(10)
+    for gap, feasible in ((Fr(0), True), (Fr(1, 10**12), False)):
+        p, x0 = single_point(rng, 8, gap=gap)
+        r = certify(p, backend="broken")
+        _assert_certified(p, r, feasible)
+        assert r.message.startswith(certifier_flint.PATH_CDD)
+        assert r.backend == "certified(broken)"
+        if feasible:
+            assert list(r.witness) == x0
 
 
 def _random_box_problem(rnd: random.Random, kind: str) -> LPProblem:
@@ -222,13 +257,12 @@ def test_objective_is_solved_exactly_by_the_fallback():
     assert r.message.startswith(certifier_flint.PATH_CDD)
 
 
-class _FloatOnlyPlugin:
-    """highs and the certifier, but no cdd-gmp: the fallback is unavailable."""
+class _NoExactPlugin:
+    """The broken float backend and the certifier, but no cdd-gmp: no fallback."""
 
     @hookimpl
     def fmkernel_register_lp_backends(self, register):
-        from fmkernel_plugins.lp_highs import HighsBackend
-        register(HighsBackend())
+        register(_Broken())
 
     @hookimpl
     def fmkernel_register_certifiers(self, register):
@@ -236,14 +270,11 @@ class _FloatOnlyPlugin:
 
 
 def test_missing_fallback_gives_an_error_not_a_float_verdict(fresh_registry):
-    fresh_registry.reset_registry(plugins=[_FloatOnlyPlugin()], load_entry_points=False)
-    p, _ = single_point(np.random.default_rng(9), 8, gap=Fr(1, 10**12))
-    r = certify(p)
+    fresh_registry.reset_registry(plugins=[_NoExactPlugin()], load_entry_points=False)
+    p, _ = single_point(np.random.default_rng(9), 8)
+    r = certify(p, backend="broken")
     assert r.status is LPStatus.ERROR and not r.certified and not r.exact
-    assert "cdd-gmp" in r.message
-    # an easy problem still certifies without the fallback
-    q = LPProblem.build(["x"], A_ub=[[1]], b_ub=[1], bounds=[[0, None]], mode=Mode.EXACT)
-    _assert_certified(q, certify(q), True)
+    assert "cdd-gmp" in r.message and "not usable" in r.message
 
 
 def test_unknown_float_backend_raises():
