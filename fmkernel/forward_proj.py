@@ -46,7 +46,9 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .lp import LPResult
 from .numbers import Mode
+from .pnt import PNT, surface_row
 from .polytope import HPolytope
 from .space import Space
 from .uncertainty import (
@@ -69,6 +71,7 @@ __all__ = [
     "forward_polytope",
     "forward_proj",
     "forward_proj_chain",
+    "forward_proj_pnt",
     "halfspace",
     "initial_paper_region",
     "perp",
@@ -77,6 +80,7 @@ __all__ = [
     "region_polytope",
     "solvesys",
     "top",
+    "verify_forward",
 ]
 
 Face = tuple[int, ...]
@@ -542,3 +546,30 @@ def region_polytope(R: PaperRegion) -> HPolytope:
     """R_i: REGION_i ∩ its C-surfaces ∩ the tolerance bounds (an HPolytope)."""
     return _polytope(R.space, R.mode, R.surfaces, R.region,
                      [f"REGION[{j}]" for j in range(len(R.region))])
+
+
+def forward_proj_pnt(R0: PaperRegion, pnt: PNT, contacts: Mapping[str, HPolytope],
+                     error: VelocityError) -> tuple[ForwardProjStep, ...]:
+    """Iterate Forward-Proj over a :class:`~fmkernel.pnt.PNT` from free space (paper §6).
+
+    Step i projects along ``pnt.velocities[i]`` onto the C-surface of ``pnt.new_contacts[i]``
+    (the equality row of its polytope in ``contacts``), with p_{i+1} = dX_{i+1}.
+    """
+    if pnt.states[0]:
+        raise InputError("the paper's R_0 is a free-space hyperrectangle: the PNT must start "
+                         "in free space", field="pnt.states[0]",
+                         fix="use the sound method (fmkernel.sound_proj) from a contact state")
+    surfaces = [surface_row(contacts[c], c, R0.mode) for c in pnt.new_contacts]
+    return forward_proj_chain(R0, pnt.velocities, surfaces, pnt.target_points()[1:], error)
+
+
+def verify_forward(step: ForwardProjStep, undesired: Mapping[str, HPolytope], *,
+                   certify: bool = False, backend: str | None = None) -> dict[str, LPResult]:
+    """The paper's feasibility test (§6): one LP ``F_i ∩ H_j`` per undesired contact.
+
+    A feasible result means the contact *might* occur according to the paper's F_i (which can
+    miss reachable poses: see the module docstring).
+    """
+    F = forward_polytope(step)
+    return {lab: F.intersect(H.to_mode(F.mode)).feasible(certify=certify, backend=backend)
+            for lab, H in undesired.items()}

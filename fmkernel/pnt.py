@@ -39,6 +39,7 @@ __all__ = [
     "pnt_from_targets",
     "pnt_from_virtual_constraints",
     "ray_shoot",
+    "surface_row",
     "target_pose",
 ]
 
@@ -106,7 +107,8 @@ def _row(space: Space, row: Any, mode: Mode, field: str) -> np.ndarray:
     return r
 
 
-def _surface_row(H: HPolytope, label: str, mode: Mode) -> tuple[np.ndarray, Any]:
+def surface_row(H: HPolytope, label: str, mode: Mode) -> tuple[np.ndarray, Any]:
+    """The C-surface descriptor (N, D) of a primitive contact polytope (its one equality row)."""
     if H.A_eq.shape[0] != 1:
         raise InputError(f"contact {label} has {H.A_eq.shape[0]} equality rows",
                          field=label, fix="a primitive contact polytope has one C-surface row")
@@ -163,7 +165,7 @@ def target_pose(space: Space, contacts: Mapping[str, HPolytope], state: Sequence
         if lab not in contacts:
             raise InputError(f"unknown contact {lab!r}", field="state",
                              fix=f"use one of {sorted(contacts)}")
-        N, D = _surface_row(contacts[lab], lab, mode)
+        N, D = surface_row(contacts[lab], lab, mode)
         rows.append(N[pidx])
         rhs.append(D)
     k = _rank(rows, mode)
@@ -380,7 +382,7 @@ def pnt_from_rays(space: Space, contacts: Mapping[str, HPolytope], dX0: Any,
                              field=f"velocities[{i}]", fix=f"give {len(pidx)}")
         wf = _full(space, vv, mode)
         for lab in state:
-            N, _ = _surface_row(Hs[lab], lab, mode)
+            N, _ = surface_row(Hs[lab], lab, mode)
             nw = dot(N, wf)
             if (nw != 0) if mode is Mode.EXACT else abs(float(nw)) > 1e-12:
                 raise InputError(f"velocity {i} leaves the C-surface of active contact {lab}",

@@ -35,6 +35,7 @@ import numpy as np
 from .errors import InputError
 from .lp import LPResult, LPStatus, solve
 from .numbers import Mode
+from .pnt import PNT, surface_row
 from .polytope import HPolytope
 from .space import Space, Variable
 from .uncertainty import (
@@ -52,6 +53,7 @@ __all__ = [
     "ExtentCheck",
     "LiftedRegion",
     "SoundStep",
+    "StepReport",
     "Witness",
     "contains_point",
     "critical_half_angle",
@@ -59,6 +61,7 @@ __all__ = [
     "lifted_region",
     "sound_chain",
     "sound_step",
+    "verify_pnt",
     "verify_step",
 ]
 
@@ -488,3 +491,44 @@ def critical_half_angle(R0: HPolytope, v: Any, target: tuple[Any, Any] | HPolyto
         else:
             a = mid
     return b
+
+
+@dataclass(frozen=True, eq=False)
+class StepReport:
+    """Verification of one PNT step by the sound method.
+
+    ``ok`` iff every undesired contact is excluded, every landing point lies within the new
+    contact's extent, and every generator of K_i approaches the new C-surface.
+    """
+
+    step: SoundStep
+    contacts: tuple[ContactCheck, ...]
+    extent: tuple[ExtentCheck, ...]
+
+    @property
+    def ok(self) -> bool:
+        return (all(c.verdict is ContactVerdict.EXCLUDED for c in self.contacts)
+                and all(e.ok for e in self.extent) and self.step.all_generators_approach)
+
+
+def verify_pnt(R0: HPolytope, pnt: PNT, contacts: Mapping[str, HPolytope],
+               error: VelocityError, *, certify: bool = False,
+               backend: str | None = None) -> tuple[StepReport, ...]:
+    """Verify a PNT (paper §6) with the sound forward projection, chained over its steps.
+
+    Step i starts in R_i (R_0 given, in the state ``pnt.states[0]``), moves with
+    ``pnt.velocities[i]`` until the C-surface of ``pnt.new_contacts[i]``; the undesired contacts
+    are all those of ``contacts`` not in ``pnt.states[i + 1]``.
+    """
+    mode = R0.mode
+    init = [surface_row(contacts[c], c, mode)[0] for c in pnt.states[0]]
+    steps = sound_chain(R0, list(pnt.velocities), [contacts[c] for c in pnt.new_contacts],
+                        error, initial_normals=init)
+    out = []
+    for i, st in enumerate(steps):
+        undesired = {lab: H for lab, H in contacts.items() if lab not in pnt.states[i + 1]}
+        checks = verify_step(st, undesired, certify=certify, backend=backend, error=error)
+        ext = lands_within_extent(st, contacts[pnt.new_contacts[i]], certify=certify,
+                                  backend=backend)
+        out.append(StepReport(st, checks, ext))
+    return tuple(out)

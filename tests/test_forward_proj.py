@@ -246,3 +246,33 @@ def test_velocity_must_move_pose_only() -> None:
     R0 = initial_paper_region(FIG6, [1, "1/2"], [0, 3])
     with pytest.raises(InputError, match="pose variables only"):
         forward_proj(R0, [1, -2, 1], S, ["3/2", 0], VelocityError(half_angle="0.1"))
+
+
+def test_projdir_accepts_a_direction_dependent_error() -> None:
+    """ε_v(u) = 0.1 for lateral directions with u_x < 0, 0.2 otherwise: g1 (u1 = (−2, −1)/√5)
+    tilts by 0.1, g2 (u2 = (2, 1)/√5) by 0.2 — the hand formulas of fig6_bounds per side."""
+    err = VelocityError(func=lambda u: 0.1 if u[0] < 0 else 0.2)
+    for mode in (Mode.FLOAT, Mode.EXACT):
+        R0 = initial_paper_region(FIG6, [1, "1/2"], [0, 3], mode=mode)
+        step = forward_proj(R0, V0, S, ["3/2", 0], err)
+        R1 = region_polytope(step.region).to_mode(Mode.FLOAT)
+        for T in (-0.1, 0.0, 0.1):
+            xl, xr = fig6_bounds(0.1, T)[0], fig6_bounds(0.2, T)[1]
+            assert R1.contains([xl + 1e-7, T, T]) and not R1.contains([xl - 1e-7, T, T])
+            assert R1.contains([xr - 1e-7, T, T]) and not R1.contains([xr + 1e-7, T, T])
+
+
+def test_paper_tilt_has_tolerance_components_after_the_first_contact() -> None:
+    """A finding, documented in docs/projection.md: with k >= 1 the lateral direction
+    u ⊥ v, basis(g), N_1..N_k of projdir is taken in R^{t+6} and can have a tolerance
+    component, although motion moves pose variables only."""
+    space = Space.pose(planar=True).extend([Variable("tau", "-1/50", "1/50", kind="tolerance")])
+    R0 = initial_paper_region(space, ["1/10", "1/10", "1/20"], [0, 1, 0])
+    s0 = 1 / (1 - 0.3 / 50)
+    p1 = [s0 / 5, 1 - s0, s0 / 50]
+    steps = forward_proj_chain(R0, [[Fr(1, 5), -1, Fr(1, 50)], [1, 0, 0]],
+                               [([0, 1, "0.3", -1], 0), ([1, 0, "0.2", "0.5"], 2)],
+                               [p1, [2 - 0.2 * p1[2], p1[1], p1[2]]],
+                               VelocityError(half_angle="0.05"))
+    assert all(abs(float(w[3])) < 1e-15 for w in steps[0].directions.values())
+    assert max(abs(float(w[3])) for w in steps[1].directions.values()) > 1e-3

@@ -12,6 +12,7 @@ import pytest
 from scipy.linalg import null_space
 from scipy.optimize import nnls
 
+from fmkernel.errors import InputError
 from fmkernel.forward_proj import forward_polytope, forward_proj, initial_paper_region
 from fmkernel.lp import LPProblem, LPStatus, solve
 from fmkernel.numbers import Mode
@@ -23,6 +24,7 @@ from fmkernel.sound_proj import (
     lands_within_extent,
     sound_chain,
     sound_step,
+    verify_pnt,
     verify_step,
 )
 from fmkernel.space import Space, Variable
@@ -276,7 +278,6 @@ def test_paper_forward_projection_misses_a_reachable_pose() -> None:
         assert not F_paper.contains(list(y), tol=1e-9)
         assert contains_point(sound.F, list(y))
         assert gap > 1e-3
-    print("paper misses:", [(g, round(gap, 5)) for g, _, gap in found])
 
 
 def test_paper_and_sound_agree_when_facets_are_orthogonal_to_v() -> None:
@@ -342,3 +343,47 @@ def test_monte_carlo_first_contacts_10000(eps: float) -> None:
     first = {"wall"} if hits_wall.any() else set()
     assert first <= possible
     assert (eps == 0.5) == bool(hits_wall.any())         # the sample does reach it at 0.5
+
+
+def xz_pnt_setup(mode: Mode) -> tuple[HPolytope, dict[str, HPolytope]]:
+    R0 = initial_region(XZ, ["1/10", "1/10"], [0, 3], mode=mode)
+    floor = HPolytope.from_rows(XZ, eq=[({"z": 1}, 0)], ub=[({"x": 1}, 5), ({"x": -1}, 5)],
+                                mode=mode, labels_ub=["floor x <= 5", "floor x >= -5"])
+    wall = HPolytope.from_rows(XZ, eq=[({"x": 1}, 2)], ub=[({"z": -1}, 0), ({"z": 1}, 10)],
+                               mode=mode, labels_ub=["wall z >= 0", "wall z <= 10"])
+    return R0, {"floor": floor, "wall": wall}
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_verify_pnt_wall_then_floor(mode: Mode) -> None:
+    """PNT by rays: from (0, 3) along (1, −1) to the wall, then down the wall to the floor.
+    R_0 = [−1/10, 1/10] x [29/10, 31/10].  The steepest trajectory leaves (−1/10, 29/10) at
+    π/4 + ε below the horizontal and meets x = 2 at z = 29/10 − (21/10) tan(π/4 + ε): the floor
+    is reachable first iff ε > ε* = atan(29/21) − π/4 ≈ 0.1589 (both methods, 2-D)."""
+    from fmkernel.forward_proj import forward_proj_pnt, initial_paper_region, verify_forward
+    from fmkernel.pnt import pnt_from_rays
+
+    eps_star = math.atan(29 / 21) - math.pi / 4
+    R0, C = xz_pnt_setup(mode)
+    pnt = pnt_from_rays(XZ, C, [0, 3], [[1, -1], [0, -1]], mode=mode)
+    assert pnt.new_contacts == ("wall", "floor")
+    for eps, ok in ((eps_star - 1e-3, True), (eps_star + 1e-3, False)):
+        err = VelocityError(half_angle=eps)
+        rep = verify_pnt(R0, pnt, C, err)
+        assert rep[0].ok is ok and rep[1].ok
+        floor_chk = rep[0].contacts[0]
+        assert floor_chk.label == "floor"
+        assert (floor_chk.verdict is ContactVerdict.EXCLUDED) is ok
+        assert all(e.ok for e in rep[0].extent) is ok          # wall z >= 0 fails with it
+        assert rep[1].contacts == ()                            # nothing left to avoid
+        paper = forward_proj_pnt(initial_paper_region(XZ, ["1/10", "1/10"], [0, 3], mode=mode),
+                                 pnt, C, err)
+        assert verify_forward(paper[0], {"floor": C["floor"]})["floor"].feasible is (not ok)
+
+
+def test_sound_method_needs_a_bound_for_a_callable_error() -> None:
+    R0, floor, wall, _ = threshold_setup(Mode.FLOAT)
+    with pytest.raises(InputError, match="max_half_angle"):
+        sound_step(R0, [0, -1], floor, VelocityError(func=lambda u: 0.3))
+    st = sound_step(R0, [0, -1], floor, VelocityError(func=lambda u: 0.3, max_half_angle="0.3"))
+    assert verify_step(st, [wall])[0].verdict is ContactVerdict.EXCLUDED
