@@ -68,7 +68,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -88,8 +88,10 @@ __all__ = [
     "ContactState",
     "LPStats",
     "Lattice",
+    "PrimitiveContactLike",
     "Verdict",
     "check_cells",
+    "contact_from_primitive",
     "contact_lattice",
     "decide",
     "homogenized_problem",
@@ -183,6 +185,39 @@ class Contact:
     def to_mode(self, mode: Mode) -> Contact:
         return Contact(self.id, self.polytope.to_mode(mode), self.separated.to_mode(mode),
                        self.features)
+
+
+class PrimitiveContactLike(Protocol):
+    """What :func:`contact_from_primitive` reads (``fmkernel.contacts.PrimitiveContact``)."""
+
+    @property
+    def id(self) -> str: ...
+
+    @property
+    def type(self) -> str: ...
+
+    @property
+    def moving(self) -> str: ...
+
+    @property
+    def stationary(self) -> str: ...
+
+    @property
+    def piece(self) -> str: ...
+
+    def polytope(self) -> HPolytope: ...
+
+    def halfspace(self, side: str) -> HPolytope: ...
+
+
+def contact_from_primitive(pc: PrimitiveContactLike) -> Contact:
+    """A lattice :class:`Contact` from a primitive contact of :mod:`fmkernel.contacts`.
+
+    ``H_i = pc.polytope()``, the separated side ``pc.halfspace("separated")`` and the features
+    key ``(type, moving, stationary, piece)`` (so a split face's pieces stay distinct).
+    """
+    return Contact.build(pc.id, pc.polytope(), pc.halfspace("separated"),
+                         (pc.type, pc.moving, pc.stationary, pc.piece))
 
 
 @dataclass(frozen=True, eq=False)
@@ -566,11 +601,30 @@ class _Runner:
         """Solve ``base`` + each block of extra rows (``full(k)`` builds problem k whole)."""
         self.stats.lattice_lps += len(blocks)
         if self.stats.batched == "extra-rows":
-            return list(self.backend.solve_with_extra_rows(base, blocks))
+            return self._extra_rows(base, blocks)
         problems = [full(k) for k in range(len(blocks))]
         if self.stats.batched == "solve_many":
             return list(self.backend.solve_many(problems))
         return [self.backend.solve(p) for p in problems]
+
+    def _extra_rows(self, base: LPProblem, blocks: Sequence[tuple[np.ndarray, np.ndarray]]
+                    ) -> list[LPResult]:
+        """The warm extra-rows path, restarted after an "infeasible or unbounded" answer.
+
+        HiGHS resolves that status by reloading the model without its objective, which would
+        leave the shared base model changed for the following blocks; so the batch restarts
+        (reloading ``base``) after any such block.
+        """
+        out: list[LPResult] = []
+        start = 0
+        while start < len(blocks):
+            got = list(self.backend.solve_with_extra_rows(base, blocks[start:]))
+            for r in got:
+                out.append(r)
+                start += 1
+                if "or unbounded" in r.native_status.lower():
+                    break
+        return out
 
     def certified(self, p: LPProblem) -> LPResult:
         self.stats.certify_lps += 1
@@ -742,7 +796,6 @@ def contact_lattice(
     backend: str | None = None,
     dimensions: bool = True,
     critical_point: str | None = None,
-    max_size: int | None = None,
 ) -> Lattice:
     """Enumerate the contact-state lattice of one critical point (§5).
 
@@ -762,8 +815,6 @@ def contact_lattice(
         Compute true affine dimensions (:func:`fmkernel.dimension.affine_hull`).
     critical_point : str, optional
         Name stored in the lattice.
-    max_size : int, optional
-        Stop enumerating above this many contacts per set.
 
     Returns
     -------
@@ -786,7 +837,6 @@ def contact_lattice(
     valid_cells: dict[frozenset[int], set[int]] = {}
     level: dict[frozenset[int], set[int]] = {frozenset(): set(range(len(cls_)))}
     stats.candidates = 1
-    size = 0
     while level:
         # one batch per cell: every candidate of this level that is to be tested in it
         per_cell: dict[int, list[frozenset[int]]] = {}
@@ -821,9 +871,6 @@ def contact_lattice(
             if cells_ok:
                 valid_cells[C] = cells_ok
                 valid_level.append(C)
-        size += 1
-        if max_size is not None and size > max_size:
-            break
         # apriori join: C ∪ {l}, l after max(C), every (size-1)-subset valid
         nxt: dict[frozenset[int], set[int]] = {}
         for C in valid_level:

@@ -1,0 +1,719 @@
+"""Tests of fmkernel.lattice: contact states and the contact-state lattice (paper §5).
+
+Every expected answer is derived by hand in the test from the geometry, and the lattices are
+also compared with a brute-force enumeration of ALL subsets (test only, small n) that decides
+validity and exactness by cdd vertex enumeration in rationals, a method independent of the LPs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import shutil
+from collections.abc import Mapping, Sequence
+from fractions import Fraction as F
+from pathlib import Path
+from typing import Any
+
+import cdd
+import cdd.gmp
+import numpy as np
+import pytest
+from fmkernel_plugins.lp_highs import with_extra_rows
+
+from fmkernel.errors import InputError
+from fmkernel.lattice import (
+    Cell,
+    Contact,
+    Lattice,
+    check_cells,
+    contact_from_primitive,
+    contact_lattice,
+    decide,
+    lattice_to_dot,
+    lattice_to_json,
+    match_state,
+    match_states,
+    render,
+)
+from fmkernel.lp import LPProblem, LPResult, LPStatus
+from fmkernel.numbers import Mode
+from fmkernel.polytope import HPolytope
+from fmkernel.registry import get_registry
+from fmkernel.space import Space, Variable
+
+Row = tuple[Mapping[str, Any], Any]
+
+
+def neg(coeffs: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: -v for k, v in coeffs.items()}
+
+
+def gap_contact(space: Space, cid: str, gap: Mapping[str, Any], g0: Any,
+                extents: Sequence[Row], mode: Mode, features: Sequence[str] = ()) -> Contact:
+    """A contact from its linearized gap g(x) = gap·x + g0 (positive = separated).
+
+    H_i = {g = 0} ∩ extents; the separated side is g >= 0, i.e. -gap·x <= g0.
+    """
+    H = HPolytope.from_rows(space, eq=[(gap, -g0)], ub=list(extents), mode=mode,
+                            labels_eq=[f"{cid}.C"],
+                            labels_ub=[f"{cid}.extent{k}" for k in range(len(extents))])
+    sep = HPolytope.from_rows(space, ub=[(neg(gap), g0)], mode=mode)
+    return Contact.build(cid, H, sep, features)
+
+
+# ---------------------------------------------------------------------------------------------
+# Example 1: the planar peg inside a slot (one LEGAL cell), with a tolerance on the slot width
+# ---------------------------------------------------------------------------------------------
+#
+# Peg of half-width w, its reference point p at the middle of its bottom edge, inserted to depth
+# h below the rim (p = (0, -h)).  Slot walls at x = ±(w + c + τ): clearance c on each side and one
+# tolerance variable τ (|τ| <= ε) that moves both walls (DESIGN §3: one variable, two faces).
+# Planar twist (dx, dz, dθ): a peg point at offset r = (rx, rz) from p moves by
+# (dx - dθ rz, dz + dθ rx) (docs/conventions.md).
+#
+# Primitive contacts (vertex–edge and edge–vertex, eq. (2) planar):
+#   c1: peg vertex V1 = p + (-w, 0) against the left wall:  x_V1 = -w + dx, wall at -(w + c + τ)
+#       g1 = dx + c + τ
+#   c2: peg vertex V2 = p + (w, 0) against the right wall:  g2 = (w + c + τ) - (w + dx) = c + τ - dx
+#   c3: rim vertex R_L = (-(w + c + τ), 0) against the peg's left side; the side point at the rim
+#       height has r = (-w, h): x = -w + dx - h dθ, so g3 = dx - h dθ + c + τ
+#   c4: rim vertex R_R against the right side: g4 = (w + c + τ) - (w + dx - h dθ)
+#       = c + τ - dx + h dθ
+# Extents: the vertices stay below the rim (z_V1 = -h + dz - w dθ <= 0, z_V2 = -h + dz + w dθ
+# <= 0) and the rim vertices above the peg bottom (same rows to first order); inactive in the box
+# |pose| <= 1/10 since h = 1/2.  LEGAL near the critical point is {g1..g4 >= 0}: one convex cell,
+# where the separation row of each contact is its own g_i >= 0.
+
+C_, H_, W_ = F(1, 100), F(1, 2), F(1, 4)
+
+
+def slot_example(eps: F, mode: Mode = Mode.FLOAT) -> tuple[list[Contact], list[Cell], Space]:
+    space = Space.pose(planar=True, bound=F(1, 10)).extend(
+        [Variable("tau", -eps, eps, kind="tolerance")])
+    gaps: dict[str, tuple[dict[str, Any], F, list[Row]]] = {
+        "c1": ({"dx": 1, "tau": 1}, C_, [({"dz": 1, "dtheta": -W_}, H_)]),
+        "c2": ({"dx": -1, "tau": 1}, C_, [({"dz": 1, "dtheta": W_}, H_)]),
+        "c3": ({"dx": 1, "dtheta": -H_, "tau": 1}, C_, [({"dz": 1, "dtheta": -W_}, H_)]),
+        "c4": ({"dx": -1, "dtheta": H_, "tau": 1}, C_, [({"dz": 1, "dtheta": W_}, H_)]),
+    }
+    contacts = [gap_contact(space, k, g, g0, ext, mode, ("vertex_edge", k + ".m", k + ".s"))
+                for k, (g, g0, ext) in gaps.items()]
+    L = HPolytope.from_rows(space, ub=[(neg(g), g0) for g, g0, _ in gaps.values()], mode=mode,
+                            labels_ub=[f"{k} separated" for k in gaps])
+    cell = Cell.build("L", L, {k: f"{k} separated" for k in gaps})
+    return contacts, [cell], space
+
+
+def slot_gaps(x: Sequence[Any]) -> list[Any]:
+    """The four gap functions of the slot example at a point (dx, dz, dθ, τ), by hand."""
+    dx, _dz, th, tau = x
+    return [dx + C_ + tau, C_ + tau - dx, dx - H_ * th + C_ + tau, C_ + tau - dx + H_ * th]
+
+
+# ---------------------------------------------------------------------------------------------
+# Example 2: a peg corner at a rim corner (translation only), LEGAL = union of cells
+# ---------------------------------------------------------------------------------------------
+#
+# The stationary block occupies {x <= 0, z <= 0} near its rim vertex R = (0, 0): top face F
+# (z = 0, x <= 0) and wall G (x = 0, z <= 0).  The peg's bottom-left corner V sits at R at the
+# critical pose; the peg occupies {x >= dx, z >= dz} locally (bottom edge B, left side S).
+#   e1 = V–F:  gap dz,  extent dx <= 0          e3 = R–B:  gap dz,  extent dx <= 0 (R within B)
+#   e2 = V–G:  gap dx,  extent dz <= 0          e4 = R–S:  gap dx,  extent dz <= 0
+# (e1/e3 and e2/e4 are the two vertex contacts of a parallel edge pair: identical polytopes in
+# translation.)  The parts overlap iff dx < 0 and dz < 0, so LEGAL = {dz >= 0} ∪ {dx >= 0}.
+# Cells, each with the row that proves every contact unmade:
+#   A  = {dz >= 0, dx <= 0}: e1, e3 by dz > 0 (separated side); e2, e4 by dx < 0 (V is left of
+#        the wall's line, which is the C-surface strictly violated: off the hyperplane)
+#   B1 = {dx >= 0, dz >= 0}: all four by dx > 0 (e1, e3 beyond their extent; e2, e4 separated)
+#   B2 = the same polytope: all four by dz > 0
+#   D  = {dx >= 0, dz <= 0}: e2, e4 by dx > 0; e1, e3 by dz < 0
+# Hand answer: every subset is valid (the origin is legal and lies on all four); exactly C holds
+# for ∅, {e1, e3} (dz = 0, dx < 0 in A), {e2, e4} (dx = 0, dz < 0 in D) and {e1, e2, e3, e4};
+# a single e1 never occurs without e3, and e1 with e2 only at the origin, where all four touch.
+
+
+def corner_example(mode: Mode = Mode.FLOAT) -> tuple[list[Contact], list[Cell], Space]:
+    space = Space.pose(planar=True, bound=1).with_bounds({"dtheta": (0, 0)})
+    space = Space(tuple(v for v in space.variables if v.name != "dtheta"))
+    cts = [gap_contact(space, "e1", {"dz": 1}, 0, [({"dx": 1}, 0)], mode, ("vf", "V", "F")),
+           gap_contact(space, "e2", {"dx": 1}, 0, [({"dz": 1}, 0)], mode, ("vf", "V", "G")),
+           gap_contact(space, "e3", {"dz": 1}, 0, [({"dx": 1}, 0)], mode, ("fv", "B", "R")),
+           gap_contact(space, "e4", {"dx": 1}, 0, [({"dz": 1}, 0)], mode, ("fv", "S", "R"))]
+    up = ({"dz": -1}, 0)      # dz >= 0
+    down = ({"dz": 1}, 0)     # dz <= 0
+    right = ({"dx": -1}, 0)   # dx >= 0
+    left = ({"dx": 1}, 0)     # dx <= 0
+    lab = ["dz>=0", "dz<=0", "dx>=0", "dx<=0"]
+
+    def poly(rows: list[Row], labels: list[str]) -> HPolytope:
+        return HPolytope.from_rows(space, ub=rows, mode=mode, labels_ub=labels)
+
+    A = Cell.build("A", poly([up, left], [lab[0], lab[3]]),
+                   {"e1": "dz>=0", "e3": "dz>=0", "e2": "dx<=0", "e4": "dx<=0"})
+    B1 = Cell.build("B1", poly([right, up], [lab[2], lab[0]]),
+                    dict.fromkeys(("e1", "e2", "e3", "e4"), "dx>=0"))
+    B2 = Cell.build("B2", poly([right, up], [lab[2], lab[0]]),
+                    dict.fromkeys(("e1", "e2", "e3", "e4"), "dz>=0"))
+    D = Cell.build("D", poly([right, down], [lab[2], lab[1]]),
+                   {"e2": "dx>=0", "e4": "dx>=0", "e1": "dz<=0", "e3": "dz<=0"})
+    return cts, [A, B1, B2, D], space
+
+
+# ---------------------------------------------------------------------------------------------
+# Example 3: a comb of n = 12 parallel contacts (pruning / LP count)
+# ---------------------------------------------------------------------------------------------
+#
+# A point (x, y) in the strip 0 <= y <= 1 touching one of 12 parallel lines x = i (i = 0..11),
+# each of extent 0 <= y <= 1.  LEGAL = [-1/2, 23/2] × [0, 1] cut into 11 cells
+# K_j = {j <= x <= j + 1} (j = 0..10); in K_j line i is avoided by x > i (i <= j) or x < i
+# (i >= j + 1).  Hand answer: ∅ and the 12 singletons are the valid sets, all exact; no two lines
+# meet.  LPs, by hand: ∅ in 11 cells, 12 singletons in 11 cells each (132), and only the 11
+# pairs {i, i+1} share a cell where both singletons are valid (cell i): 11 LPs.  Total 154, while
+# all 2^12 = 4096 subsets in 11 cells would be 45,056 LPs.
+
+
+def comb_example(n: int = 12, mode: Mode = Mode.FLOAT) -> tuple[list[Contact], list[Cell]]:
+    space = Space((Variable("x", F(-1, 2), F(2 * n - 1, 2)), Variable("y", 0, 1)))
+    cts = [gap_contact(space, f"l{i}", {"x": 1}, -i, [], mode) for i in range(n)]
+    cells = []
+    for j in range(n - 1):
+        rows = [({"x": -1}, -j), ({"x": 1}, j + 1)]
+        labels = [f"x>={j}", f"x<={j + 1}"]
+        sep: dict[str, int | str] = {}
+        for i in range(n):
+            if i <= j:
+                rows.append(({"x": -1}, -i))   # x >= i, strict: x > i
+            else:
+                rows.append(({"x": 1}, i))     # x <= i, strict: x < i
+            labels.append(f"sep l{i}")
+            sep[f"l{i}"] = f"sep l{i}"
+        cells.append(Cell.build(f"K{j}", HPolytope.from_rows(space, ub=rows, mode=mode,
+                                                             labels_ub=labels), sep))
+    return cts, cells
+
+
+# ---------------------------------------------------------------------------------------------
+# brute force over all subsets (independent: cdd vertex enumeration in rationals)
+# ---------------------------------------------------------------------------------------------
+
+def _vertices(P: HPolytope) -> list[list[F]]:
+    P = P.to_mode(Mode.EXACT)
+    lo, hi = P.space.bounds(Mode.EXACT)
+    rows: list[list[Any]] = [[b, *(-a for a in r)] for r, b in zip(P.A_ub, P.b_ub, strict=True)]
+    n = P.space.dim
+    for j in range(n):
+        e = [F(0)] * n
+        if lo[j] is not None:
+            rows.append([-lo[j], *[F(1) if k == j else F(0) for k in range(n)]])
+        if hi[j] is not None:
+            rows.append([hi[j], *[F(-1) if k == j else F(0) for k in range(n)]])
+        del e
+    lin = set()
+    for r, b in zip(P.A_eq, P.b_eq, strict=True):
+        lin.add(len(rows))
+        rows.append([b, *(-a for a in r)])
+    mat = cdd.gmp.matrix_from_array(rows, lin_set=lin, rep_type=cdd.RepType.INEQUALITY)
+    gen = cdd.gmp.copy_generators(cdd.gmp.polyhedron_from_matrix(mat))
+    assert all(g[0] == 1 for g in gen.array) and not gen.lin_set, "bounded test examples"
+    return [list(g[1:]) for g in gen.array]
+
+
+def brute_force(contacts: Sequence[Contact], cells: Sequence[Cell]
+                ) -> dict[frozenset[str], bool]:
+    """{C: exact?} for every valid subset C, by vertex enumeration of (∩ H_i) ∩ L_j.
+
+    Exact in a cell iff every other contact's separation row a·x <= b (valid on the cell) is
+    strict at some vertex: then the average of those vertices is strict for all at once.
+    """
+    out: dict[frozenset[str], bool] = {}
+    ids = [c.id for c in contacts]
+    for k in range(len(ids) + 1):
+        for C in itertools.combinations(range(len(ids)), k):
+            valid = exact = False
+            for cell in cells:
+                P = cell.polytope.to_mode(Mode.EXACT)
+                for i in C:
+                    P = P.intersect(contacts[i].polytope.to_mode(Mode.EXACT))
+                V = _vertices(P)
+                if not V:
+                    continue
+                valid = True
+                ok = True
+                for i in range(len(ids)):
+                    if i in C:
+                        continue
+                    r = cell.separation[ids[i]]
+                    a = cell.polytope.to_mode(Mode.EXACT).A_ub[r]
+                    b = cell.polytope.to_mode(Mode.EXACT).b_ub[r]
+                    if not any(sum(ai * vi for ai, vi in zip(a, v, strict=True)) < b for v in V):
+                        ok = False
+                        break
+                exact = exact or ok
+            if valid:
+                out[frozenset(ids[i] for i in C)] = exact
+    return out
+
+
+def lattice_map(lat: Lattice) -> dict[frozenset[str], bool]:
+    return {s.key: s.exact for s in lat.states if s.valid}
+
+
+# ---------------------------------------------------------------------------------------------
+# tests
+# ---------------------------------------------------------------------------------------------
+
+SLOT_VALID = [(), ("c1",), ("c2",), ("c3",), ("c4",),
+              ("c1", "c3"), ("c1", "c4"), ("c2", "c3"), ("c2", "c4")]
+
+
+def test_slot_lattice_by_hand() -> None:
+    """ε < c: the slot never closes.  By hand (see the example's comment):
+    {c1, c2}: dx = -c - τ = c + τ needs τ = -c, out of tolerance; {c3, c4} likewise; every triple
+    contains one of them.  The four pairs are the classic one-line and two-point contacts, all
+    exact: e.g. {c1, c4}: dx = -c - τ, dθ = -2(c + τ)/h leaves g2 = g3 = 2(c + τ) > 0."""
+    cts, cells, _ = slot_example(F(1, 200))
+    lat = contact_lattice(cts, cells)
+    assert {s.key for s in lat.states if s.valid} == {frozenset(v) for v in SLOT_VALID}
+    assert all(s.exact for s in lat.states if s.valid)
+    top = lat.states[-1]
+    assert top.key == frozenset({"c1", "c2", "c3", "c4"}) and not top.valid
+    # dimensions: space R^4 (t = 1, planar: t + 3 = 4); every pair of normals independent
+    dims = {s.key: (s.rank_dimension, s.dimension) for s in lat.states if s.valid}
+    for key, (rank_d, true_d) in dims.items():
+        assert rank_d == true_d == 4 - len(key)
+    # LPs by hand: ∅, 4 singletons, 6 pairs; {c1,c3,c4} and {c2,c3,c4} pruned ({c3,c4} invalid)
+    assert lat.stats.lattice_lps == 11
+    assert lat.stats.pruned == 2
+    assert lat.stats.batched == "extra-rows"
+
+
+def test_slot_witnesses_against_the_gap_functions() -> None:
+    """Each exact state's witness touches exactly its contacts, per the hand gap formulas."""
+    for mode, certify in ((Mode.FLOAT, False), (Mode.EXACT, False), (Mode.FLOAT, True)):
+        # exact input data (1/100 is not a binary float) for the exact sign checks
+        cts, cells, _ = slot_example(F(1, 200), Mode.EXACT if mode is Mode.EXACT or certify
+                                     else Mode.FLOAT)
+        lat = contact_lattice(cts, cells, mode=mode, certify=certify, dimensions=False)
+        for s in lat.contact_states:
+            assert s.witness is not None
+            g = slot_gaps(list(s.witness))
+            for k, cid in enumerate(("c1", "c2", "c3", "c4")):
+                if mode is Mode.FLOAT and not certify:
+                    assert (abs(g[k]) < 1e-9) if cid in s.contacts else (g[k] > 1e-9)
+                else:  # exact and certified witnesses are rationals: exact signs
+                    assert (g[k] == 0) if cid in s.contacts else (g[k] > 0)
+
+
+def test_slot_closing_tolerance_dimension_differs() -> None:
+    """ε = c: at τ = -c the slot is exactly as wide as the peg.
+
+    By hand: {c1, c2} forces τ = -c (a tolerance bound), dx = 0, and then g3 = -h dθ >= 0,
+    g4 = h dθ >= 0 force dθ = 0, so c3 and c4 are made as well: valid, not exact, and its region
+    is the line {dx = dθ = 0, τ = -c} (dz free): true dimension 1, rank-based 4 - 2 = 2.
+    Every one of the 16 subsets is valid; the exact ones are ∅, the singletons, the four pairs
+    of the previous test and the top; {c1, c2}, {c3, c4} and all triples are not.
+    """
+    cts, cells, _ = slot_example(C_)
+    lat = contact_lattice(cts, cells)
+    assert len([s for s in lat.states if s.valid]) == 16
+    not_exact = {frozenset(("c1", "c2")), frozenset(("c3", "c4"))} | {
+        frozenset(t) for t in itertools.combinations(("c1", "c2", "c3", "c4"), 3)}
+    for s in lat.states:
+        assert s.exact == (s.key not in not_exact), s.contacts
+    s12 = lat.state(("c1", "c2"))
+    assert s12 is not None
+    assert (s12.rank_dimension, s12.dimension, s12.dimension_differs) == (2, 1, True)
+    assert "lower[tau]" in s12.implicit
+    top = lat.state(("c1", "c2", "c3", "c4"))
+    assert top is not None and top.valid and top.exact
+    assert (top.rank_dimension, top.dimension) == (1, 1)  # normals of rank 3; dz free
+    differs = {s.key for s in lat.states if s.dimension_differs}
+    assert differs == {frozenset(("c1", "c2")), frozenset(("c3", "c4"))}
+
+
+@pytest.mark.parametrize("eps", [F(1, 200), C_])
+def test_slot_float_exact_certified_agree_and_match_brute_force(eps: F) -> None:
+    # exact input: with ε = c the float model of 1/100 (a binary float slightly above 1/100)
+    # against the exact bound τ >= -1/100 would close the slot only in float arithmetic
+    cts, cells, _ = slot_example(eps, Mode.EXACT)
+    truth = brute_force(cts, cells)
+    lats = [contact_lattice(cts, cells),
+            contact_lattice(cts, cells, mode=Mode.EXACT),
+            contact_lattice(cts, cells, certify=True)]
+    for lat in lats:
+        assert lattice_map(lat) == truth
+    dims = [{s.key: (s.rank_dimension, s.dimension) for s in lat.states} for lat in lats]
+    assert dims[0] == dims[1] == dims[2]
+    if eps < C_:  # away from the boundary, float input data give the same answers
+        cts_f, cells_f, _ = slot_example(eps, Mode.FLOAT)
+        assert lattice_map(contact_lattice(cts_f, cells_f, mode=Mode.EXACT)) == truth
+        assert lattice_map(contact_lattice(cts_f, cells_f)) == truth
+
+
+def test_corner_cells_by_hand_and_brute_force() -> None:
+    cts, cells, _ = corner_example()
+    lat = contact_lattice(cts, cells)
+    assert len([s for s in lat.states if s.valid]) == 16  # all subsets: the origin is legal
+    exact = {s.key for s in lat.contact_states}
+    assert exact == {frozenset(), frozenset({"e1", "e3"}), frozenset({"e2", "e4"}),
+                     frozenset({"e1", "e2", "e3", "e4"})}
+    s13 = lat.state(("e1", "e3"))
+    assert s13 is not None and s13.exact_cells == ("A",)
+    assert s13.witness is not None and s13.witness[0] < -1e-6 and abs(s13.witness[1]) < 1e-9
+    s24 = lat.state(("e2", "e4"))
+    assert s24 is not None and s24.exact_cells == ("D",)
+    # dimensions (space R^2): {e1, e3} is the half-line {dz = 0, dx <= 0}: 1; the top is a point
+    assert (s13.rank_dimension, s13.dimension) == (1, 1)
+    top = lat.state(("e1", "e2", "e3", "e4"))
+    assert top is not None and (top.rank_dimension, top.dimension) == (0, 0)
+    assert lattice_map(lat) == brute_force(cts, cells)
+    for mode, certify in ((Mode.EXACT, False), (Mode.FLOAT, True)):
+        assert lattice_map(contact_lattice(cts, cells, mode=mode, certify=certify)) \
+            == lattice_map(lat)
+
+
+def test_corner_naive_cells_miss_a_state() -> None:
+    """Why the cell contract asks for refined cells: LEGAL as just {dz >= 0} ∪ {dx >= 0}, with
+    one separation row per cell for every contact, cannot see that e2 is unmade at (dx < 0,
+    dz = 0): in {dz >= 0} its row dz >= 0 is tight there.  So {e1, e3} (the peg's bottom on
+    the top face) is lost, while the refined cells of corner_example find it."""
+    cts, _, space = corner_example()
+    up = Cell.build("up", HPolytope.from_rows(space, ub=[({"dz": -1}, 0)], labels_ub=["dz>=0"]),
+                    dict.fromkeys(("e1", "e2", "e3", "e4"), "dz>=0"))
+    right = Cell.build("right", HPolytope.from_rows(space, ub=[({"dx": -1}, 0)],
+                                                    labels_ub=["dx>=0"]),
+                       dict.fromkeys(("e1", "e2", "e3", "e4"), "dx>=0"))
+    naive = contact_lattice(cts, [up, right])
+    s13 = naive.state(("e1", "e3"))
+    assert s13 is not None and s13.valid and not s13.exact
+    assert check_cells(cts, [up, right]) == []  # each row is sound; coverage is what fails
+    # dropping the cell A of the refined decomposition loses the same state
+    cts, cells, _ = corner_example()
+    without_a = contact_lattice(cts, [c for c in cells if c.id != "A"])
+    exact = {s.key for s in without_a.contact_states}
+    assert frozenset({"e1", "e3"}) not in exact and frozenset({"e2", "e4"}) in exact
+
+
+def test_comb_lp_count_and_pruning() -> None:
+    cts, cells = comb_example(12)
+    lat = contact_lattice(cts, cells, dimensions=False)
+    valid = {s.key for s in lat.states if s.valid}
+    assert valid == {frozenset()} | {frozenset({f"l{i}"}) for i in range(12)}
+    assert all(s.exact for s in lat.states if s.valid)
+    assert lat.stats.lattice_lps == 11 + 12 * 11 + 11 == 154
+    assert lat.stats.lattice_lps < (2 ** 12) * 11 / 100
+    # pairs: 66 candidates formed, 55 of them pruned without an LP (no common cell)
+    assert lat.stats.pruned == 55
+    top = lat.states[-1]
+    assert not top.valid and len(top.contacts) == 12
+    small = contact_lattice(*comb_example(6), dimensions=False)
+    assert lattice_map(small) == brute_force(*comb_example(6))
+
+
+def test_lattice_is_closed_under_subsets_and_edges_differ_by_one() -> None:
+    for cts, cells in (slot_example(C_)[:2], corner_example()[:2], comb_example(6)):
+        lat = contact_lattice(cts, cells, dimensions=False)
+        valid = {s.key for s in lat.states if s.valid}
+        for key in valid:
+            for k in range(len(key)):
+                for sub in itertools.combinations(sorted(key), k):
+                    assert frozenset(sub) in valid
+        edges = {(lat.states[i].key, lat.states[j].key) for i, j in lat.edges}
+        for a, b in edges:
+            assert a < b and len(b - a) == 1 and a in valid and b in valid
+        want = {(a, b) for a in valid for b in valid if a < b and len(b - a) == 1}
+        assert edges == want
+        s0 = lat.state(())
+        assert s0 is not None
+        assert {s.key for s in lat.adjacent(s0)} == {k for k in valid if len(k) == 1}
+
+
+def _exact_rows(p: LPProblem) -> tuple[list[list[F]], list[F], list[list[F]], list[F]]:
+    """All rows of an exact problem as (eq rows, eq rhs, ub rows incl. bounds, ub rhs)."""
+    e = p.exact_view
+    ub = [list(r) for r in e.A_ub]
+    bub = list(e.b_ub)
+    for j in range(e.n):
+        if e.lower[j] is not None:
+            ub.append([F(-1) if k == j else F(0) for k in range(e.n)])
+            bub.append(-e.lower[j])
+        if e.upper[j] is not None:
+            ub.append([F(1) if k == j else F(0) for k in range(e.n)])
+            bub.append(e.upper[j])
+    return [list(r) for r in e.A_eq], list(e.b_eq), ub, bub
+
+
+def _check_certificate(cert: Any) -> None:
+    """Re-check a certificate with Fractions only (independent of fmkernel.exactcheck)."""
+    Aeq, beq, Aub, bub = _exact_rows(cert.problem)
+    p = cert.problem.exact_view
+    if cert.kind == "witness":
+        x = [F(v) for v in cert.result.witness]
+        assert all(sum(a * v for a, v in zip(r, x, strict=True)) == b
+                   for r, b in zip(Aeq, beq, strict=True))
+        assert all(sum(a * v for a, v in zip(r, x, strict=True)) <= b
+                   for r, b in zip(Aub, bub, strict=True))
+        if cert.claim == "exact":  # homogenized: λ > 0, t >= 1
+            assert x[-2] > 0 and x[-1] >= 1
+    elif cert.kind == "farkas":
+        f = cert.result.farkas
+        y_eq = [F(v) for v in f.eq]
+        y_ub = [F(v) for v in f.ub]
+        ylo = [F(v) for v in f.lower]
+        yhi = [F(v) for v in f.upper]
+        assert all(v >= 0 for v in y_ub + ylo + yhi)
+        for j in range(p.n):
+            col = (sum(y * r[j] for y, r in zip(y_eq, p.A_eq, strict=True))
+                   + sum(y * r[j] for y, r in zip(y_ub, p.A_ub, strict=True)) - ylo[j] + yhi[j])
+            assert col == 0
+        val = (sum(y * b for y, b in zip(y_eq, p.b_eq, strict=True))
+               + sum(y * b for y, b in zip(y_ub, p.b_ub, strict=True))
+               - sum(y * (lo or 0) for y, lo in zip(ylo, p.lower, strict=True))
+               + sum(y * (hi or 0) for y, hi in zip(yhi, p.upper, strict=True)))
+        assert val < 0
+    else:
+        raise AssertionError(f"unexpected certificate kind {cert.kind}")
+
+
+def test_certified_verdicts_carry_checkable_certificates() -> None:
+    cts, cells, _ = slot_example(C_, Mode.EXACT)
+    lat = contact_lattice(cts, cells, certify=True, dimensions=False)
+    claims = set()
+    for s in lat.states:
+        for v in s.verdicts:
+            assert v.certificates, (s.contacts, v.cell)
+            for c in v.certificates:
+                _check_certificate(c)
+                claims.add(c.claim)
+            cl = {c.claim for c in v.certificates}
+            if not v.valid:
+                assert cl == {"invalid"}
+            elif v.exact:
+                assert "exact" in cl or (len(s.contacts) == 4 and cl == {"valid"})
+            else:
+                assert "not-exact" in cl and "valid" in cl
+    assert claims == {"valid", "exact", "not-exact"}
+    # the slot with ε < c has invalid verdicts too
+    cts2, cells2, _ = slot_example(F(1, 200), Mode.EXACT)
+    lat2 = contact_lattice(cts2, cells2, certify=True, dimensions=False)
+    assert {s.key for s in lat2.invalid} == {frozenset({"c1", "c2"}), frozenset({"c3", "c4"})}
+    invalid = [c for s in lat2.invalid for v in s.verdicts for c in v.certificates]
+    assert len(invalid) == 2 and {c.claim for c in invalid} == {"invalid"}
+    for c in invalid:
+        _check_certificate(c)
+    doc = lattice_to_json(lat2)
+    assert [s["contacts"] for s in doc["invalid_sets"]] == [["c1", "c2"], ["c3", "c4"]]
+    assert doc["invalid_sets"][0]["verdicts"][0]["certificates"][0]["kind"] == "farkas"
+
+
+def test_decide_single_verdict() -> None:
+    cts, cells, space = slot_example(F(1, 200))
+    by = {c.id: c for c in cts}
+    v = decide([by["c1"], by["c4"]], [by["c2"], by["c3"]], cells[0], space)
+    assert v.valid and v.exact and float(v.slack) > 0
+    v = decide([by["c1"], by["c2"]], [by["c3"], by["c4"]], cells[0], space, mode=Mode.EXACT)
+    assert not v.valid and not v.exact
+
+
+class _PlainBackend:
+    """A backend without any batch method (delegates to HiGHS one problem at a time)."""
+
+    name = "plain-test"
+    exact = False
+
+    def __init__(self) -> None:
+        self.inner = get_registry().lp_backend("highs")
+        self.calls = 0
+
+    def available(self) -> tuple[bool, str]:
+        return True, ""
+
+    def solve(self, problem: LPProblem) -> Any:
+        self.calls += 1
+        return self.inner.solve(problem)
+
+
+def test_per_problem_fallback_gives_the_same_lattice() -> None:
+    reg = get_registry()
+    be = _PlainBackend()
+    reg.lp_backends[be.name] = be
+    try:
+        cts, cells, _ = corner_example()
+        lat = contact_lattice(cts, cells, backend=be.name, dimensions=False)
+    finally:
+        del reg.lp_backends[be.name]
+    assert lat.stats.batched == "per-problem"
+    assert be.calls == lat.stats.lattice_lps
+    assert lattice_map(lat) == lattice_map(contact_lattice(cts, cells, dimensions=False))
+
+
+class _FlakyBatchBackend(_PlainBackend):
+    """A warm extra-rows backend that, like HiGHS after an "infeasible or unbounded" status,
+    loses its base model: every later block of the same call comes back garbage (ERROR)."""
+
+    name = "flaky-test"
+
+    def __init__(self, bad_block: int) -> None:
+        super().__init__()
+        self.bad_block = bad_block
+        self.seen = 0
+        self.batches = 0
+
+    def solve_with_extra_rows(self, base: LPProblem, blocks: Any) -> list[Any]:
+        self.batches += 1
+        out: list[Any] = []
+        broken = False
+        for A, b in blocks:
+            if broken:
+                out.append(LPResult(LPStatus.ERROR, message="base model lost"))
+                continue
+            r = self.inner.solve(with_extra_rows(base, A, b))
+            if self.seen == self.bad_block:
+                r = LPResult(r.status, witness=r.witness, farkas=r.farkas, objective=r.objective,
+                             native_status="Primal infeasible or unbounded")
+                broken = True
+            self.seen += 1
+            out.append(r)
+        return out
+
+
+def test_batch_restarts_after_infeasible_or_unbounded() -> None:
+    reg = get_registry()
+    be = _FlakyBatchBackend(bad_block=2)
+    reg.lp_backends[be.name] = be
+    try:
+        cts, cells, _ = slot_example(F(1, 200))
+        lat = contact_lattice(cts, cells, backend=be.name, dimensions=False)
+    finally:
+        del reg.lp_backends[be.name]
+    assert lat.stats.batched == "extra-rows"
+    # levels: ∅ (1 block), singletons (4 blocks; block 2 overall is the 2nd singleton, so the
+    # rest of that batch is re-sent), pairs (6 blocks): 4 calls
+    assert be.batches == 4
+    assert lattice_map(lat) == lattice_map(contact_lattice(cts, cells, dimensions=False))
+
+
+def test_json_output() -> None:
+    cts, cells, _ = slot_example(C_, Mode.EXACT)
+    lat = contact_lattice(cts, cells, mode=Mode.EXACT)
+    doc = lattice_to_json(lat)
+    text = json.dumps(doc)
+    assert json.loads(text)["mode"] == "exact"
+    assert doc["space"] == ["dx", "dz", "dtheta", "tau"]
+    by_id = {s["id"]: s for s in doc["states"]}
+    s12 = next(s for s in doc["states"] if s["contacts"] == ["c1", "c2"])
+    assert s12["dimension_differs"] and s12["dimension"] == 1 and s12["rank_dimension"] == 2
+    assert s12["witness"]["tau"] == "-1/100" and s12["witness"]["dx"] == "0"
+    assert not s12["exact"] and s12["valid"]
+    for s in doc["states"]:  # adjacency is symmetric and by one contact
+        for t in s["adjacent"]:
+            assert s["id"] in by_id[t]["adjacent"]
+            assert len(set(s["contacts"]) ^ set(by_id[t]["contacts"])) == 1
+    assert len(doc["edges"]) == len(lat.edges)
+    assert doc["lp_stats"]["lattice_lps"] == lat.stats.lattice_lps
+    assert doc["cells"][0]["separation"]["c3"] == "c3 separated"
+
+
+def test_dot_output_and_render(tmp_path: Path) -> None:
+    cts, cells, _ = slot_example(C_)
+    lat = contact_lattice(cts, cells)
+    dot = lattice_to_dot(lat)
+    assert dot.startswith("digraph lattice {") and dot.rstrip().endswith("}")
+    assert dot.count("[label=") == len(lat.states)
+    assert dot.count("-> ") == len(lat.edges)
+    assert 'label="{c1, c2}\\ndim 1 (rank 2)", style=dashed' in dot
+    assert 'label="∅\\ndim 4", style=solid' in dot
+    render(dot, tmp_path / "l.dot")
+    assert (tmp_path / "l.dot").read_text() == dot
+    if shutil.which("dot"):
+        render(dot, tmp_path / "l.svg")
+        assert "<svg" in (tmp_path / "l.svg").read_text()
+    else:
+        with pytest.raises(InputError, match="install graphviz"):
+            render(dot, tmp_path / "l.svg")
+        assert not (tmp_path / "l.svg").exists()
+    with pytest.raises(InputError, match="cannot draw"):
+        render(dot, tmp_path / "l.txt")
+    # an invalid top element is drawn dotted, joined to the maximal valid sets
+    lat2 = contact_lattice(*slot_example(F(1, 200))[:2])
+    dot2 = lattice_to_dot(lat2)
+    assert "(not valid)" in dot2 and dot2.count("style=dotted, color=grey60];") == 4
+
+
+def test_match_states_by_feature_pairs() -> None:
+    """Global transit (§8): the next critical point has the same feature pairs under other ids."""
+    cts, cells, _ = slot_example(F(1, 200))
+    lat_a = contact_lattice(cts, cells, dimensions=False)
+    renamed = [Contact.build("n" + c.id, c.polytope, c.separated, c.features) for c in cts]
+    cell_b = Cell.build("Lb", cells[0].polytope,
+                        {"n" + k: v for k, v in cells[0].separation.items()})
+    lat_b = contact_lattice(renamed, [cell_b], dimensions=False)
+    pairs = match_states(lat_a, lat_b)
+    assert len(pairs) == len(lat_a.contact_states) == 9
+    for sa, sb in pairs:
+        assert {"n" + c for c in sa.contacts} == set(sb.contacts)
+    # a lattice with a different feature for c3 shares only states without c3
+    other = [Contact.build(c.id, c.polytope, c.separated,
+                           ("edge_vertex", "other", "x") if c.id == "c3" else c.features)
+             for c in cts]
+    lat_c = contact_lattice(other, cells, dimensions=False)
+    shared = {sa.key for sa, _ in match_states(lat_a, lat_c)}
+    assert shared == {s.key for s in lat_a.contact_states if "c3" not in s.contacts}
+    s13 = lat_a.state(("c1", "c3"))
+    assert s13 is not None and match_state(s13, lat_a, lat_c) is None
+
+
+def test_check_cells_finds_an_unsound_separation_row() -> None:
+    cts, cells, _ = slot_example(F(1, 200))
+    assert check_cells(cts, cells) == []
+    assert check_cells(*corner_example()[:2]) == []
+    # c1 "separated" by c3's row: on H1 (dx + τ = -c) the row -dx + h dθ - τ <= c reads
+    # h dθ <= 0, which has slack at dθ < 0: not a proof that c1 is unmade.
+    bad = Cell.build("bad", cells[0].polytope, {**cells[0].separation, "c1": "c3 separated"})
+    msgs = check_cells(cts, [bad])
+    assert len(msgs) == 1 and "contact c1" in msgs[0]
+
+
+def test_contact_from_primitive_contact() -> None:
+    """Issue 3's PrimitiveContact (gap row·X − rhs, positive = separated) plugs in directly."""
+    from fmkernel.contacts import PrimitiveContact
+
+    space = Space.pose(planar=True, bound=F(1, 10))
+    pc = PrimitiveContact(
+        id="p1", type="vertex_edge", moving="peg.V0", stationary="slot.E2", features={},
+        space=space, row=np.array([F(1), F(0), F(-1, 4)], dtype=object), rhs=F(-1, 100),
+        extent_A=np.array([[F(0), F(1), F(0)]], dtype=object),
+        extent_b=np.array([F(1, 2)], dtype=object), extent_labels=("below rim",),
+        mode=Mode.EXACT, reference_point=(0, 0, 0))
+    c = contact_from_primitive(pc)
+    assert c.key == ("vertex_edge", "peg.V0", "slot.E2", "")
+    assert c.polytope.A_eq.tolist() == [[1, 0, F(-1, 4)]]
+    assert c.polytope.b_eq.tolist() == [F(-1, 100)]
+    # separated side: row·X >= rhs, i.e. -dx + dθ/4 <= 1/100
+    assert c.separated.A_ub.tolist() == [[-1, 0, F(1, 4)]]
+    assert c.separated.b_ub.tolist() == [F(1, 100)]
+
+
+def test_input_errors() -> None:
+    cts, cells, space = slot_example(F(1, 200))
+    with pytest.raises(InputError, match="no separation row for c4"):
+        contact_lattice(cts, [Cell("L", cells[0].polytope,
+                                   {k: v for k, v in cells[0].separation.items() if k != "c4"})])
+    with pytest.raises(InputError, match="contact ids repeat"):
+        contact_lattice([cts[0], cts[0]], cells)
+    with pytest.raises(InputError, match="no cells"):
+        contact_lattice(cts, [])
+    with pytest.raises(InputError, match="matches 0 rows"):
+        Cell.build("x", cells[0].polytope, {"c1": "nope"})
+    with pytest.raises(InputError, match="out of range"):
+        Cell.build("x", cells[0].polytope, {"c1": 9})
+    two_eq = HPolytope.from_rows(space, eq=[({"dx": 1}, 0), ({"dz": 1}, 0)])
+    sep = HPolytope.from_rows(space, ub=[({"dx": -1}, 0)])
+    with pytest.raises(InputError, match="equality rows"):
+        Contact.build("k", two_eq, sep)
+    one_eq = HPolytope.from_rows(space, eq=[({"dx": 1}, 0)])
+    with pytest.raises(InputError, match="not the C-surface"):
+        Contact.build("k", one_eq, HPolytope.from_rows(space, ub=[({"dz": -1}, 0)]))
+    assert Contact.build("k", one_eq, sep).key == ("k",)
+    assert isinstance(np.asarray(cts[0].polytope.A_eq), np.ndarray)
