@@ -94,6 +94,7 @@ DEFAULT_OPTIONS: dict[str, Any] = {
 }
 _INF = float("inf")
 _ZEROS: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # zero costs, integrality by n
+_MINUS_INF: dict[int, np.ndarray] = {}                  # lower sides of A_ub rows by m_ub
 #: Relative tolerance of the float sanity check of a Farkas vector built from a dual ray.
 _FARKAS_RTOL = 1e-9
 
@@ -131,7 +132,7 @@ def with_extra_rows(base: LPProblem, A_extra: Any, b_extra: Any) -> LPProblem:
         Float problem with ``m_ub + k`` inequality rows (the row order of
         :meth:`HighsBackend.solve_with_extra_rows` results).
     """
-    f = base.float_view
+    f = _float(base)
     Ax = np.asarray(A_extra, dtype=float).reshape(-1, f.n)
     bx = np.asarray(b_extra, dtype=float).reshape(Ax.shape[0])
     A_ub = np.vstack([f.A_ub, Ax]) if f.m_ub else Ax.copy()
@@ -144,9 +145,16 @@ def with_extra_rows(base: LPProblem, A_extra: Any, b_extra: Any) -> LPProblem:
 
 
 def _bound_arrays(p: LPProblem) -> tuple[np.ndarray, np.ndarray]:
-    lo = np.array([-_INF if v is None else v for v in p.lower], dtype=float)
-    hi = np.array([_INF if v is None else v for v in p.upper], dtype=float)
+    """``(lo, hi)`` of shape (n,) as float arrays, ∓inf where a bound is absent."""
+    lo = (np.array(p.lower, dtype=float) if None not in p.lower
+          else np.array([-_INF if v is None else v for v in p.lower], dtype=float))
+    hi = (np.array(p.upper, dtype=float) if None not in p.upper
+          else np.array([_INF if v is None else v for v in p.upper], dtype=float))
     return lo, hi
+
+
+def _float(problem: LPProblem) -> LPProblem:
+    return problem if problem.mode is Mode.FLOAT else problem.float_view
 
 
 _DENSE_INDEX: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -280,7 +288,7 @@ class HighsBackend:
             text in ``native_status`` and ``message``.
         """
         try:
-            p = problem.float_view
+            p = _float(problem)
             if p.n == 0:
                 return _solve_without_variables(p, self.name)
             self._load(p)
@@ -310,7 +318,7 @@ class HighsBackend:
         """
         results: list[LPResult] = []
         try:
-            b = base.float_view
+            b = _float(base)
             if b.n == 0:
                 return [self.solve(with_extra_rows(b, A, r)) for A, r in extras]
             self._load(b)
@@ -363,7 +371,10 @@ class HighsBackend:
         A = np.concatenate((p.A_eq, p.A_ub)) if p.m_eq and p.m_ub else (
             p.A_eq if p.m_eq else p.A_ub)
         m = A.shape[0]
-        row_lo = np.concatenate((p.b_eq, np.full(p.m_ub, -_INF)))
+        minus_inf = _MINUS_INF.get(p.m_ub)
+        if minus_inf is None:
+            minus_inf = _MINUS_INF[p.m_ub] = np.full(p.m_ub, -_INF)
+        row_lo = np.concatenate((p.b_eq, minus_inf))
         row_hi = np.concatenate((p.b_eq, p.b_ub))
         start, index, value = _dense_rowwise(A)
         lo, hi = self._bounds = _bound_arrays(p)
