@@ -387,3 +387,23 @@ def test_sound_method_needs_a_bound_for_a_callable_error() -> None:
         sound_step(R0, [0, -1], floor, VelocityError(func=lambda u: 0.3))
     st = sound_step(R0, [0, -1], floor, VelocityError(func=lambda u: 0.3, max_half_angle="0.3"))
     assert verify_step(st, [wall])[0].verdict is ContactVerdict.EXCLUDED
+
+
+def test_outward_rational_bounds_against_high_precision() -> None:
+    import mpmath
+
+    from fmkernel.uncertainty import sqrt_upper, tan_upper, trig_outward
+
+    with mpmath.workdps(60):
+        for a in ("0.001", "0.1", "1/3", "0.7", "1.5"):
+            q = Fr(a)
+            x = mpmath.mpf(q.numerator) / q.denominator
+            t = tan_upper(a)
+            s, c = trig_outward(a)
+            assert mpmath.mpf(t.numerator) / t.denominator >= mpmath.tan(x)
+            assert mpmath.mpf(t.numerator) / t.denominator - mpmath.tan(x) < 1e-15
+            assert mpmath.mpf(s.numerator) / s.denominator >= mpmath.sin(x)
+            assert mpmath.mpf(c.numerator) / c.denominator <= mpmath.cos(x)
+    for q in (Fr(2), Fr(1, 3), Fr(10**12 + 1, 7)):
+        r = sqrt_upper(q)
+        assert r * r >= q and (r - r / 2**50) ** 2 < q
