@@ -53,6 +53,7 @@ __all__ = [
     "ToleranceSpec",
     "contacts_at",
     "dumps_plan",
+    "exact_face_offset_displacements",
     "feature_displacements",
     "load_assembly",
     "load_plan",
@@ -1257,25 +1258,117 @@ def _owned(part: Any, names: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in names.items() if k.startswith(prefix)}
 
 
-def feature_displacements(asm: Assembly, moving_world: Any, mode: Any
+def _exact_normal(part: Any, name: str) -> np.ndarray:
+    """A face's (planar: an edge's) outward unit normal as exact rationals: the Newell normal of
+    the exactly read polygon (planar: the edge's perpendicular) made a rational unit vector
+    (:func:`fmkernel.exact_geometry.rational_unit_vector`, exact for axis-aligned geometry)."""
+    from .exact_geometry import exact_vector, rational_unit_vector
+
+    feat = part.feature(name)
+    if part.planar:
+        p0, p1 = exact_vector(feat.p0), exact_vector(feat.p1)
+        d = [p1[2] - p0[2], p0[0] - p1[0]]
+        if float(d[0]) * float(feat.normal[0]) + float(d[1]) * float(feat.normal[2]) < 0:
+            d = [-d[0], -d[1]]
+        n2, _ = rational_unit_vector(d)
+        return np.array([n2[0], Fraction(0), n2[1]], dtype=object)
+    loop = [exact_vector(q) for q in feat.polygon]
+    k = len(loop)
+    d3 = [sum((loop[i][a] * loop[(i + 1) % k][b] - loop[i][b] * loop[(i + 1) % k][a]
+               for i in range(k)), Fraction(0)) for a, b in ((1, 2), (2, 0), (0, 1))]
+    if sum(float(x) * float(y) for x, y in zip(d3, feat.normal, strict=True)) < 0:
+        d3 = [-x for x in d3]
+    n3, _ = rational_unit_vector(d3)
+    return np.array(n3, dtype=object)
+
+
+def _solve_min_norm(N: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """pinv(N) @ rhs exactly when N (k, 3) has full row rank (k <= 3) or full column rank
+    (k >= 3): Nᵀ (N Nᵀ)⁻¹ rhs, resp. (Nᵀ N)⁻¹ Nᵀ rhs.  None if N is rank deficient."""
+    from .numbers import fmpq_mat_to_array, to_fmpq_mat
+
+    A = to_fmpq_mat(N)
+    B = to_fmpq_mat(rhs)
+    At = A.transpose()
+    try:
+        if N.shape[0] <= 3:
+            X = At * (A * At).inv() * B
+        else:
+            X = (At * A).inv() * At * B
+    except ZeroDivisionError:
+        return None
+    return fmpq_mat_to_array(X)
+
+
+def exact_face_offset_displacements(part: Any, offsets: Mapping[str, Sequence[Fraction]]
+                                    ) -> dict[str, np.ndarray]:
+    """:func:`fmkernel.parts.face_offset_displacements` in exact rationals (object arrays).
+
+    The same model (faces move by m·τ along their normals; a vertex by the minimum-norm
+    solution of its incident planes, an edge line from its two faces), solved exactly with
+    rational unit normals (:func:`_exact_normal`).  A rank-deficient vertex falls back to the
+    float solution, read exactly.
+    """
+    from .exact_geometry import exact_from_float
+    from .parts import face_offset_displacements
+
+    ms = {part.feature(k).name: np.array(list(v), dtype=object) for k, v in offsets.items()}
+    if not ms:
+        return {}
+    t = len(next(iter(ms.values())))
+    zero = np.array([Fraction(0)] * t, dtype=object)
+    normals: dict[str, np.ndarray] = {}
+
+    def normal(name: str) -> np.ndarray:
+        if name not in normals:
+            normals[name] = _exact_normal(part, name)
+        return normals[name]
+
+    out: dict[str, np.ndarray] = {}
+    fallback: dict[str, np.ndarray] | None = None
+    if part.planar:
+        for en, m in ms.items():
+            out[en] = np.outer(normal(en), m)
+        groups = [(v.name, v.edges) for v in part.vertices]
+    else:
+        out.update(ms)
+        groups = [(v.name, v.faces) for v in part.vertices] + [(e.name, e.faces)
+                                                               for e in part.edges]
+    for name, feats in groups:
+        if not any(f in ms for f in feats):
+            continue
+        N = np.array([list(normal(f)) for f in feats], dtype=object)
+        rhs = np.array([list(ms.get(f, zero)) for f in feats], dtype=object)
+        M = _solve_min_norm(N, rhs)
+        if M is None:
+            if fallback is None:
+                fallback = face_offset_displacements(
+                    part, {k: np.array([float(x) for x in v]) for k, v in ms.items()})
+            M = np.vectorize(lambda x: exact_from_float(float(x)), otypes=[object])(
+                fallback[name])
+        out[name] = M
+    return out
+
+
+def feature_displacements(asm: Assembly, pose: Pose, mode: Any
                           ) -> tuple[dict[str, Any], dict[str, Any]]:
     """Tolerance displacements and clearance offsets of every affected feature, world frame.
 
     Parameters
     ----------
     asm : Assembly
-    moving_world : Part
-        The moving part posed at the critical point (its normals give the world directions).
+    pose : Pose
+        The moving part's pose at the critical point.
     mode : Mode
-        In exact mode the face entries are the plan's exact numbers (``m`` and ``−dc``); vertex
-        and edge matrices come from :func:`fmkernel.parts.face_offset_displacements` in float.
+        Float: :func:`fmkernel.parts.face_offset_displacements` on the posed parts.  Exact:
+        :func:`exact_face_offset_displacements` with the plan's exact numbers.
 
     Returns
     -------
     displacements : dict
         Feature name → (t,) face offset vector m (offset m·τ along the outward normal), or
         (3, t) matrix M (displacement M τ) for vertices and edges (planar: for edges too).
-        Explicit ``direction`` displacements are added (moving part: rotated into the world).
+        Explicit ``direction`` displacements are added (moving part: rotated by the pose).
     clearances : dict
         The same shapes with one column: a face receding by dc has offset −dc.
     """
@@ -1284,54 +1377,52 @@ def feature_displacements(asm: Assembly, moving_world: Any, mode: Any
 
     exact = mode is Mode.EXACT
     t = len(asm.plan.tolerances)
-    disp: dict[str, Any] = {}
-    clear: dict[str, Any] = {}
-    exact_offsets: dict[str, list[Fraction]] = {}
+    moving_world = asm.moving_at(pose)
+    offsets: dict[str, list[Fraction]] = {}
+    directions: dict[str, np.ndarray] = {}
     for k, tol in enumerate(asm.plan.tolerances):
         for d in tol.displaces:
-            if d.offset is None:
-                continue
             for part in (asm.moving, asm.stationary):
                 try:
                     names = part.select(d.feature)
                 except InputError:
                     continue
                 for n in names:
-                    vec = exact_offsets.setdefault(n, [Fraction(0)] * t)
-                    vec[k] += d.offset
-    cp_rot = None
+                    if d.offset is not None:
+                        offsets.setdefault(n, [Fraction(0)] * t)[k] += d.offset
+                    else:
+                        assert d.direction is not None
+                        mat = directions.setdefault(
+                            n, np.array([[Fraction(0)] * t for _ in range(3)], dtype=object))
+                        for i in range(3):
+                            mat[i, k] += d.direction[i]
+    disp: dict[str, Any] = {}
+    clear: dict[str, Any] = {}
     for part, world in ((asm.moving, moving_world), (asm.stationary, asm.stationary)):
-        offs = _owned(part, asm.face_offsets)
-        if offs:
-            disp.update(face_offset_displacements(world, offs))
-        cl = {k: np.array([-float(v)]) for k, v in _owned(part, asm.clearance).items()}
-        if cl:
-            clear.update(face_offset_displacements(world, cl))
+        offs = _owned(part, offsets)
+        cls = {k: [-v] for k, v in _owned(part, asm.clearance).items()}
         if exact:
-            for name in offs:
-                if name in disp and np.ndim(disp[name]) == 1:
-                    disp[name] = np.array(exact_offsets[name], dtype=object)
-            for name, dc in _owned(part, asm.clearance).items():
-                if name in clear and np.ndim(clear[name]) == 1:
-                    clear[name] = np.array([-dc], dtype=object)
-        for name, mat in _owned(part, asm.directions).items():
+            disp.update(exact_face_offset_displacements(world, offs))
+            clear.update(exact_face_offset_displacements(world, cls))
+        else:
+            disp.update(face_offset_displacements(
+                world, {k: np.array([float(x) for x in v]) for k, v in offs.items()}))
+            clear.update(face_offset_displacements(
+                world, {k: np.array([float(x) for x in v]) for k, v in cls.items()}))
+        for name, mat in _owned(part, directions).items():
             if part is asm.moving:
-                if cp_rot is None:
-                    cp_rot = _rotation_between(asm.moving, moving_world)
-                mat = cp_rot @ mat
+                if exact and pose.rotation_exact:
+                    mat = pose.R_exact @ mat
+                else:
+                    mat = pose.R @ mat.astype(float)
+            if not exact:
+                mat = np.asarray(mat, dtype=float)
+            elif mat.dtype != object:
+                from .exact_geometry import exact_from_float
+                mat = np.vectorize(lambda x: exact_from_float(float(x)), otypes=[object])(mat)
             base = disp.get(name)
-            disp[name] = mat if base is None else np.asarray(base, dtype=float) + mat
+            disp[name] = mat if base is None else base + mat
     return disp, clear
-
-
-def _rotation_between(a: Any, b: Any) -> np.ndarray:
-    """The rotation R with b = R a + t for the same part in two placements (from 3 vertices)."""
-    P = np.array([v.position for v in a.vertices], dtype=float)
-    Q = np.array([v.position for v in b.vertices], dtype=float)
-    Pc, Qc = P - P.mean(axis=0), Q - Q.mean(axis=0)
-    u, _, vt = np.linalg.svd(Qc.T @ Pc)
-    d = np.sign(np.linalg.det(u @ vt))
-    return np.asarray(u @ np.diag([1.0, 1.0, d]) @ vt)
 
 
 def contacts_at(plan: Plan | Assembly, critical_point_id: str, mode: Any = None) -> list[Any]:
@@ -1371,7 +1462,7 @@ def contacts_at(plan: Plan | Assembly, critical_point_id: str, mode: Any = None)
     stationary = asm.stationary
     pairs = enumerate_contacts(moving, stationary)
     space = asm.plan.space()
-    disp, clear = feature_displacements(asm, moving, mode)
+    disp, clear = feature_displacements(asm, cp.pose, mode)
     if mode is Mode.EXACT and cp.pose.rotation_exact:
         ref: Any = np.array(cp.pose.apply_exact(asm.plan.reference_point), dtype=object)
     else:

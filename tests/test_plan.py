@@ -360,3 +360,57 @@ def test_interpenetration_planar(t: tuple[float, float, float], overlap: bool) -
     asm = load_assembly(load_plan(EXAMPLES / "planar_peg_slot.toml"))
     pose = Pose(translation=tuple(F(v) for v in t))  # type: ignore[arg-type]
     assert (interpenetration(asm.moving_at(pose), asm.stationary) is not None) is overlap
+
+
+# ------------------------------------------------------------------------------------------------
+# Exact displacements from face offsets
+# ------------------------------------------------------------------------------------------------
+def test_exact_face_offset_displacements_by_hand() -> None:
+    from fmkernel.parts import face_offset_displacements
+    from fmkernel.plan import exact_face_offset_displacements
+
+    blk = load_assembly(load_plan(EXAMPLES / "box_peg_rim.toml")).stationary
+    xp, yn = blk.feature("block.wall_xp").name, blk.feature("block.wall_yn").name
+    offs = {xp: [F(1), F(0)], yn: [F(0), F(1, 3)]}
+    out = exact_face_offset_displacements(blk, offs)
+    corner = next(v.name for v in blk.vertices if tuple(v.position) == (5.0, -5.0, 0.0))
+    edge = blk.feature("block.rim_edge_xp").name
+    # wall_xp's outward normal is -x: the corner moves by -m_xp along x; wall_yn's is +y.
+    assert out[corner].tolist() == [[-1, 0], [0, F(1, 3)], [0, 0]]
+    assert out[edge].tolist() == [[-1, 0], [0, 0], [0, 0]]
+    assert out[xp].tolist() == [1, 0]
+    flt = face_offset_displacements(blk, {k: np.array([float(x) for x in v])
+                                          for k, v in offs.items()})
+    assert set(flt) == set(out)
+    for k in flt:
+        assert np.allclose(np.asarray(out[k], dtype=float), flt[k], atol=1e-15)
+
+
+def test_exact_displacements_of_a_chamfer_agree_with_float() -> None:
+    from fmkernel.generators import build_part
+    from fmkernel.parts import face_offset_displacements
+    from fmkernel.plan import exact_face_offset_displacements
+
+    blk = build_part("block_with_hole", {"size": [40, 40, 20], "hole": [10, 10],
+                                         "chamfer": 1}, "b")
+    names = blk.select("b.chamfers")
+    offs = {n: [F(i + 1, 7)] for i, n in enumerate(names)}
+    out = exact_face_offset_displacements(blk, offs)
+    flt = face_offset_displacements(blk, {k: np.array([float(v[0])]) for k, v in offs.items()})
+    assert set(out) == set(flt)
+    for k in flt:
+        assert np.allclose(np.asarray(out[k], dtype=float), flt[k], atol=1e-12), k
+
+
+def test_exact_mode_keeps_a_non_decimal_clearance_exact(tmp_path: Path) -> None:
+    text = (EXAMPLES / "planar_peg_slot.toml").read_text().replace("dc = 0.01", 'dc = "1/30"')
+    plan = tmp_path / "p.toml"
+    plan.write_text(text)
+    result = CliRunner().invoke(main, ["contacts", str(plan), "--exact", "--json",
+                                       "--critical-point", "inside"])
+    assert result.exit_code == 0, result.stderr
+    import json
+
+    contacts = json.loads(result.stdout)["critical_points"][0]["contacts"]
+    # every contact at "inside" touches a wall or a wall's corner: rhs = -dc exactly
+    assert [c["rhs"] for c in contacts] == ["-1/30"] * 4
