@@ -23,6 +23,8 @@ from .numbers import parse_exact
 
 __all__ = [
     "DEFAULT_ANGLE_TOL",
+    "SNAP_DENOMINATOR",
+    "SNAP_RTOL",
     "ModelChange",
     "exact_from_float",
     "exact_vector",
@@ -62,21 +64,32 @@ class ModelChange:
                 f"{self.angle:.3g} rad away")
 
 
-def exact_from_float(x: float) -> Fraction:
-    """The rational a float64 coordinate stands for: its shortest round-trip decimal.
+SNAP_DENOMINATOR = 10**6
+"""Floats within ``SNAP_RTOL`` of a rational with at most this denominator are read as it."""
+SNAP_RTOL = 1e-15
 
-    Part geometry is stored as float64; a plan coordinate written ``0.1`` is stored as the binary
-    float nearest 1/10, whose shortest decimal ``repr`` is ``"0.1"``.  Reading that decimal back
-    exactly recovers the designer's number (DESIGN §8: decimal input is exact).
+
+def exact_from_float(x: float) -> Fraction:
+    """The rational a float64 coordinate stands for.
+
+    Part geometry and derived maps (displacements from a pseudo-inverse) are stored as float64.
+    A plan coordinate written ``0.1`` is the binary float nearest 1/10, whose shortest decimal
+    ``repr`` is ``"0.1"``: that decimal is read exactly (DESIGN §8: decimal input is exact).  A
+    float within ``SNAP_RTOL`` (relative) of a rational with denominator at most
+    ``SNAP_DENOMINATOR`` — ``1/3`` or ``0.1 + 0.2`` computed in float — is read as that rational.
 
     Examples
     --------
-    >>> exact_from_float(0.1), exact_from_float(-2.5)
-    (Fraction(1, 10), Fraction(-5, 2))
+    >>> exact_from_float(0.1), exact_from_float(-2.5), exact_from_float(1 / 3)
+    (Fraction(1, 10), Fraction(-5, 2), Fraction(1, 3))
     """
     if not math.isfinite(x):
         raise InputError(f"non-finite coordinate {x!r}", fix="give finite numbers")
-    return parse_exact(repr(float(x)))
+    dec = parse_exact(repr(float(x)))
+    snap = dec.limit_denominator(SNAP_DENOMINATOR)
+    if abs(float(snap - dec)) <= SNAP_RTOL * max(1.0, abs(float(x))):
+        return snap
+    return dec
 
 
 def exact_vector(v: Any) -> tuple[Fraction, ...]:

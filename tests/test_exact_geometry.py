@@ -60,7 +60,13 @@ def test_zero_vector_is_an_input_error():
 
 def test_exact_from_float_reads_the_decimal():
     assert exact_from_float(0.1) == Fraction(1, 10)
-    assert exact_from_float(0.1 + 0.2) == Fraction("0.30000000000000004")
+    # float round-off next to a small-denominator rational is read as that rational ...
+    assert exact_from_float(0.1 + 0.2) == Fraction(3, 10)
+    assert exact_from_float(1 / 3) == Fraction(1, 3)
+    assert exact_from_float(0.9999999999999998) == 1
+    # ... but a genuine decimal stays itself
+    assert exact_from_float(0.123456789) == Fraction(123456789, 10**9)
+    assert exact_from_float(1e-9) == Fraction(1, 10**9)
     assert exact_from_float(-1.25) == Fraction(-5, 4)
     with pytest.raises(InputError):
         exact_from_float(float("nan"))
