@@ -8,7 +8,8 @@ inequalities (or variable bounds) hold with equality at every point, the *implic
 
     dim = n − rank([A_eq; rows of the implicit equalities]).
 
-Method (one LP per round, usually two rounds).  Every inequality row ``a_i x <= b_i`` (the
+Method (one LP per round, usually two rounds; :func:`affine_hulls` runs the rounds of many
+polytopes in lockstep, one LP batch per round).  Every inequality row ``a_i x <= b_i`` (the
 ``A_ub`` rows, then the finite lower and upper bounds as rows ``−x_j <= −lo_j`` and
 ``x_j <= hi_j``) still *undecided* gets a slack variable ``0 <= s_i <= 1`` and the row becomes
 ``a_i x + s_i <= b_i``; the LP maximizes ``Σ s_i``.  Every row with ``s_i > 0`` at the optimum
@@ -41,6 +42,7 @@ __all__ = [
     "SLACK_TOL",
     "AffineHull",
     "affine_hull",
+    "affine_hulls",
     "inequality_rows",
     "matrix_rank",
     "rank_dimension",
@@ -211,43 +213,105 @@ def affine_hull(
     FmkernelError
         When an LP ends in ERROR or UNBOUNDED (it cannot: the objective is bounded).
     """
-    exact = poly.mode is Mode.EXACT
     run = solve_fn if solve_fn is not None else (lambda p: solve(p, backend=backend))
-    A, b, labels = inequality_rows(poly)
-    n, m = poly.space.dim, A.shape[0]
-    undecided = list(range(m))
-    points: list[np.ndarray] = []
-    lps = 0
-    while True:
-        lp = _slack_lp(poly, A, b, undecided)
-        r = run(lp)
-        lps += 1
+    return affine_hulls([poly], solve_many_fn=lambda ps: [run(p) for p in ps])[0]
+
+
+class _Hull:
+    """Work state of one polytope in :func:`affine_hulls`."""
+
+    def __init__(self, poly: HPolytope) -> None:
+        self.poly = poly
+        self.A, self.b, self.labels = inequality_rows(poly)
+        self.undecided: list[int] | None = list(range(self.A.shape[0]))
+        self.points: list[np.ndarray] = []
+        self.lps = 0
+        self.empty = False
+        self.final: list[int] = []
+
+    def lp(self) -> LPProblem:
+        assert self.undecided is not None
+        return _slack_lp(self.poly, self.A, self.b, self.undecided)
+
+    def update(self, r: LPResult) -> None:
+        """Take one round's answer; sets ``undecided = None`` when done (the rest implicit)."""
+        assert self.undecided is not None
+        exact = self.poly.mode is Mode.EXACT
+        n = self.poly.space.dim
+        self.lps += 1
         if r.status is LPStatus.INFEASIBLE:
-            if not points:
-                dt: Any = object if exact else float
-                return AffineHull(-1, (), np.zeros((0, n), dtype=dt), np.zeros(0, dtype=dt),
-                                  None, lps, poly.mode)
+            if not self.points:
+                self.empty = True
+                self.undecided = None
+                return
             raise FmkernelError("affine_hull: a polytope found feasible became infeasible "
                                 "(inconsistent LP backend answers)")
         if r.status is not LPStatus.OPTIMAL or r.witness is None:
             raise FmkernelError(f"affine_hull: LP ended in {r.status.value}: {r.message}")
         w = as_exact_array(list(r.witness)) if exact else np.asarray(r.witness, dtype=float)
-        points.append(w[:n])
+        self.points.append(w[:n])
         s = w[n:]
-        positive = [i for col, i in enumerate(undecided)
-                    if (s[col] > 0 if exact else float(s[col]) > SLACK_TOL)]
-        if not positive:
+        positive = {i for col, i in enumerate(self.undecided)
+                    if (s[col] > 0 if exact else float(s[col]) > SLACK_TOL)}
+        rest = [i for i in self.undecided if i not in positive]
+        if not positive or not rest:
+            self.final = rest
+            self.undecided = None
+        else:
+            self.undecided = rest
+
+    def result(self) -> AffineHull:
+        poly, n = self.poly, self.poly.space.dim
+        exact = poly.mode is Mode.EXACT
+        if self.empty:
+            dt: Any = object if exact else float
+            return AffineHull(-1, (), np.zeros((0, n), dtype=dt), np.zeros(0, dtype=dt), None,
+                              self.lps, poly.mode)
+        implicit = list(self.final)
+        E = np.concatenate([poly.A_eq, self.A[implicit]], axis=0) if implicit else poly.A_eq
+        e = np.concatenate([poly.b_eq, self.b[implicit]]) if implicit else poly.b_eq
+        if exact:
+            point = np.array([sum((p[j] for p in self.points), Fraction(0)) / len(self.points)
+                              for j in range(n)], dtype=object)
+        else:
+            point = np.mean(np.stack(self.points), axis=0)
+        dim = n - matrix_rank(E, poly.mode)
+        return AffineHull(dim, tuple(self.labels[i] for i in implicit), E, e, point, self.lps,
+                          poly.mode)
+
+
+def affine_hulls(
+    polys: Sequence[HPolytope],
+    *,
+    solve_many_fn: Callable[[list[LPProblem]], Sequence[LPResult]] | None = None,
+    backend: str | None = None,
+) -> list[AffineHull]:
+    """:func:`affine_hull` of several polytopes, the rounds run in lockstep as LP batches.
+
+    Round k solves the k-th slack LP of every polytope not yet finished in one call of
+    ``solve_many_fn`` (default: the backend's ``solve_many`` when it has one, else one
+    :func:`fmkernel.lp.solve` per problem).  Usually two rounds in all.
+    """
+    hulls = [_Hull(p) for p in polys]
+    if solve_many_fn is None:
+        solve_many_fn = _default_batch(polys, backend)
+    while True:
+        todo = [h for h in hulls if h.undecided is not None]
+        if not todo:
             break
-        undecided = [i for i in undecided if i not in set(positive)]
-        if not undecided:
-            break
-    implicit = tuple(undecided)
-    E = np.concatenate([poly.A_eq, A[list(implicit)]], axis=0) if implicit else poly.A_eq
-    e = np.concatenate([poly.b_eq, b[list(implicit)]]) if implicit else poly.b_eq
-    if exact:
-        point = np.array([sum((p[j] for p in points), Fraction(0)) / len(points)
-                          for j in range(n)], dtype=object)
-    else:
-        point = np.mean(np.stack(points), axis=0)
-    dim = n - matrix_rank(E, poly.mode)
-    return AffineHull(dim, tuple(labels[i] for i in implicit), E, e, point, lps, poly.mode)
+        results = solve_many_fn([h.lp() for h in todo])
+        for h, r in zip(todo, results, strict=True):
+            h.update(r)
+    return [h.result() for h in hulls]
+
+
+def _default_batch(polys: Sequence[HPolytope], backend: str | None
+                   ) -> Callable[[list[LPProblem]], Sequence[LPResult]]:
+    from .registry import get_registry
+
+    exact = any(p.mode is Mode.EXACT for p in polys)
+    be = get_registry().lp_backend(backend or ("cdd-gmp" if exact else "highs"))
+    many = getattr(be, "solve_many", None)
+    if many is not None:
+        return lambda ps: list(many(ps))
+    return lambda ps: [be.solve(p) for p in ps]

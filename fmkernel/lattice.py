@@ -65,14 +65,14 @@ import shutil
 import subprocess
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
-from .dimension import affine_hull, matrix_rank
+from .dimension import affine_hulls, matrix_rank
 from .errors import FmkernelError, InputError
 from .io import write_atomic
 from .lp import LPProblem, LPResult, LPStatus, solve
@@ -634,11 +634,17 @@ class _Runner:
         self.stats.exact_lps += 1
         return solve(p.to_mode(Mode.EXACT), backend="cdd-gmp")
 
-    def dimension_solve(self, p: LPProblem) -> LPResult:
-        self.stats.dimension_lps += 1
-        if p.is_exact:
-            return solve(p, backend="cdd-gmp")
-        return solve(p, backend=self.float_name)
+    def dimension_batch(self, problems: list[LPProblem]) -> list[LPResult]:
+        """One round of affine-hull LPs (exact ones by ``cdd-gmp``), through ``solve_many``."""
+        from .registry import get_registry
+
+        self.stats.dimension_lps += len(problems)
+        exact = any(p.is_exact for p in problems)
+        be = get_registry().lp_backend("cdd-gmp") if exact else self.backend
+        many = getattr(be, "solve_many", None)
+        if many is not None:
+            return list(many(problems))
+        return [be.solve(p) for p in problems]
 
 
 def _check(r: LPResult, what: str) -> None:
@@ -893,12 +899,12 @@ def contact_lattice(
                 nxt[D] = cand
         level = nxt
 
-    states: list[ContactState] = []
     keys = sorted(valid_cells, key=lambda C: (len(C), sorted(C)))
-    for C in keys:
-        states.append(_make_state(C, verdicts[C], cts, cls_exact if certify else cls_,
-                                  cts_exact if certify else cts, space, run, dimensions,
-                                  out_mode))
+    dim_cts = cts_exact if certify else cts
+    dim_cells = {c.id: c for c in (cls_exact if certify else cls_)}
+    states = [_make_state(C, verdicts[C], cts, dim_cts, space, out_mode) for C in keys]
+    if dimensions:
+        states = _with_dimensions(states, keys, dim_cts, dim_cells, space, out_mode, run)
     invalid = tuple(
         ContactState(tuple(cts[i].id for i in sorted(C)), False, False, verdicts=tuple(vs))
         for C, vs in sorted(verdicts.items(), key=lambda kv: (len(kv[0]), sorted(kv[0])))
@@ -923,8 +929,7 @@ def contact_lattice(
 
 
 def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact],
-                cells: Sequence[Cell], dim_cts: Sequence[Contact], space: Space, run: _Runner,
-                dimensions: bool, out_mode: Mode) -> ContactState:
+                dim_cts: Sequence[Contact], space: Space, out_mode: Mode) -> ContactState:
     ids = tuple(cts[i].id for i in sorted(C))
     valid = [v for v in vs if v.valid]
     exact = [v for v in valid if v.exact]
@@ -935,20 +940,27 @@ def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact]
     normals = [dim_cts[i].polytope.lift(space).A_eq[0] for i in sorted(C)]
     rank_dim = space.dim - matrix_rank(np.array(normals).reshape(len(normals), space.dim),
                                        dim_cts[0].polytope.mode if dim_cts else Mode.FLOAT)
-    dim: int | None = None
-    implicit: tuple[str, ...] = ()
-    if dimensions:
-        cell_by_id = {c.id: c for c in cells}
-        for v in (exact or valid):
-            P = region([dim_cts[i] for i in sorted(C)], cell_by_id[v.cell], space)
-            if out_mode is Mode.EXACT:
-                P = P.to_mode(Mode.EXACT)
-            hull = affine_hull(P, solve_fn=run.dimension_solve)
-            if dim is None or hull.dimension > dim:
-                dim, implicit = hull.dimension, hull.implicit
     return ContactState(ids, True, bool(exact), tuple(v.cell for v in valid),
-                        tuple(v.cell for v in exact), witness, pick.cell, rank_dim, dim,
-                        implicit, tuple(vs))
+                        tuple(v.cell for v in exact), witness, pick.cell, rank_dim,
+                        verdicts=tuple(vs))
+
+
+def _with_dimensions(states: Sequence[ContactState], keys: Sequence[frozenset[int]],
+                     dim_cts: Sequence[Contact], cells: Mapping[str, Cell], space: Space,
+                     out_mode: Mode, run: _Runner) -> list[ContactState]:
+    """True affine dimensions: every (state, cell) region in one lockstep LP batch."""
+    jobs: list[tuple[int, HPolytope]] = []
+    for k, (s, C) in enumerate(zip(states, keys, strict=True)):
+        for cid in (s.exact_cells or s.cells):
+            P = region([dim_cts[i] for i in sorted(C)], cells[cid], space)
+            jobs.append((k, P.to_mode(Mode.EXACT) if out_mode is Mode.EXACT else P))
+    hulls = affine_hulls([P for _, P in jobs], solve_many_fn=run.dimension_batch)
+    best: dict[int, tuple[int, tuple[str, ...]]] = {}
+    for (k, _), h in zip(jobs, hulls, strict=True):
+        if k not in best or h.dimension > best[k][0]:
+            best[k] = (h.dimension, h.implicit)
+    return [replace(s, dimension=best[k][0], implicit=best[k][1]) if k in best else s
+            for k, s in enumerate(states)]
 
 
 def check_cells(contacts: Sequence[Contact], cells: Sequence[Cell], *,

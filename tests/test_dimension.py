@@ -13,7 +13,13 @@ import cdd.gmp
 import numpy as np
 import pytest
 
-from fmkernel.dimension import affine_hull, inequality_rows, matrix_rank, rank_dimension
+from fmkernel.dimension import (
+    affine_hull,
+    affine_hulls,
+    inequality_rows,
+    matrix_rank,
+    rank_dimension,
+)
 from fmkernel.numbers import Mode
 from fmkernel.polytope import HPolytope
 from fmkernel.space import Space, Variable
@@ -159,3 +165,28 @@ def test_random_polytopes_agree_with_vertex_enumeration() -> None:
         assert affine_hull(P.to_mode(Mode.FLOAT)).dimension == want, rows
         degenerate += want not in (-1, 3)
     assert degenerate >= 5  # the sample really exercised implicit equalities
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_lockstep_batches(mode: Mode) -> None:
+    """affine_hulls: the same answers as one at a time, one batch call per round."""
+    from fmkernel.lp import solve
+
+    s = Space((Variable("x", 0, 1), Variable("y", 0, 1), Variable("z", 0, 1)))
+    polys = [_line_segment(mode), HPolytope.whole(s, mode),
+             HPolytope.from_rows(s, ub=[({"x": 1, "y": 1}, F(-1, 2))], mode=mode)]
+    calls: list[int] = []
+
+    def many(ps: list) -> list:
+        calls.append(len(ps))
+        return [solve(p) for p in ps]
+
+    got = affine_hulls(polys, solve_many_fn=many)
+    assert [h.dimension for h in got] == [1, 3, -1]
+    assert [h.dimension for h in got] == [affine_hull(p).dimension for p in polys]
+    # round 1: all three; the empty one is done (infeasible).  The segment needs a second round
+    # to see its four implicit rows stay at 0.  The box too: per variable the two bound slacks
+    # satisfy s_lo + s_hi <= 1, and at an optimal vertex one of them is 0, so a second round
+    # is needed to see that row's slack.
+    assert calls == [3, 2]
+    assert [h.lp_count for h in got] == [2, 2, 1]

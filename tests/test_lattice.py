@@ -507,6 +507,28 @@ def test_certified_verdicts_carry_checkable_certificates() -> None:
     assert doc["invalid_sets"][0]["verdicts"][0]["certificates"][0]["kind"] == "farkas"
 
 
+def test_unbounded_space_in_every_mode() -> None:
+    """x free (no bounds), y in [0, 1]: one contact on the line x = 0, one cell {x >= 0} with the
+    separated side as its separation row.  By hand: ∅ is exact (x > 0), {k} is exact (the only
+    contact), true dimensions 2 and 1.  In certified mode the homogenized system may answer with
+    λ = 0 (the ray x -> +inf), which proves nothing; the exact max-slack LP then decides."""
+    space = Space((Variable("x"), Variable("y", 0, 1)))
+    k = gap_contact(space, "k", {"x": 1}, 0, [], Mode.EXACT)
+    cell = Cell.build("half", HPolytope.from_rows(space, ub=[({"x": -1}, 0)],
+                                                  labels_ub=["x>=0"], mode=Mode.EXACT),
+                      {"k": "x>=0"})
+    for mode, certify in ((Mode.FLOAT, False), (Mode.EXACT, False), (Mode.FLOAT, True)):
+        lat = contact_lattice([k], [cell], mode=mode, certify=certify)
+        assert [(s.contacts, s.valid, s.exact, s.dimension, s.rank_dimension)
+                for s in lat.states] == [((), True, True, 2, 2), (("k",), True, True, 1, 1)]
+        if certify:
+            s0 = lat.states[0]
+            assert s0.witness is not None and s0.witness[0] > 0
+            for c in s0.verdicts[0].certificates:
+                if c.kind != "exact-lp":
+                    _check_certificate(c)
+
+
 def test_decide_single_verdict() -> None:
     cts, cells, space = slot_example(F(1, 200))
     by = {c.id: c for c in cts}
