@@ -35,12 +35,14 @@ float basis here) and its point is checked exactly.
 from __future__ import annotations
 
 import math
+import operator
 import weakref
 from fractions import Fraction
 from typing import Any
 
 import flint
 import numpy as np
+from scipy.linalg import lapack
 
 from fmkernel.errors import FmkernelError
 from fmkernel.exactcheck import (
@@ -128,21 +130,20 @@ def _float_point(p: LPProblem, x: np.ndarray) -> Point | None:
     return dyadic_integers(x)
 
 
+_GEQP3 = lapack.get_lapack_funcs("geqp3", (np.zeros((1, 1)),))
+
+
 def _pivot_columns(A_eq: np.ndarray) -> list[int] | None:
-    """``m_eq`` well-conditioned columns of ``A_eq`` (float Gaussian elimination with complete
-    pivoting), or None if ``A_eq`` looks rank deficient."""
-    W = np.array(A_eq, dtype=float)
-    scale = float(np.abs(W).max(initial=0.0))
-    J: list[int] = []
-    for _ in range(W.shape[0]):
-        i, j = np.unravel_index(int(np.argmax(np.abs(W))), W.shape)
-        piv = W[i, j]
-        if not abs(piv) > 1e-10 * scale:
-            return None
-        J.append(int(j))
-        W = W - np.outer(W[:, j] / piv, W[i])
-        W[i] = 0.0
-    return J
+    """``m_eq`` well-conditioned columns of ``A_eq`` (float QR with column pivoting, LAPACK
+    ``geqp3``), or None if ``A_eq`` looks rank deficient."""
+    k = A_eq.shape[0]
+    if A_eq.shape[1] < k:
+        return None
+    qr, jpvt, _, _, info = _GEQP3(np.array(A_eq, dtype=float, order="F"))
+    diag = np.abs(np.diagonal(qr)[:k])
+    if info != 0 or not diag[-1] > 1e-10 * diag[0]:
+        return None
+    return [int(j) - 1 for j in jpvt[:k]]
 
 
 def _solve_eq_exactly(s: ExactSystem, p: LPProblem, x: np.ndarray) -> Point | None:
@@ -163,9 +164,10 @@ def _solve_eq_exactly(s: ExactSystem, p: LPProblem, x: np.ndarray) -> Point | No
     v = [*num, den]
     for j in J:
         v[j] = 0
-    rhs = -(flint.fmpz_mat(rows) * flint.fmpz_mat(s.n + 1, 1, v))
+    rhs = [-sum(map(operator.mul, r, v)) for r in rows]            # = den·(G_eq rhs)
     try:
-        z = flint.fmpz_mat([[r[j] for j in J] for r in rows]).solve(rhs)   # den · x_J
+        z = flint.fmpz_mat(k, k, [r[j] for r in rows for j in J]).solve(
+            flint.fmpz_mat(k, 1, rhs))                                # = den · x_J
     except ZeroDivisionError:
         return None
     zs = [z[t, 0] for t in range(k)]
