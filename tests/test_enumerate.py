@@ -295,3 +295,54 @@ def test_progress_goes_to_stderr_only_when_asked(capsys):
     enumerate_contacts(peg, block)  # not a TTY: quiet
     out, err = capsys.readouterr()
     assert out == "" and err == ""
+
+
+def test_randomly_rotated_assembly_through_stl(tmp_path):
+    # the fig. 1b assembly turned by a generic rotation (no axis-aligned faces, float32 STL
+    # coordinates): the same contacts as the generated, rotated parts
+    rng = np.random.default_rng(11)
+    R = trimesh.transformations.random_rotation_matrix(rng.random(3))[:3, :3]
+    t = rng.normal(size=3)
+    peg, block = (p.transformed(R, t) for p in _rim_parts())
+    for part in (peg, block):
+        part.mesh.export(tmp_path / f"{part.name}.stl")
+    peg2 = load_part(tmp_path / "peg.stl", "peg")
+    block2 = load_part(tmp_path / "block.stl", "block")
+    a = enumerate_contacts(peg, block)
+    b = enumerate_contacts(peg2, block2)
+    assert collections.Counter(p.type for p in b) == {"vertex_face": 12,
+                                                      "parallel_edge_edge": 4}
+    key = lambda part, n: np.round(  # noqa: E731
+        np.linalg.solve(R, np.asarray(_geom_point(part, n)) - t), 4).tolist()
+    assert sorted((p.type, key(peg, p.moving), key(block, p.stationary)) for p in a) == sorted(
+        (p.type, key(peg2, p.moving), key(block2, p.stationary)) for p in b)
+
+
+def _geom_point(part: Part, name: str):
+    """A characteristic point of a feature: vertex position, edge midpoint, face centroid."""
+    f = part.feature(name)
+    if isinstance(f, Vertex):
+        return f.position
+    if isinstance(f, Edge):
+        return (f.p0 + f.p1) / 2
+    assert isinstance(f, Face)
+    return f.polygon.mean(axis=0)
+
+
+@pytest.mark.slow
+def test_mesh_of_12k_triangles_enumerates_under_2_seconds(tmp_path):
+    import time
+
+    n = 1000
+    a = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    ring = np.column_stack([np.cos(a), np.sin(a)])
+    prism("peg", ring, 1.0).mesh.export(tmp_path / "peg.stl")
+    prism_with_hole("block", 2 * ring, ring, 1.0, z0=-1.0).mesh.export(tmp_path / "block.stl")
+    peg, block = load_part(tmp_path / "peg.stl", "peg"), load_part(tmp_path / "block.stl", "block")
+    assert len(peg.mesh.faces) + len(block.mesh.faces) >= 5000
+    t0 = time.perf_counter()
+    got = enumerate_contacts(peg, block)
+    elapsed = time.perf_counter() - t0
+    assert collections.Counter(p.type for p in got) == {"vertex_face": 3 * n,
+                                                        "parallel_edge_edge": n}
+    assert elapsed < 2.0
