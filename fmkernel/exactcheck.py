@@ -131,17 +131,20 @@ def dyadic_integers(F: np.ndarray) -> tuple[list[int], int]:
         ratios = [v.as_integer_ratio() for v in flat.tolist()]
         D = max((q for _, q in ratios), default=1)     # powers of two: the lcm is the max
         return [p * (D // q) for p, q in ratios], D
-    nz = flat != 0.0
+    mant, ex = np.frexp(flat)
+    mint = (mant * 9007199254740992.0).astype(np.int64)        # exact: 53-bit mantissas
+    tz = np.frexp((mint & -mint).astype(np.float64))[1].astype(np.int64) - 1  # trailing 0s
+    np.maximum(tz, 0, out=tz)                                    # (zeros give −1)
+    mint >>= tz                                                  # F = mint · 2^e, mint odd
+    e = ex.astype(np.int64) + (tz - 53)
+    nz = mint != 0
     if not nz.any():
         return [0] * flat.size, 1
-    mant, ex = np.frexp(flat)
-    mint = np.ldexp(mant, 53).astype(np.int64)        # exact: |mant| < 1 has 53 bits
-    tz = np.log2(np.where(nz, mint & -mint, 1)).astype(np.int64)   # trailing zero bits
-    mint = mint >> tz
-    ex = ex.astype(np.int64) - 53 + tz                 # F = mint · 2^ex, mint odd
-    low = int(ex[nz].min())
-    shift = np.where(nz, ex - low, 0)
-    if int(shift.max()) + int(np.abs(mint).max()).bit_length() <= 62:   # fits in int64
+    low = int(e[nz].min())
+    shift = e - low
+    shift[~nz] = 0
+    width = shift + np.frexp(mint.astype(np.float64))[1]         # bits of each mint << shift
+    if int(width.max()) <= 62:                                   # fits in int64
         ints = (mint << shift).tolist()
     else:
         ints = (mint.astype(object) << shift.astype(object)).tolist()
