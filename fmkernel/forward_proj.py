@@ -58,6 +58,7 @@ from .uncertainty import (
     nullspace,
     pose_indices,
     sqrt_upper,
+    to_float,
     tolerance_indices,
     trig_outward,
 )
@@ -335,7 +336,7 @@ def projdir(basis_g: np.ndarray, v: np.ndarray, normals: Sequence[np.ndarray],
     u = U[0]
     if dot(u, outward) < 0:
         u = -u
-    uf = np.array([float(q) for q in u])
+    uf = to_float(u)
     uhat = uf / np.linalg.norm(uf)
     pidx = pose_indices(space)
     if mode is Mode.FLOAT:
@@ -457,6 +458,12 @@ def forward_proj(R: PaperRegion, v: Any, new_surface: tuple[Any, Any], p_next: A
     p1 = full(p_next, "p_next")
     Nn, Dn = as_vector(new_surface[0], mode), as_vector([new_surface[1]], mode)[0]
     normals = [N for N, _ in R.surfaces]
+    for j, (N, D) in enumerate((*R.surfaces, (Nn, Dn))):
+        gap = dot(N, p1) - D
+        if not _is_zero(gap, mode, 1e-9):
+            raise InputError(f"the target pose p_(i+1) is off C-surface {j + 1} by {float(gap)} "
+                             "(halfspace() orients every Γ_g by it)", field="p_next",
+                             fix="give dX_(i+1) = dX_i + s v_i on the new contact's C-surface")
     FORWARD: list[Half] = []
     REGION: list[Half] = []
     FACES: dict[Face, Facet] = {}

@@ -47,10 +47,12 @@ __all__ = [
     "initial_region",
     "nullspace",
     "pose_indices",
+    "primitive",
     "sqrt_upper",
     "tan_upper",
     "tangent_basis",
     "tangent_velocity",
+    "to_float",
     "trig_outward",
     "velocity_cone",
 ]
@@ -135,6 +137,36 @@ def nullspace(rows: Sequence[Any] | np.ndarray, n: int, mode: Mode,
     return gram_schmidt(np.array(basis, dtype=object).reshape(len(basis), n), mode)
 
 
+def primitive(vec: np.ndarray) -> np.ndarray:
+    """The positive multiple of a rational vector with coprime integer entries (exact mode).
+
+    Scaling keeps directions and orthogonality and stops the entries of chained exact
+    computations from growing without bound.
+    """
+    vals = [Fraction(q) for q in vec]
+    nz = [q for q in vals if q != 0]
+    if not nz:
+        return np.array(vals, dtype=object)
+    den = math.lcm(*(q.denominator for q in nz))
+    ints = [int(q * den) for q in vals]
+    g = math.gcd(*ints)
+    return np.array([Fraction(i // g) for i in ints], dtype=object)
+
+
+def to_float(vec: np.ndarray) -> np.ndarray:
+    """Float copy of a rational vector; a vector with huge entries is first divided by its
+    largest entry (the direction is kept, the length is not)."""
+    if vec.dtype != object:
+        return np.asarray(vec, dtype=float)
+    vals = [Fraction(q) for q in vec]
+    m = max((abs(q) for q in vals), default=Fraction(0))
+    if m == 0:
+        return np.zeros(len(vals))
+    if m > Fraction(10) ** 100 or m < Fraction(1, 10 ** 100):
+        return np.array([float(q / m) for q in vals])
+    return np.array([float(q) for q in vals])
+
+
 def gram_schmidt(vectors: np.ndarray, mode: Mode, *, tol: float = 1e-12) -> np.ndarray:
     """Gram–Schmidt orthogonalization of the rows; dependent rows are dropped.
 
@@ -148,7 +180,7 @@ def gram_schmidt(vectors: np.ndarray, mode: Mode, *, tol: float = 1e-12) -> np.n
         nr = dot(r, r)
         if mode is Mode.EXACT:
             if nr != 0:
-                out.append(r)
+                out.append(primitive(r))
         elif nr > tol * max(1.0, float(np.dot(np.asarray(v, float), np.asarray(v, float)))):
             out.append(r / math.sqrt(nr))
     n = vectors.shape[1] if vectors.ndim == 2 else 0

@@ -276,3 +276,47 @@ def test_paper_tilt_has_tolerance_components_after_the_first_contact() -> None:
                                VelocityError(half_angle="0.05"))
     assert all(abs(float(w[3])) < 1e-15 for w in steps[0].directions.values())
     assert max(abs(float(w[3])) for w in steps[1].directions.values()) > 1e-3
+
+
+def zonotope_faces(m: int, d: int, k: int) -> int:
+    """Number of k-faces of a zonotope of m generic generators in R^d:
+    2 C(m, k) Σ_{i=0}^{d-1-k} C(m-1-k, i).  The image of the 6-cube under a generic projection
+    along v_0 (then v_1) is such a zonotope with m = 6 in the (lifted) surface."""
+    return 2 * math.comb(m, k) * sum(math.comb(m - 1 - k, i) for i in range(d - k))
+
+
+@pytest.mark.parametrize(("mode", "eps"), [(Mode.FLOAT, "0"), (Mode.FLOAT, "0.01"),
+                                           (Mode.EXACT, "0")])
+def test_six_dof_two_steps_match_zonotope_face_counts(mode: Mode, eps: str) -> None:
+    """6 pose dofs + 1 tolerance.  Step 1 (free space → S1): the exterior (t+4)-facets are the
+    facets of a 5-D zonotope (2·C(6,4) = 30) and EDGES_1 its ridges (120); step 2 (S1 → S1 ∩ S2):
+    40 facets of a 4-D zonotope and 120 ridges; FORWARD_1 = 40 Γ + 15 top + 1 bottom."""
+    from fmkernel.uncertainty import as_vector, dot, tangent_velocity
+
+    space = six_dof_space(1)
+    S1 = ([Fr(1, 10), Fr(1, 20), 1, Fr(1, 30), Fr(-1, 40), Fr(1, 50), -1], 0)
+    S2 = ([1, Fr(1, 9), Fr(1, 5), Fr(-1, 8), Fr(1, 6), Fr(1, 7), Fr(1, 2)], 3)
+    v0 = as_vector([Fr(1, 7), Fr(-1, 5), -1, Fr(1, 11), Fr(1, 13), Fr(-1, 17), 0], mode)
+    p0 = as_vector([0, 0, 2, 0, 0, 0, 0], mode)
+    N1, N2 = as_vector(S1[0], mode), as_vector(S2[0], mode)
+    p1 = p0 + v0 * ((0 - dot(N1, p0)) / dot(N1, v0))
+    v1 = tangent_velocity(space, [1, Fr(1, 3), 0, Fr(1, 5), Fr(1, 7), Fr(1, 9)], [S1[0]], mode)
+    p2 = p1 + v1 * ((3 - dot(N2, p1)) / dot(N2, v1))
+    err = VelocityError(half_angle=eps)
+    R0 = initial_paper_region(space, ["1/20"] * 6, [0, 0, 2, 0, 0, 0], mode=mode)
+    st1 = forward_proj(R0, v0, S1, p1, err)
+    st2 = forward_proj(st1.region, v1, S2, p2, err)
+    assert len(st1.exterior_facets) == zonotope_faces(6, 5, 4) == 30
+    assert len(st1.region.edges) == zonotope_faces(6, 5, 3) == 120
+    assert len(st2.exterior_facets) == zonotope_faces(6, 4, 3) == 40
+    assert len(st2.region.edges) == zonotope_faces(6, 4, 2) == 120
+    assert len(st2.forward) == 40 + 15 + 1
+    # the nominal target lies in R_2 (on both surfaces)
+    assert region_polytope(st2.region).to_mode(Mode.FLOAT).contains(
+        [float(q) for q in p2], tol=1e-9)
+
+
+def test_target_pose_must_lie_on_the_new_surface() -> None:
+    R0 = initial_paper_region(FIG6, [1, "1/2"], [0, 3])
+    with pytest.raises(InputError, match="off C-surface 1"):
+        forward_proj(R0, V0, S, [0, 1], VelocityError(half_angle="0.1"))
