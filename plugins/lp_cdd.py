@@ -19,7 +19,10 @@ arithmetic::
     with  y_eq A_eq + z_ub A_ub - z_lo + z_hi = 0          (n equations)
           y_eq b_eq + z_ub b_ub - z_lo lo + z_hi hi = -1    (normalization)
 
-which is feasible exactly when the problem is infeasible, and check the result: exactly with
+which is feasible exactly when the problem is infeasible.  A cheaper route is tried first: the
+*max-slack LP* ``max t : b − A x − t·s >= 0, t <= 1`` (``s`` = 1 on inequality and bound rows),
+whose optimal duals are a Farkas vector when ``t* < 0`` (about 3 ms instead of 50 ms in exact
+arithmetic on the benchmark problems).  Either result is checked: exactly with
 Fractions for ``cdd-gmp`` (``exact=True``); for ``cdd`` the multipliers of rounding-level
 negative sign are clipped, the bound multipliers are recomputed from the column combination
 (``y_lower - y_upper = y_eq A_eq + y_ub A_ub``), and the identity is checked within a float
@@ -32,10 +35,12 @@ from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any
 
+import flint
 import numpy as np
 
 from fmkernel.hookspecs import hookimpl
 from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus
+from fmkernel.numbers import to_fmpq
 
 __all__ = [
     "CDD_STATUS_MAP",
@@ -119,6 +124,11 @@ def h_rows(p: LPProblem) -> tuple[np.ndarray, list[int], np.ndarray, np.ndarray]
     return rows, list(range(p.m_eq)), lo_idx, hi_idx
 
 
+def _row(values: Sequence[Any]) -> Any:
+    """A 1×k ``flint.fmpq_mat`` of Fractions (exact)."""
+    return flint.fmpq_mat(1, len(values), [to_fmpq(v) for v in values])
+
+
 def check_farkas_exact(p: LPProblem, f: Farkas) -> bool:
     """Exact check of the Farkas identity (module docstring of :mod:`fmkernel.lp`).
 
@@ -128,24 +138,34 @@ def check_farkas_exact(p: LPProblem, f: Farkas) -> bool:
         Exact problem (object arrays of Fractions).
     f : Farkas
         Multipliers as Fractions: ``eq`` (m_eq,), ``ub`` (m_ub,), ``lower``, ``upper`` (n,).
+
+    Notes
+    -----
+    Signs are compared as Fractions; the identity ``y_eq A_eq + y_ub A_ub − y_lower + y_upper
+    = 0`` and the value are evaluated with ``flint.fmpq_mat`` products on the problem's cached
+    ``flint_data`` (Fraction sums are ~10× slower for the large denominators of LP duals).
     """
     if any(v < 0 for v in f.ub) or any(v < 0 for v in f.lower) or any(v < 0 for v in f.upper):
         return False
-    for j in range(p.n):
+    n = p.n
+    for j in range(n):
         if (p.lower[j] is None and f.lower[j] != 0) or (p.upper[j] is None and f.upper[j] != 0):
             return False
-        col = (sum((f.eq[i] * p.A_eq[i, j] for i in range(p.m_eq)), Fraction(0))
-               + sum((f.ub[i] * p.A_ub[i, j] for i in range(p.m_ub)), Fraction(0))
-               - f.lower[j] + f.upper[j])
-        if col != 0:
-            return False
-    value = (sum((f.eq[i] * p.b_eq[i] for i in range(p.m_eq)), Fraction(0))
-             + sum((f.ub[i] * p.b_ub[i] for i in range(p.m_ub)), Fraction(0))
-             - sum((f.lower[j] * p.lower[j] for j in range(p.n) if p.lower[j] is not None),
-                   Fraction(0))
-             + sum((f.upper[j] * p.upper[j] for j in range(p.n) if p.upper[j] is not None),
-                   Fraction(0)))
-    return bool(value < 0)
+    A_eq, b_eq, A_ub, b_ub = p.flint_data
+    col = _row(list(f.upper)) - _row(list(f.lower))
+    lo = [Fraction(0) if v is None else v for v in p.lower]
+    hi = [Fraction(0) if v is None else v for v in p.upper]
+    value = ((_row(list(f.upper)) * _row(hi).transpose())[0, 0]
+             - (_row(list(f.lower)) * _row(lo).transpose())[0, 0])
+    if p.m_eq:
+        y = _row(list(f.eq))
+        col += y * A_eq
+        value += (y * b_eq)[0, 0]
+    if p.m_ub:
+        y = _row(list(f.ub))
+        col += y * A_ub
+        value += (y * b_ub)[0, 0]
+    return bool(all(col[0, j] == 0 for j in range(n)) and value < 0)
 
 
 def _check_farkas_float(p: LPProblem, f: Farkas) -> bool:
@@ -211,11 +231,13 @@ class CddBackend:
     def _number(self, v: Any) -> Any:
         return Fraction(v) if self.exact else float(v)
 
-    def _linprog(self, rows: np.ndarray, lin_set: list[int], obj: list[Any]) -> Any:
+    def _linprog(self, rows: np.ndarray, lin_set: list[int], obj: list[Any],
+                 maximize: bool = False) -> Any:
         mod = self._module()
         mat = mod.matrix_from_array(rows.tolist(), lin_set=lin_set,
                                     rep_type=_cdd.RepType.INEQUALITY,
-                                    obj_type=_cdd.LPObjType.MIN, obj_func=obj)
+                                    obj_type=_cdd.LPObjType.MAX if maximize
+                                    else _cdd.LPObjType.MIN, obj_func=obj)
         lp = mod.linprog_from_matrix(mat)
         mod.linprog_solve(lp)
         return lp
@@ -285,11 +307,49 @@ class CddBackend:
                         native_status="trivial", objective=zero)
 
     def _farkas(self, p: LPProblem) -> Farkas | None:
-        """Solve the Farkas LP (module docstring) and check its solution."""
+        """A checked Farkas vector: from the max-slack LP's duals, else from the Farkas LP."""
         rows, _, lo_idx, hi_idx = h_rows(p)
-        n = p.n
-        m_eq, m_ub = p.m_eq, p.m_ub
-        N = rows.shape[0]                  # one multiplier per H-row
+        for route in (self._multipliers_max_slack, self._multipliers_farkas_lp):
+            u = route(p, rows)
+            if u is not None:
+                f = self._package(p, u, lo_idx, hi_idx)
+                if f is not None:
+                    return f
+        return None
+
+    def _multipliers_max_slack(self, p: LPProblem, rows: np.ndarray) -> np.ndarray | None:
+        """Row multipliers from the dual of ``max t : b - A x - t s >= 0, t <= 1``.
+
+        ``s`` is 1 on inequality and bound rows, 0 on equality rows.  For an infeasible problem
+        whose equalities are consistent the optimum is ``t* < 0`` and the optimal duals ``u``
+        (one per H-row, >= 0 off the equalities) satisfy ``G^T u = 0`` and ``h·u = t*``: a
+        Farkas vector.  cddlib lists duals of nonbasic rows only, by LP row index: rows
+        ``0..R-1`` are ours, ``R..R+m_eq-1`` the negated copies of the equality rows (cddlib
+        splits each equality into two inequalities), then its objective row.
+        """
+        n, m_eq, N = p.n, p.m_eq, rows.shape[0]
+        zero, one = self._number(0), self._number(1)
+        dtype = object if self.exact else float
+        M = np.full((N + 1, n + 2), zero, dtype=dtype)
+        M[:N, : n + 1] = rows
+        M[m_eq:N, n + 1] = -one
+        M[N, 0] = one                          # 1 - t >= 0
+        M[N, n + 1] = -one
+        lp = self._linprog(M, list(range(m_eq)), [zero] * (n + 1) + [one], maximize=True)
+        if CDD_STATUS_MAP.get(lp.status) is not LPStatus.OPTIMAL or not lp.obj_value < 0:
+            return None
+        R = N + 1
+        u = self._point([zero] * N)
+        for i, v in lp.dual_solution:
+            if i < N:
+                u[i] += self._number(v)
+            elif R <= i < R + m_eq:
+                u[i - R] -= self._number(v)
+        return u
+
+    def _multipliers_farkas_lp(self, p: LPProblem, rows: np.ndarray) -> np.ndarray | None:
+        """Row multipliers from the Farkas LP of the module docstring (the general path)."""
+        n, m_eq, N = p.n, p.m_eq, rows.shape[0]
         # H-row k reads b_k - A_k x >= 0, i.e. A_k x <= b_k with A_k = -rows[k, 1:].
         G = -rows[:, 1:]                   # (N, n)
         h = rows[:, 0]                     # (N,)
@@ -305,7 +365,13 @@ class CddBackend:
         lp = self._linprog(F, list(range(n + 1)), [zero] * (N + 1))
         if CDD_STATUS_MAP.get(lp.status) is not LPStatus.OPTIMAL:
             return None
-        u = self._point(lp.primal_solution)
+        return self._point(lp.primal_solution)
+
+    def _package(self, p: LPProblem, u: np.ndarray, lo_idx: np.ndarray, hi_idx: np.ndarray
+                 ) -> Farkas | None:
+        """Split H-row multipliers into a :class:`Farkas` vector and check it."""
+        n, m_eq, m_ub = p.n, p.m_eq, p.m_ub
+        zero = self._number(0)
         y_lower = self._point([zero] * n)
         y_upper = self._point([zero] * n)
         k = m_eq + m_ub

@@ -554,3 +554,30 @@ def test_docs_example_plugin_registers_and_solves(fresh_registry) -> None:
     clash = next(c for c in hand_cases() if c.name == "equality_clash")
     sign, identity, value = farkas_defect(clash.problem, clash.farkas)
     assert (sign, identity, value) == (0, 0, -1)
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_cdd_both_farkas_routes_certify(exact: bool) -> None:
+    """The max-slack duals and the Farkas LP each give a valid certificate on their own; the
+    max-slack route declines when the equalities alone are inconsistent."""
+    be = lp_cdd.CddBackend(exact)
+    infeasible = [c for c in suite_cases(24) if not c.feasible and c.gap > 1e-6]
+    clash = next(c for c in hand_cases() if c.name == "equality_clash")
+    for case in [*infeasible, clash]:
+        p = case.problem.exact_view if exact else case.problem.float_view
+        rows, _, lo_idx, hi_idx = lp_cdd.h_rows(p)
+        routes = {"max_slack": be._multipliers_max_slack(p, rows),
+                  "farkas_lp": be._multipliers_farkas_lp(p, rows)}
+        if case is clash:
+            assert routes["max_slack"] is None
+        for route, u in routes.items():
+            if u is None:
+                assert case is clash and route == "max_slack"
+                continue
+            f = be._package(p, u, lo_idx, hi_idx)
+            assert f is not None, (case.name, route)
+            sign, identity, value = farkas_defect(case.problem, f)
+            if exact:
+                assert (sign, identity) == (0, 0) and value < 0
+            else:
+                assert sign == 0 and identity <= Fraction(1, 10**9) and value < 0
