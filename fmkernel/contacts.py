@@ -503,7 +503,8 @@ class ContactGeometry:
         ``normal`` (3,) unit outward, ``point`` (3,), ``loops`` (outer loop counter-clockwise
         about the normal, then holes clockwise; arrays (k, 3)), ``loop_edges`` (per loop, the
         edge name of each segment ``i -> i+1`` or None) and ``loop_vertices`` (per loop, the
-        vertex name of each corner or None); an edge ``p0``, ``p1`` (3,),
+        vertex name of each corner or None); an edge ``p0``, ``p1`` (3,), ``vertices`` (the
+        names of its end vertices at p0 and p1, optional),
         ``face_normals`` (outward normals of its two faces) and, in planar mode, ``normal``.
         Numbers are floats (float mode) or Fractions (exact mode).
     reference_point : ndarray, shape (3,)
@@ -1106,7 +1107,7 @@ def feature_geometry(part: Any, name: str, mode: Mode = Mode.FLOAT,
                 "loop_vertices": _loop_vertex_names(part, loops)}
     if hasattr(feat, "p0"):
         d: dict[str, Any] = {"name": feat.name, "kind": "edge", "p0": _point(feat.p0, mode),
-                             "p1": _point(feat.p1, mode)}
+                             "p1": _point(feat.p1, mode), "vertices": list(feat.vertices)}
         if getattr(part, "planar", False):
             d["normal"] = _planar_edge_normal(feat, mode, changes)
             d["face_normals"] = [d["normal"]]

@@ -97,11 +97,18 @@ def _closest_parameters(s: GapSymbols) -> tuple[Any, Any]:
 
 
 def _segment_s1(s: GapSymbols) -> Any:
-    return s.params["k"] * _closest_parameters(s)[0] + s.params["c"]
+    # the closest point X1 = A1 + s1 E1 of the moved edge line 1 against the moved end vertex
+    # V' = dx + R(a1 + c e1 + dv) (c = 0: start, c = 1: end): (X1 − V')·E1/|E1|² = s1 − c +
+    # (da1 − dv)·e1/|e1|²; h = k (that) >= 0 with k = +1 at the start, −1 at the end
+    e1 = s.params["e1"]
+    shift = (s.errors["da1"] - s.errors["dv"]).dot(e1) / e1.dot(e1)
+    return s.params["k"] * (_closest_parameters(s)[0] + shift - s.params["c"])
 
 
 def _segment_s2(s: GapSymbols) -> Any:
-    return s.params["k"] * _closest_parameters(s)[1] + s.params["c"]
+    e2 = s.params["e2"]
+    shift = (s.errors["da2"] - s.errors["dv"]).dot(e2) / e2.dot(e2)
+    return s.params["k"] * (_closest_parameters(s)[1] + shift - s.params["c"])
 
 
 def _parallel_overlap(s: GapSymbols) -> Any:
@@ -110,6 +117,8 @@ def _parallel_overlap(s: GapSymbols) -> Any:
 
 
 def _planar_vertex_on_segment(s: GapSymbols) -> Any:
+    # the moved vertex against the (displaced) end vertex p + a + da of the stationary edge,
+    # along the edge: k (V' − a − da)·e/|e|² >= 0 (k = +1 at the start, −1 at the end)
     r, a, e = s.params["r"], s.params["a"], s.params["e"]
     t = (s.move(r + s.errors["dr"]) - (a + s.errors["da"])).dot(e) / e.dot(e)
     return s.params["k"] * t + s.params["c"]
@@ -138,8 +147,9 @@ VERTEX_INSIDE_MOVING_PLANE = SymbolicFunction("vertex_inside_moving_plane", Fals
                                               (("q", 3), ("m", 3), ("a", 3)),
                                               (("dq", 3), ("da", 3)), _vertex_inside_moving_plane)
 _SEG = (("a1", 3), ("e1", 3), ("a2", 3), ("e2", 3), ("k", 1), ("c", 1))
-SEGMENT_S1 = SymbolicFunction("edge_edge_s1", False, _SEG, (("da1", 3), ("da2", 3)), _segment_s1)
-SEGMENT_S2 = SymbolicFunction("edge_edge_s2", False, _SEG, (("da1", 3), ("da2", 3)), _segment_s2)
+_SEG_ERR = (("da1", 3), ("da2", 3), ("dv", 3))
+SEGMENT_S1 = SymbolicFunction("edge_edge_s1", False, _SEG, _SEG_ERR, _segment_s1)
+SEGMENT_S2 = SymbolicFunction("edge_edge_s2", False, _SEG, _SEG_ERR, _segment_s2)
 PARALLEL_OVERLAP = SymbolicFunction("parallel_overlap", False,
                                     (("r", 3), ("a", 3), ("v", 3), ("k", 1)),
                                     (("dr", 3), ("da", 3)), _parallel_overlap)
@@ -325,6 +335,14 @@ def _edge_data(geom: ContactGeometry, E: Mapping[str, Any]) -> tuple[np.ndarray,
     return p0, p1 - p0
 
 
+def _end_vertex_bound(E: Mapping[str, Any], end: int, key: str = "dv") -> dict[str, Bound]:
+    """The error binding of an edge's end vertex (its ends slide when adjacent faces move)."""
+    names = E.get("vertices")
+    if names is None or names[end] is None:
+        return {}
+    return {key: Bound(str(names[end]))}
+
+
 def _face_normals(geom: ContactGeometry, E: Mapping[str, Any]) -> list[np.ndarray]:
     return [_arr(n, geom.mode) for n in E.get("face_normals") or ()]
 
@@ -383,13 +401,14 @@ class EdgeEdge:
         E1, E2 = geom.moving, geom.stationary
         one, zero = (1.0, 0.0) if geom.mode is Mode.FLOAT else (Fraction(1), Fraction(0))
         base = {"a1": g["a1"] - g["p"], "e1": g["e1"], "a2": g["a2"] - g["p"], "e2": g["e2"]}
-        err = {"da1": Bound(E1["name"]), "da2": Bound(E2["name"])}
         terms = []
         for fn, E in ((SEGMENT_S1, E1), (SEGMENT_S2, E2)):
-            terms.append(Term(f"contact point on {E['name']} after its end p0", fn,
-                              {**base, "k": one, "c": zero}, err))
-            terms.append(Term(f"contact point on {E['name']} before its end p1", fn,
-                              {**base, "k": -one, "c": one}, err))
+            for end, k, c in ((0, one, zero), (1, -one, one)):
+                err = {"da1": Bound(E1["name"]), "da2": Bound(E2["name"]),
+                       **_end_vertex_bound(E, end)}
+                where = "after its end p0" if end == 0 else "before its end p1"
+                terms.append(Term(f"contact point on {E['name']} {where}", fn,
+                                  {**base, "k": k, "c": c}, err))
         return [Piece("", tuple(terms))]
 
 
@@ -422,8 +441,9 @@ class ParallelEdgeEdge:
         q1 = a1 + s * e1
         p = _arr(geom.reference_point, geom.mode)
         far, near = (a1 + e1, a1) if t1 >= t0 else (a1, a1 + e1)
+        ends = (1, 0) if t1 >= t0 else (0, 1)
         return {"a2": a2, "e2": e2, "r1": q1 - p, "r2": q2 - p, "far": far - p,
-                "near": near - p, "p": p, "u": self._direction(geom, e2)}
+                "near": near - p, "p": p, "u": self._direction(geom, e2), "ends": ends}
 
     def _direction(self, geom: ContactGeometry, e2: np.ndarray) -> np.ndarray:
         if geom.options.get("direction") is not None:
@@ -457,13 +477,20 @@ class ParallelEdgeEdge:
         g = self._geometry(geom)
         E1, E2 = geom.moving, geom.stationary
         one = 1.0 if geom.mode is Mode.FLOAT else Fraction(1)
-        err = {"dr": Bound(E1["name"]), "da": Bound(E2["name"])}
         e2 = g["e2"]
+        far, near = g["ends"]
+
+        def err(end1: int, end2: int) -> dict[str, Bound]:
+            # end vertices move with their own displacement, else with the edge line's
+            return {"dr": Bound(E1["name"]), "da": Bound(E2["name"]),
+                    **_end_vertex_bound(E1, end1, "dr"), **_end_vertex_bound(E2, end2, "da")}
+
         return [Piece("", (
             Term(f"{E1['name']} reaches past the start of {E2['name']}", PARALLEL_OVERLAP,
-                 {"r": g["far"], "a": g["a2"] - g["p"], "v": e2, "k": one}, err),
+                 {"r": g["far"], "a": g["a2"] - g["p"], "v": e2, "k": one}, err(far, 0)),
             Term(f"{E1['name']} starts before the end of {E2['name']}", PARALLEL_OVERLAP,
-                 {"r": g["near"], "a": g["a2"] + e2 - g["p"], "v": e2, "k": -one}, err),
+                 {"r": g["near"], "a": g["a2"] + e2 - g["p"], "v": e2, "k": -one},
+                 err(near, 1)),
         ))]
 
 
@@ -475,11 +502,18 @@ def _planar_normal(geom: ContactGeometry, E: Mapping[str, Any]) -> np.ndarray:
 
 
 def _segment_terms(geom: ContactGeometry, fn: SymbolicFunction, label: str,
-                   params: Mapping[str, Any], errors: Mapping[str, Bound]) -> Piece:
+                   params: Mapping[str, Any], errors: Mapping[str, Bound],
+                   edge: Mapping[str, Any]) -> Piece:
+    """Two bounds: past the edge's start vertex p0 and before its end vertex p1 (both moving
+    with their own displacement when the edge's vertex names are known)."""
     one, zero = (1.0, 0.0) if geom.mode is Mode.FLOAT else (Fraction(1), Fraction(0))
+    a0 = params["a"]
+    a1 = a0 + params["e"]
     return Piece("", (
-        Term(f"{label} after its end p0", fn, {**params, "k": one, "c": zero}, errors),
-        Term(f"{label} before its end p1", fn, {**params, "k": -one, "c": one}, errors),
+        Term(f"{label} after its end p0", fn, {**params, "a": a0, "k": one, "c": zero},
+             {**errors, **_end_vertex_bound(edge, 0, "da")}),
+        Term(f"{label} before its end p1", fn, {**params, "a": a1, "k": -one, "c": zero},
+             {**errors, **_end_vertex_bound(edge, 1, "da")}),
     ))
 
 
@@ -507,7 +541,7 @@ class VertexEdge:
         return [_segment_terms(geom, PLANAR_ON_SEGMENT, f"{V['name']} on {E['name']}",
                                {"r": _xz(_rel(geom, V["position"])), "a": _xz(_rel(geom, a)),
                                 "e": _xz(e)},
-                               {"dr": Bound(V["name"]), "da": Bound(E["name"], normal=n)})]
+                               {"dr": Bound(V["name"]), "da": Bound(E["name"], normal=n)}, E)]
 
 
 class EdgeVertex:
@@ -534,7 +568,7 @@ class EdgeVertex:
         return [_segment_terms(geom, PLANAR_ON_MOVING_SEGMENT, f"{Q['name']} on {E['name']}",
                                {"q": _xz(_rel(geom, Q["position"])), "a": _xz(_rel(geom, a)),
                                 "e": _xz(e)},
-                               {"dq": Bound(Q["name"]), "da": Bound(E["name"], normal=n)})]
+                               {"dq": Bound(Q["name"]), "da": Bound(E["name"], normal=n)}, E)]
 
 
 BUILTIN_TYPES: tuple[Callable[[], Any], ...] = (VertexFace, FaceVertex, EdgeEdge,

@@ -483,3 +483,27 @@ def test_third_party_vertex_cylinder_plugin_end_to_end(fresh_registry):
     assert c.halfspace("penetrating").contains(on)
     tangent = np.array([-0.8, 0.6, 0.5, 0, 0, 0, 0]) * 0.01  # tangential: stays on the surface
     assert c.polytope().contains(tangent)
+
+
+def test_edge_edge_extent_follows_the_end_vertices_of_the_rim_edge():
+    # peg bottom edge y = −0.4 crosses the rim edge x = 1 (y in [−1, 1]) at (1, −0.4, 0).  τ moves
+    # the wall y = −1 (outward normal +y, into the hole) by τ: the rim edge now starts at
+    # y = −1 + τ, so translating the peg by dy keeps the contact iff −0.4 + dy >= −1 + τ
+    blk = G.block_with_hole("block", size=(4, 4, 2), hole=(2, 2))
+    peg = G.box("peg", size=(1.8, 1.8, 2), center=(0.5, 0.5, 1))
+    E1 = next(e.name for e in peg.edges if np.allclose([e.p0, e.p1], [[-0.4, -0.4, 0],
+                                                                      [1.4, -0.4, 0]]))
+    space = Space.pose().extend([Variable("tau", -0.1, 0.1, kind="tolerance")])
+    disp = face_offset_displacements(blk, {"block.wall_yn": [1.0]})
+    c = build_contact(SimpleNamespace(type="edge_edge", moving=E1,
+                                      stationary="block.rim_edge_xp"),
+                      peg, blk, space=space, reference_point=(0.5, 0.5, 0), displacements=disp)
+    assert not isinstance(c, list)
+    rng = np.random.default_rng(12)
+    for _ in range(400):
+        tau, dy = rng.uniform(-0.1, 0.1), rng.uniform(-0.8, -0.4)
+        lo = -0.6 + tau
+        if abs(dy - lo) < 1e-9:
+            continue
+        X = np.array([0, dy, 0, 0, 0, 0, tau])
+        assert bool(np.all(c.extent_A @ X <= c.extent_b + 1e-12)) is (dy >= lo), (dy, tau)
