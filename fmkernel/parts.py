@@ -38,6 +38,8 @@ from typing import Any
 
 import numpy as np
 import trimesh
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from .errors import InputError
 
@@ -454,6 +456,8 @@ def _validate_mesh(mesh: trimesh.Trimesh, src: str, repair: bool, tol_len: float
             source=src, fix="split the touching solids into separate parts (repair cannot fix "
             "this)",
         )
+    if not np.any(counts == 1):
+        _check_vertex_fans(mesh, src)
     if np.any(counts == 1):
         if not repair:
             raise InputError(
@@ -483,6 +487,40 @@ def _validate_mesh(mesh: trimesh.Trimesh, src: str, repair: bool, tol_len: float
         mesh.invert()
         changes.append("inverted the mesh (normals pointed inward)")
     return changes
+
+
+def _check_vertex_fans(mesh: trimesh.Trimesh, src: str) -> None:
+    """Reject non-manifold vertices: the triangles around every vertex must form one fan
+    (two solids touching at a single vertex do not)."""
+    T = np.asarray(mesh.faces)
+    adj = np.asarray(mesh.face_adjacency)
+    shared = np.asarray(mesh.face_adjacency_edges)
+    if len(adj) == 0:
+        return
+    # corner id = 3 * triangle + position of the vertex in it
+    nodes = []
+    for col in (0, 1):
+        v = shared[:, col]
+        k1 = np.argmax(T[adj[:, 0]] == v[:, None], axis=1)
+        k2 = np.argmax(T[adj[:, 1]] == v[:, None], axis=1)
+        nodes.append((3 * adj[:, 0] + k1, 3 * adj[:, 1] + k2))
+    rows = np.concatenate([a for a, _ in nodes])
+    cols = np.concatenate([b for _, b in nodes])
+    n = 3 * len(T)
+    graph = coo_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    vert_of_corner = T.reshape(-1)
+    pairs = np.unique(np.column_stack([vert_of_corner, label]), axis=0)
+    fans = np.bincount(pairs[:, 0], minlength=len(mesh.vertices))
+    bad = np.flatnonzero(fans > 1)
+    if bad.size:
+        p = mesh.vertices[bad[0]]
+        raise InputError(
+            f"the mesh is not manifold at {bad.size} vertex(es), e.g. ({p[0]:.6g}, {p[1]:.6g}, "
+            f"{p[2]:.6g}): solids touch at a single vertex",
+            source=src, fix="split the touching solids into separate parts or move them apart "
+            "(repair cannot fix this)",
+        )
 
 
 def _key(p: np.ndarray, scale: float) -> tuple[int, ...]:

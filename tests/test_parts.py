@@ -263,6 +263,18 @@ def test_non_manifold_rejected():
     assert "fin.stl" in str(exc.value)
 
 
+def test_solids_touching_at_a_vertex_rejected():
+    a = _box_mesh((1, 1, 1))
+    b = a.copy()
+    b.apply_translation((1, 1, 1))  # shares only the corner (0.5, 0.5, 0.5)
+    bowtie = trimesh.util.concatenate([a, b])
+    bowtie.merge_vertices()
+    assert bowtie.is_watertight  # every edge has two triangles: only the vertex is bad
+    with pytest.raises(InputError, match="not manifold at 1 vertex") as exc:
+        part_from_trimesh(bowtie, "m", source="bowtie.stl")
+    assert "(0.5, 0.5, 0.5)" in str(exc.value) and "bowtie.stl" in str(exc.value)
+
+
 def test_zero_length_edge_and_zero_area_face_rejected():
     m = _box_mesh()
     # split triangle 0 at a point 1e-12 from its first corner: a zero-length edge
