@@ -52,7 +52,6 @@ from fmkernel.exactcheck import (
     check_witness,
     dyadic_integers,
     exact_system,
-    fraction_vector_to_integers,
 )
 from fmkernel.hookspecs import hookimpl
 from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus
@@ -236,27 +235,22 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
     return _solve_eq_exactly(exact_system(p), p, x + eps * d)
 
 
-def _nonbasic_value(status: str, j: int, x: float, s: ExactSystem) -> Fraction:
-    lo, hi = s.bound("lower", j), s.bound("upper", j)
+def _nonbasic_value(status: str, j: int, x: float, s: ExactSystem) -> int:
+    """``D·x_j`` for a nonbasic column (an integer: the bounds are ``L_j / D``, ``H_j / D``)."""
+    lo, hi = s.L[j], s.H[j]
     if status == "lower" and lo is not None:
         return lo
     if status == "upper" and hi is not None:
         return hi
     if status == "zero":
-        return Fraction(0)
+        return 0
     near = [v for v in (lo, hi) if v is not None]
-    return min(near, key=lambda v: abs(float(v) - x)) if near else Fraction(0)
+    return min(near, key=lambda v: abs(v / s.D - x)) if near else 0
 
 
 def _particular_solution(M: Any, rhs: Any) -> list[Fraction] | None:
-    """A solution of ``M z = rhs`` (fmpz/fmpq matrices), free variables 0, or None."""
+    """A solution of ``M z = rhs`` (fmpz matrices), free variables 0, or None if none."""
     k = M.ncols()
-    if M.nrows() == k:
-        try:
-            z = M.solve(rhs)
-            return [fmpq_to_fraction(z[i, 0]) for i in range(k)]
-        except ZeroDivisionError:
-            pass
     aug = flint.fmpq_mat(M.nrows(), k + 1,
                          [v for i in range(M.nrows())
                           for v in [*(M[i, j] for j in range(k)), rhs[i, 0]]])
@@ -278,38 +272,43 @@ def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
     Nonbasic columns sit at their bound ("lower"/"upper"; "zero" → 0; "nonbasic" → the
     finite bound nearest the float value), nonbasic rows hold with equality (all equality rows
     do), and the square system ``G_R[:, B] x_B = −(G_R[:, N] x_N + G_R[:, n])`` over the basic
-    columns ``B`` is solved exactly.
+    columns ``B`` is solved exactly (``fmpz_mat.solve``; ``rref`` when it is singular or not
+    square).
     """
     if result.basis is None:
         return None
     s = exact_system(p)
     col = result.basis["col_status"]
     row = result.basis["row_status"]
-    x = (np.zeros(p.n) if result.witness is None
-         else np.asarray(result.witness, dtype=float))
+    x = [0.0] * p.n if result.witness is None else [float(v) for v in result.witness]
     B = [j for j in range(p.n) if col[j] == "basic"]
-    xs: list[Fraction] = [Fraction(0)] * p.n
-    for j in range(p.n):
-        if col[j] != "basic":
-            xs[j] = _nonbasic_value(col[j], j, float(x[j]), s)
+    v = [0 if col[j] == "basic" else _nonbasic_value(col[j], j, x[j], s)
+         for j in range(p.n)] + [s.D]                    # [D·x_N (0 on B); D]
     if not B:
-        return fraction_vector_to_integers(xs)
-    R = sorted(set(range(p.m_eq)) | {i for i in range(p.m_eq + p.m_ub) if row[i] != "basic"})
+        return v[:-1], s.D
+    R = [*range(p.m_eq), *(i for i in range(p.m_eq, p.m_eq + p.m_ub) if row[i] != "basic")]
     if not R:
         return None
     rows = _rows(s, R)
-    fixed = [xs[j] if col[j] != "basic" else Fraction(0) for j in range(p.n)] + [Fraction(1)]
-    den = math.lcm(*(q.denominator for q in fixed))
-    v = [q.numerator * (den // q.denominator) for q in fixed]
-    GR = flint.fmpz_mat(rows)
-    rhs = -(GR * flint.fmpz_mat(p.n + 1, 1, v))          # = den · (right-hand side)
-    MB = flint.fmpz_mat([[r[j] for j in B] for r in rows])
-    z = _particular_solution(MB, rhs)
-    if z is None:
-        return None
+    rhs = flint.fmpz_mat(len(R), 1, [-sum(map(operator.mul, r, v)) for r in rows])
+    MB = flint.fmpz_mat(len(R), len(B), [r[j] for r in rows for j in B])
+    zs: list[Any] | None = None
+    if len(R) == len(B):
+        try:
+            z = MB.solve(rhs)                            # = D · x_B  (fmpq_mat)
+            zs = [z[t, 0] for t in range(len(B))]
+        except ZeroDivisionError:
+            zs = None
+    if zs is None:
+        fr = _particular_solution(MB, rhs)
+        if fr is None:
+            return None
+        zs = [flint.fmpq(f.numerator, f.denominator) for f in fr]
+    q = math.lcm(*(int(c.q) for c in zs))
+    num = [u * q for u in v[:-1]]
     for t, j in enumerate(B):
-        xs[j] = z[t] / den
-    return fraction_vector_to_integers(xs)
+        num[j] = int(zs[t].p) * (q // int(zs[t].q))
+    return num, s.D * q
 
 
 # --------------------------------------------------------------------------------------------
