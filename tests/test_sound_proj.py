@@ -407,3 +407,64 @@ def test_outward_rational_bounds_against_high_precision() -> None:
     for q in (Fr(2), Fr(1, 3), Fr(10**12 + 1, 7)):
         r = sqrt_upper(q)
         assert r * r >= q and (r - r / 2**50) ** 2 < q
+
+
+SIX = Space.pose().extend([Variable("tau", "-1/100", "1/100", kind="tolerance")])
+S1_6 = ([Fr(1, 10), Fr(1, 20), 1, Fr(1, 30), Fr(-1, 40), Fr(1, 50), -1], 0)
+S2_6 = ([1, Fr(1, 9), Fr(1, 5), Fr(-1, 8), Fr(1, 6), Fr(1, 7), Fr(1, 2)], 3)
+V0_6 = [Fr(1, 7), Fr(-1, 5), -1, Fr(1, 11), Fr(1, 13), Fr(-1, 17)]
+V1_6 = [1, Fr(1, 3), 0, Fr(1, 5), Fr(1, 7), Fr(1, 9)]
+
+
+def test_six_dof_chain_monte_carlo() -> None:
+    """6 dofs + 1 tolerance, free space → S1 → S1 ∩ S2; sampled trajectories (start in R_0,
+    direction in the ε-cone, then in the tangent ε-cone of S1) end inside R_2."""
+    from fmkernel.uncertainty import tangent_velocity
+
+    eps = 0.05
+    R0 = initial_region(SIX, ["1/200"] * 6, [0, 0, 2, 0, 0, 0])
+    v1 = tangent_velocity(SIX, V1_6, [S1_6[0]])
+    steps = sound_chain(R0, [V0_6, v1], [S1_6, S2_6], VelocityError(half_angle=eps))
+    N1 = np.array([float(q) for q in S1_6[0]])
+    N2 = np.array([float(q) for q in S2_6[0]])
+    v0 = np.array([float(q) for q in V0_6])
+    lat0 = null_space(v0.reshape(1, 6))
+    v1f = np.array(v1[:6], dtype=float)
+    lat1 = null_space(np.vstack([N1[:6], v1f]))
+    assert lat1.shape[1] == 4 and abs(N1[:6] @ v1f) < 1e-12
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        x = np.append(rng.uniform(-0.005, 0.005, 6) + np.array([0.0, 0, 2, 0, 0, 0]),
+                      rng.uniform(-0.01, 0.01))
+        w = np.append(random_cone_direction(rng, v0, lat0, eps), 0.0)
+        y = x + (0.0 - N1 @ x) / (N1 @ w) * w
+        w1 = np.append(random_cone_direction(rng, v1f, lat1, eps), 0.0)
+        assert abs(N1 @ w1) < 1e-12
+        z = y + (3.0 - N2 @ y) / (N2 @ w1) * w1
+        assert contains_point(steps[1].R_next, z)
+    off = z + np.array([0.0, 0.5, 0, 0, 0, 0, 0])           # 1/2 sideways: far outside
+    assert not contains_point(steps[1].R_next, off)
+
+
+def test_six_dof_exact_witness_replays_exactly() -> None:
+    from fmkernel.uncertainty import tangent_velocity
+
+    R0 = initial_region(SIX, ["1/20"] * 6, [0, 0, 2, 0, 0, 0], mode=Mode.EXACT)
+    v1 = tangent_velocity(SIX, V1_6, [S1_6[0]], Mode.EXACT)
+    err = VelocityError(half_angle="0.01")
+    steps = sound_chain(R0, [V0_6, v1], [S1_6, S2_6], err)
+    bad = HPolytope.from_rows(SIX, eq=[({"dx": 1}, "2.9")], mode=Mode.EXACT)
+    far = HPolytope.from_rows(SIX, eq=[({"dx": 1}, 5)], mode=Mode.EXACT)
+    chk = {c.label: c for c in verify_step(steps[1], {"bad": bad, "far": far}, error=err)}
+    assert chk["far"].verdict is ContactVerdict.EXCLUDED
+    w = chk["bad"].witness
+    assert chk["bad"].verdict is ContactVerdict.POSSIBLE and w is not None
+    N1 = [Fr(q) for q in S1_6[0]]
+    N2 = [Fr(q) for q in S2_6[0]]
+    assert all(h - s == d for h, s, d in zip(w.hit, w.start, w.velocity, strict=True))
+    assert sum(a * b for a, b in zip(N1, w.velocity, strict=True)) == 0     # tangent to S1
+    assert w.velocity[6] == 0 and w.hit[0] == Fr(29, 10)
+    assert w.start[6] == w.hit[6] == w.tolerances["tau"]
+    assert sum(a * b for a, b in zip(N1, w.start, strict=True)) == 0        # start on S1
+    assert contains_point(steps[0].R_next, list(w.start))                  # start in R_1
+    assert sum(a * b for a, b in zip(N2, w.hit, strict=True)) <= 3          # before S2
