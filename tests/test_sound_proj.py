@@ -442,7 +442,9 @@ def test_six_dof_chain_monte_carlo() -> None:
         assert abs(N1 @ w1) < 1e-12
         z = y + (3.0 - N2 @ y) / (N2 @ w1) * w1
         assert contains_point(steps[1].R_next, z)
-    off = z + np.array([0.0, 0.5, 0, 0, 0, 0, 0])           # 1/2 sideways: far outside
+    d = null_space(np.vstack([N1[:6], N2[:6]]))[:, 0]          # along both surfaces
+    off = z + 2.0 * np.append(d, 0.0)                            # far beyond the spread
+    assert abs(N1 @ off) < 1e-9 and abs(N2 @ off - 3.0) < 1e-9
     assert not contains_point(steps[1].R_next, off)
 
 
