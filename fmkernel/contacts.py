@@ -39,7 +39,12 @@ import numpy as np
 import sympy as sp
 
 from .errors import InputError
-from .exact_geometry import ModelChange
+from .exact_geometry import (
+    ModelChange,
+    exact_from_float,
+    exact_vector,
+    rational_unit_vector,
+)
 from .numbers import Mode, format_number
 from .polytope import HPolytope
 from .space import PLANAR_POSE, POSE_6DOF, Space
@@ -56,7 +61,6 @@ __all__ = [
     "SymbolicFunction",
     "Term",
     "build_contact",
-    "build_contacts_from_geometry",
     "compile_function",
     "convex_pieces",
     "cross3",
@@ -391,6 +395,15 @@ def compile_function(fn: SymbolicFunction) -> Callable[..., float]:
     return call
 
 
+def _exact_scalar(c: Any) -> Fraction:
+    """A number as a Fraction: floats by their decimal (:func:`exact_from_float`)."""
+    if isinstance(c, float | np.floating):
+        return exact_from_float(float(c))
+    if isinstance(c, Fraction):
+        return c
+    return Fraction(c)
+
+
 def _flatten(groups: Sequence[tuple[str, int]], values: Mapping[str, Any], mode: Mode,
              owner: str, default_zero: bool = False) -> list[Any]:
     out: list[Any] = []
@@ -405,7 +418,7 @@ def _flatten(groups: Sequence[tuple[str, int]], values: Mapping[str, Any], mode:
         if v.size != size:
             raise InputError(f"{owner}: parameter {name!r} has {v.size} components, "
                              f"expected {size}")
-        out += [float(c) if mode is Mode.FLOAT else Fraction(c) for c in v]
+        out += [float(c) if mode is Mode.FLOAT else _exact_scalar(c) for c in v]
     return out
 
 
@@ -433,8 +446,6 @@ def evaluate_linearization(lin: Linearization, params: Mapping[str, Any], mode: 
     out = []
     for e in (lin.value, *lin.grad_pose, *lin.grad_errors):
         r = e.xreplace(sub)
-        if not isinstance(r, sp.Rational):
-            r = sp.nsimplify(r) if r.is_number else r
         if not isinstance(r, sp.Rational):
             raise InputError(f"{lin.function.name}: exact evaluation gave a non-rational {r}",
                              fix="exact mode needs rational geometry (see docs/contacts.md)")
@@ -564,9 +575,7 @@ def _convert(value: Any, mode: Mode) -> np.ndarray:
         if mode is Mode.FLOAT:
             flat[i] = float(c)
         else:
-            from .exact_geometry import exact_from_float
-            flat[i] = exact_from_float(float(c)) if isinstance(c, float | np.floating) \
-                else Fraction(c)
+            flat[i] = _exact_scalar(c)
     return out
 
 
@@ -772,6 +781,19 @@ def get_contact_type(name: str) -> ContactType:
     return ct
 
 
+def _frozen(obj: Any) -> Any:
+    """A read-only copy of a feature dictionary (arrays copied and made read-only)."""
+    if isinstance(obj, Mapping):
+        return {k: _frozen(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        out = obj.copy()
+        out.flags.writeable = False
+        return out
+    if isinstance(obj, list | tuple):
+        return tuple(_frozen(v) for v in obj)
+    return obj
+
+
 def linearize_contact(ctype: ContactType, geom: ContactGeometry, *, space: Space,
                       displacements: Mapping[str, Any] | None = None,
                       clearances: Mapping[str, Any] | None = None, contact_id: str = "P",
@@ -807,7 +829,7 @@ def linearize_contact(ctype: ContactType, geom: ContactGeometry, *, space: Space
     pieces = list(ctype.extent(geom))
     out = []
     ref = tuple(_convert(geom.reference_point, mode).reshape(-1))
-    feats = {"moving": dict(geom.moving), "stationary": dict(geom.stationary)}
+    feats = {"moving": _frozen(geom.moving), "stationary": _frozen(geom.stationary)}
     for k, piece in enumerate(pieces):
         A, b, labels = [], [], []
         for term in piece.terms:
@@ -1004,7 +1026,6 @@ def _newell(P: np.ndarray) -> np.ndarray:
 
 
 def _point(x: Any, mode: Mode) -> np.ndarray:
-    from .exact_geometry import exact_vector
     if mode is Mode.FLOAT:
         return np.array(x, dtype=float).reshape(-1)
     out = np.empty(3, dtype=object)
@@ -1015,7 +1036,6 @@ def _point(x: Any, mode: Mode) -> np.ndarray:
 def _face_normal(part: Any, face: Any, mode: Mode, changes: list[ModelChange]) -> np.ndarray:
     if mode is Mode.FLOAT:
         return np.array(face.normal, dtype=float)
-    from .exact_geometry import rational_unit_vector
     loop = np.array([_point(p, mode) for p in face.polygon], dtype=object)
     d = _newell(loop)
     if float(np.dot(np.array(d, dtype=float), np.array(face.normal, dtype=float))) < 0:
@@ -1031,7 +1051,6 @@ def _face_normal(part: Any, face: Any, mode: Mode, changes: list[ModelChange]) -
 def _planar_edge_normal(edge: Any, mode: Mode, changes: list[ModelChange]) -> np.ndarray:
     if mode is Mode.FLOAT:
         return np.array(edge.normal, dtype=float)
-    from .exact_geometry import rational_unit_vector
     p0, p1 = _point(edge.p0, mode), _point(edge.p1, mode)
     d = p1 - p0
     cand = [d[2], -d[0]]
@@ -1153,10 +1172,7 @@ def build_contact(pair: Any, moving_part: Any, stationary_part: Any, *, space: S
         moving=feature_geometry(moving_part, pair.moving, mode, changes),
         stationary=feature_geometry(stationary_part, pair.stationary, mode, changes),
         reference_point=_point(reference_point, mode), mode=mode, options=dict(options or {}))
-    out = build_contacts_from_geometry(ctype, geom, space=space, displacements=displacements,
-                                       clearances=clearances, contact_id=contact_id,
-                                       model_changes=changes)
+    out = linearize_contact(ctype, geom, space=space, displacements=displacements,
+                            clearances=clearances, contact_id=contact_id, model_changes=changes)
     return out[0] if len(out) == 1 else out
 
-
-build_contacts_from_geometry = linearize_contact

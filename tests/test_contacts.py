@@ -507,3 +507,24 @@ def test_edge_edge_extent_follows_the_end_vertices_of_the_rim_edge():
             continue
         X = np.array([0, dy, 0, 0, 0, 0, tau])
         assert bool(np.all(c.extent_A @ X <= c.extent_b + 1e-12)) is (dy >= lo), (dy, tau)
+
+
+def test_linearization_is_derived_once_per_function_and_exact_mode_refuses_irrational_rows():
+    assert linearize(cb.VERTEX_FACE_GAP) is linearize(cb.VERTEX_FACE_GAP)
+    mod = load_example_plugin()
+    ct = mod.VertexCylinder()
+    # the vertex at radius √2 from the axis: the radial unit vector (1, 1, 0)/√2 is irrational
+    V = {"name": "peg.V0", "kind": "vertex", "position": [Fraction(1), Fraction(1), Fraction(0)]}
+    C = {"name": "hole.cyl", "kind": "cylinder", "center": [0, 0, -3], "axis": [0, 0, 1],
+         "radius": 2, "length": 3}
+    geom = ContactGeometry(V, C, np.zeros(3), Mode.EXACT)
+    with pytest.raises(InputError, match="non-rational"):
+        linearize_contact(ct, geom, space=Space.pose())
+
+
+def test_contact_features_are_read_only():
+    [c] = linearize_contact(cb.VertexFace(), vf_geometry(), space=Space.pose())
+    with pytest.raises(ValueError):
+        c.features["moving"]["position"][0] = 5.0
+    with pytest.raises(ValueError):
+        c.row[0] = 1.0
