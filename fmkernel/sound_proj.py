@@ -34,7 +34,7 @@ import numpy as np
 
 from .errors import InputError
 from .lp import LPResult, LPStatus, solve
-from .numbers import Mode
+from .numbers import Mode, parse_exact
 from .pnt import PNT, surface_row
 from .polytope import HPolytope
 from .space import Space, Variable
@@ -44,6 +44,7 @@ from .uncertainty import (
     as_vector,
     dot,
     pose_indices,
+    to_float,
     velocity_cone,
 )
 
@@ -139,9 +140,11 @@ class ContactVerdict(enum.Enum):
 class Witness:
     """A trajectory (start pose, velocity, hit pose, tolerance values) reaching a contact.
 
-    ``velocity`` is ``Σ lam_j k_j`` (in K_i; unnormalized); ``angle`` its float angle to the
-    command velocity and ``in_velocity_cone`` whether ``angle <= ε`` (False means the point is
-    reached only through the outer approximation of the cone).
+    ``velocity`` is ``Σ lam_j k_j`` ∈ K_i, scaled as the displacement: ``hit = start +
+    velocity`` exactly (generalized coordinates; its tolerance part is 0).  ``angle`` is its
+    float angle to the command velocity; ``in_velocity_cone`` tells whether ``angle <= ε``
+    (False: the pose is reached only through the outer approximation of the cone; None: no
+    velocity error was given to :func:`verify_step`).
     """
 
     start: np.ndarray
@@ -149,7 +152,7 @@ class Witness:
     hit: np.ndarray
     tolerances: dict[str, Any]
     angle: float
-    in_velocity_cone: bool
+    in_velocity_cone: bool | None
 
 
 @dataclass(frozen=True, eq=False)
@@ -345,14 +348,13 @@ def _witness(step: SoundStep, P: HPolytope, x: np.ndarray, error: VelocityError 
     vel[:] = _zero(mode)
     for j, lj in enumerate(lam):
         vel = vel + step.cone.generators[j] * lj
-    vf = np.array([float(q) for q in vel])
-    cf = np.array([float(q) for q in step.cone.v])
+    vf, cf = to_float(vel), to_float(step.cone.v)
     nv = float(np.linalg.norm(vf))
     angle = 0.0 if nv == 0 else math.acos(max(-1.0, min(1.0, float(vf @ cf) / (
         nv * float(np.linalg.norm(cf))))))
-    eps = float(error.bound()) if error is not None else math.inf
+    inside = None if error is None else angle <= float(error.bound()) + 1e-12
     tol = {space.names[c]: hit[c] for c in range(space.dim) if c not in pidx}
-    return Witness(start, vel, hit, tol, angle, angle <= eps + 1e-12)
+    return Witness(start, vel, hit, tol, angle, inside)
 
 
 def verify_step(step: SoundStep, undesired: Mapping[str, HPolytope] | Sequence[HPolytope],
@@ -471,8 +473,6 @@ def critical_half_angle(R0: HPolytope, v: Any, target: tuple[Any, Any] | HPolyto
     InputError
         If the contact is already reachable at ``lo`` or still unreachable at ``hi``.
     """
-    from .numbers import parse_exact
-
     a, b, t = parse_exact(lo), parse_exact(hi), parse_exact(tol)
 
     def possible(eps: Fraction) -> bool:
@@ -485,7 +485,6 @@ def critical_half_angle(R0: HPolytope, v: Any, target: tuple[Any, Any] | HPolyto
         raise InputError(f"the contact is not reachable at ε = {float(b)}", field="hi")
     while b - a > t:
         mid = (a + b) / 2
-        mid = Fraction(mid).limit_denominator(2 ** 60) if R0.mode is Mode.FLOAT else mid
         if possible(mid):
             b = mid
         else:
