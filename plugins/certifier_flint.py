@@ -207,8 +207,17 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
             B.append(j)
         elif hi[j] > lo[j]:
             d[j] = 1.0 if x[j] - lo[j] <= hi[j] - x[j] else -1.0
+    Rr = [*range(m_eq), *(i for i in range(m_eq, len(row)) if row[i] != "basic")]
+    # inequality rows, then the bounds: slacks at x (fixed columns left out of the bounds)
+    Aub = A[m_eq:]
+    movable = hi > lo
+    slack = np.concatenate([b[m_eq:] - Aub @ x, np.where(movable, x - lo, np.inf),
+                            np.where(movable, hi - x, np.inf)])
+    tol = 1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)) + float(np.abs(b).max(initial=0.0)))
+    tight = int(np.count_nonzero(slack <= tol))
+    if tight > len(Rr) - m_eq + int(np.count_nonzero(d)):
+        return None                             # degenerate vertex: leave it to the basis path
     if B:
-        Rr = [*range(m_eq), *(i for i in range(m_eq, len(row)) if row[i] != "basic")]
         AR = A[Rr]
         t = -np.abs(AR).sum(axis=1)             # slope −|a_i|₁ for active rows, 0 for eqs
         t[:m_eq] = 0.0
@@ -218,10 +227,7 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
                     else np.linalg.lstsq(M, t - AR @ d, rcond=None)[0])
         except np.linalg.LinAlgError:
             return None
-    # slacks and their rates of change along d: inequality rows, then the bounds
-    Aub = A[m_eq:]
-    slack = np.concatenate([b[m_eq:] - Aub @ x, x - lo, hi - x])
-    rate = np.concatenate([Aub @ d, -d, d])
+    rate = np.concatenate([Aub @ d, -d, d])     # rates of change of the slacks along d
     block = (rate > 0) & np.isfinite(slack)
     sb = slack[block]
     if sb.size == 0:
