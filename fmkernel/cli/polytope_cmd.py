@@ -108,7 +108,7 @@ def _human(i: int, p: LPProblem, r: LPResult) -> str:
     d = result_to_json(r)
     flags = ", ".join(f for f, on in (("exact", r.exact), ("certified", r.certified)) if on)
     head = f"problem {i}: {d['status']} [{r.backend}{', ' + flags if flags else ''}]"
-    if d["witness"] is not None:
+    if d["witness"]:
         pts = " ".join(f"{name}={v}" for name, v in zip(p.variables, d["witness"], strict=True))
         head += f" {pts}"
     if r.message:
