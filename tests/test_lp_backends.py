@@ -581,3 +581,22 @@ def test_cdd_both_farkas_routes_certify(exact: bool) -> None:
                 assert (sign, identity) == (0, 0) and value < 0
             else:
                 assert sign == 0 and identity <= Fraction(1, 10**9) and value < 0
+
+
+def test_highs_falls_back_when_another_highs_owns_the_scheduler() -> None:
+    """threads=1 is refused once HiGHS' global scheduler runs with 2 threads (another Highs
+    object in the process); the backend retries with the scheduler's count and still solves."""
+    code = ("import highspy\n"
+            "h = highspy.Highs()\n"
+            "h.setOptionValue('output_flag', False)\n"
+            "h.setOptionValue('threads', 2)\n"
+            "h.addVar(0, 1)\n"
+            "h.run()\n"
+            "from fmkernel.lp import LPProblem\n"
+            "from fmkernel_plugins.lp_highs import HighsBackend\n"
+            "be = HighsBackend()\n"
+            "r = be.solve(LPProblem.build(['x'], A_ub=[[1]], b_ub=[-1], bounds=[[0, None]]))\n"
+            "print('RESULT', r.status.value, be._highs.getOptionValue('threads')[1])\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.splitlines()[-1] == "RESULT infeasible 0"
