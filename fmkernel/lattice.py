@@ -70,12 +70,13 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any, Protocol
 
+import flint
 import numpy as np
 
 from .dimension import affine_hulls, matrix_rank
 from .errors import FmkernelError, InputError
 from .io import write_atomic
-from .lp import LPProblem, LPResult, LPStatus, solve
+from .lp import Farkas, LPProblem, LPResult, LPStatus, solve
 from .numbers import Mode, as_exact_array, format_number
 from .polytope import HPolytope
 from .space import Space
@@ -90,6 +91,7 @@ __all__ = [
     "Lattice",
     "PrimitiveContactLike",
     "Verdict",
+    "batch_region_problem",
     "check_cells",
     "contact_from_primitive",
     "contact_lattice",
@@ -386,6 +388,8 @@ class LPStats:
         Extra exact LPs of the certified ``exact-lp`` fallback.
     dimension_lps : int
         LPs of :func:`fmkernel.dimension.affine_hull`.
+    batch_certified : int
+        Invalid verdicts certified straight from the batched solve's dual ray (no re-solve).
     candidates : int
         Candidate sets formed by the apriori join (each tested in ≥ 1 cell, or pruned).
     pruned : int
@@ -399,6 +403,7 @@ class LPStats:
     certify_lps: int = 0
     exact_lps: int = 0
     dimension_lps: int = 0
+    batch_certified: int = 0
     candidates: int = 0
     pruned: int = 0
     batched: str = ""
@@ -667,6 +672,87 @@ def _float_verdict(r: LPResult, cell: Cell, n: int, exact: bool, what: str) -> V
     return Verdict(cell.id, True, t > FLOAT_SLACK_TOL, t, w[:n])
 
 
+def batch_region_problem(in_c: Sequence[Contact], cell: Cell, space: Space) -> LPProblem:
+    """``(∩_{i∈C} H_i) ∩ L_j`` (exact) in the row order of the batched max-slack LP, no ``t``.
+
+    Equality rows: the cell's.  Inequality rows: the cell's, then for each contact of C (input
+    order) its C-surface twice (``N x <= D``, ``−N x <= −D``) and its extent rows.  A Farkas
+    vector of the batched LP restricted to these rows proves C invalid in the cell.
+    """
+    blocks = [_exact_block(c, space) for c in in_c]
+    return _region_from_blocks(_exact_cell(cell, space), blocks, space)
+
+
+def _exact_cell(cell: Cell, space: Space) -> HPolytope:
+    return cell.polytope.lift(space).to_mode(Mode.EXACT)
+
+
+def _exact_block(c: Contact, space: Space) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    H = c.polytope.lift(space).to_mode(Mode.EXACT)
+    A = np.concatenate([H.A_eq, -H.A_eq, H.A_ub], axis=0)
+    b = np.concatenate([H.b_eq, -H.b_eq, H.b_ub])
+    labels = [f"{c.id} C-surface <=", f"{c.id} C-surface >="]
+    labels += list(H.labels_ub) or [""] * H.A_ub.shape[0]
+    return A, b, labels
+
+
+def _region_from_blocks(L: HPolytope, blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]],
+                        space: Space) -> LPProblem:
+    A = np.concatenate([L.A_ub, *(bl[0] for bl in blocks)], axis=0)
+    b = np.concatenate([L.b_ub, *(bl[1] for bl in blocks)])
+    labels = (list(L.labels_ub) or [""] * L.A_ub.shape[0]) + [x for bl in blocks for x in bl[2]]
+    for arr in (A, b):
+        arr.flags.writeable = False
+    lo, hi = space.bounds(Mode.EXACT)
+    return LPProblem(space.names, L.A_eq, L.b_eq, A, b, tuple(lo), tuple(hi), Mode.EXACT, None,
+                     L.labels_eq, tuple(labels))
+
+
+def _invalid_from_batch(r: LPResult, p: LPProblem) -> Certificate | None:
+    """Exact invalidity certificate from the float Farkas vector of a batched solve, or None.
+
+    ``p`` is :func:`batch_region_problem` of the verdict.  The row multipliers are taken at
+    their exact binary values (negative inequality ones and those of the slack rows dropped: a
+    Farkas vector of an infeasible region never needs the slack rows), the column sum
+    ``r = yA`` is computed exactly and absorbed into the bound multipliers, and
+    :func:`fmkernel.exactcheck.check_farkas` (the trusted base) checks the result.
+    """
+    from .exactcheck import check_farkas, dyadic_integers, exact_system
+
+    f = r.farkas
+    if f is None or len(f.eq) != p.m_eq or len(f.ub) < p.m_ub:
+        return None
+    y = np.concatenate([np.asarray(f.eq, dtype=float).reshape(p.m_eq),
+                        np.maximum(np.asarray(f.ub, dtype=float)[:p.m_ub], 0.0)])
+    if y.size == 0 or not np.all(np.isfinite(y)) or not np.any(y):
+        return None
+    sysm = exact_system(p)
+    num, scale = dyadic_integers(y)
+    w = (flint.fmpz_mat(1, len(num), num) * sysm.G).entries()  # D·scale·[yA | −y·b]
+    den = sysm.D * scale
+    y_lo = [Fraction(0)] * p.n
+    y_hi = [Fraction(0)] * p.n
+    for jj in range(p.n):
+        c = int(w[jj])
+        if c > 0:
+            if sysm.L[jj] is None:
+                return None
+            y_lo[jj] = Fraction(c, den)
+        elif c < 0:
+            if sysm.H[jj] is None:
+                return None
+            y_hi[jj] = Fraction(-c, den)
+    ys = [Fraction(v, scale) for v in num]
+    farkas = Farkas(np.array(ys[:p.m_eq], dtype=object), np.array(ys[p.m_eq:], dtype=object),
+                    np.array(y_lo, dtype=object), np.array(y_hi, dtype=object), exact=True)
+    if not check_farkas(sysm, farkas).ok:
+        return None
+    res = LPResult(LPStatus.INFEASIBLE, farkas=farkas, backend=f"certified({r.backend})",
+                   exact=True, certified=True, native_status=r.native_status,
+                   message="Farkas vector from the batched solve's dual ray, checked exactly")
+    return Certificate("invalid", "farkas", p, res)
+
+
 def _certify_verdict(fv: Verdict, in_c: Sequence[Contact], others: Sequence[Contact],
                      cell: Cell, space: Space, run: _Runner, what: str) -> Verdict:
     """Prove (or correct) a float verdict in exact arithmetic; see the module docstring."""
@@ -767,26 +853,38 @@ def _check_inputs(contacts: Sequence[Contact], cells: Sequence[Cell]) -> Space:
     return space
 
 
-def _blocks(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cell, space: Space
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """Extra rows (float) over ``space + t`` for C: ``±`` C-surfaces, extents, slack rows."""
-    n = space.dim
-    rows: list[np.ndarray] = []
-    rhs: list[np.ndarray] = []
-    for c in in_c:
-        H = c.polytope.lift(space).to_mode(Mode.FLOAT)
-        for A, b in ((H.A_eq, H.b_eq), (-H.A_eq, -H.b_eq), (H.A_ub, H.b_ub)):
-            if A.shape[0]:
-                rows.append(np.concatenate([A, np.zeros((A.shape[0], 1))], axis=1))
-                rhs.append(np.asarray(b, dtype=float))
-    B, d = _sep_rows(others, cell, space)
-    if B.shape[0]:
-        s = np.array([_scale(r, False) for r in B]).reshape(-1, 1)
-        rows.append(np.concatenate([np.asarray(B, dtype=float), s], axis=1))
-        rhs.append(np.asarray(d, dtype=float))
-    if not rows:
-        return np.zeros((0, n + 1)), np.zeros(0)
-    return np.concatenate(rows, axis=0), np.concatenate(rhs)
+class _FloatRows:
+    """Float rows of every contact and every cell's separation rows, lifted once (batch path)."""
+
+    def __init__(self, contacts: Sequence[Contact], cells: Sequence[Cell], space: Space) -> None:
+        n = space.dim
+        self.n = n
+        self.contact_rows: list[tuple[np.ndarray, np.ndarray]] = []
+        for c in contacts:
+            H = c.polytope.lift(space).to_mode(Mode.FLOAT)
+            A = np.concatenate([H.A_eq, -H.A_eq, H.A_ub], axis=0).astype(float)
+            b = np.concatenate([H.b_eq, -H.b_eq, H.b_ub]).astype(float)
+            self.contact_rows.append((np.concatenate([A, np.zeros((A.shape[0], 1))], axis=1), b))
+        self.sep: list[tuple[np.ndarray, np.ndarray]] = []
+        for cell in cells:
+            P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
+            idx = [cell.separation[c.id] for c in contacts]
+            B = np.asarray(P.A_ub[idx], dtype=float).reshape(len(idx), n)
+            scale = np.abs(B).max(axis=1, initial=0.0)
+            if np.any(scale == 0):
+                raise InputError(f"cell {cell.id}: a separation row is zero",
+                                 field=f"cells.{cell.id}.separation", fix="give a non-zero row")
+            self.sep.append((np.concatenate([B, scale[:, None]], axis=1),
+                             np.asarray(P.b_ub[idx], dtype=float).reshape(len(idx))))
+
+    def block(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
+        """Extra rows over ``space + t`` for C in cell j: ``±`` C-surfaces, extents, slacks."""
+        inside = sorted(C)
+        others = [k for k in range(len(self.contact_rows)) if k not in C]
+        B, d = self.sep[j]
+        rows = [self.contact_rows[i][0] for i in inside] + [B[others]]
+        rhs = [self.contact_rows[i][1] for i in inside] + [d[others]]
+        return np.concatenate(rows, axis=0), np.concatenate(rhs)
 
 
 def _cell_base(cell: Cell, space: Space) -> LPProblem:
@@ -838,6 +936,10 @@ def contact_lattice(
     run = _Runner(mode, certify, backend, stats)
     n = space.dim
     bases = {cell.id: _cell_base(cell, space) for cell in cls_}
+    rows = _FloatRows(cts, cls_, space)
+    if certify:
+        exact_cells = [_exact_cell(c, space) for c in cls_exact]
+        exact_blocks = [_exact_block(c, space) for c in cts_exact]
 
     verdicts: dict[frozenset[int], list[Verdict]] = {}
     valid_cells: dict[frozenset[int], set[int]] = {}
@@ -854,7 +956,7 @@ def contact_lattice(
             cell = cls_[j]
             members = [([cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C])
                        for C in sets]
-            blocks = [_blocks(a, b, cell, space) for a, b in members]
+            blocks = [rows.block(C, j) for C in sets]
 
             def full(k: int, m: list[Any] = members, ce: Cell = cell) -> LPProblem:
                 return max_slack_problem(m[k][0], m[k][1], ce, space)
@@ -865,9 +967,18 @@ def contact_lattice(
                 v = _float_verdict(r, cell, n, work is Mode.EXACT, what)
                 if certify:
                     ce = cls_exact[j]
-                    v = _certify_verdict(v, [cts_exact[i] for i in sorted(C)],
-                                         [c for k, c in enumerate(cts_exact) if k not in C],
-                                         ce, space, run, what)
+                    in_q = [cts_exact[i] for i in sorted(C)]
+                    quick = None
+                    if not v.valid and stats.batched == "extra-rows":
+                        quick = _invalid_from_batch(r, _region_from_blocks(
+                            exact_cells[j], [exact_blocks[i] for i in sorted(C)], space))
+                    if quick is not None:
+                        stats.batch_certified += 1
+                        v = Verdict(ce.id, False, False, certificates=(quick,))
+                    else:
+                        v = _certify_verdict(v, in_q,
+                                             [c for k, c in enumerate(cts_exact) if k not in C],
+                                             ce, space, run, what)
                 got[C].append(v)
         valid_level: list[frozenset[int]] = []
         for C, vs in got.items():
@@ -1118,6 +1229,7 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
         "edges": [[_state_id(i), _state_id(j)] for i, j in lattice.edges],
         "lp_stats": {"lattice_lps": st.lattice_lps, "certify_lps": st.certify_lps,
                      "exact_lps": st.exact_lps, "dimension_lps": st.dimension_lps,
+                     "batch_certified": st.batch_certified,
                      "total": st.total, "candidates": st.candidates, "pruned": st.pruned,
                      "batched": st.batched, "seconds": st.seconds},
     }

@@ -500,6 +500,10 @@ def test_certified_verdicts_carry_checkable_certificates() -> None:
     assert {s.key for s in lat2.invalid} == {frozenset({"c1", "c2"}), frozenset({"c3", "c4"})}
     invalid = [c for s in lat2.invalid for v in s.verdicts for c in v.certificates]
     assert len(invalid) == 2 and {c.claim for c in invalid} == {"invalid"}
+    # both came straight from the batched solve's dual ray (no second solve), rows in the
+    # batch order: the cell's 4 rows, then per contact its C-surface twice and 1 extent row
+    assert lat2.stats.batch_certified == 2
+    assert all(c.problem.m_ub == 4 + 2 * 3 and c.problem.m_eq == 0 for c in invalid)
     for c in invalid:
         _check_certificate(c)
     doc = lattice_to_json(lat2)
