@@ -538,7 +538,9 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
         if f is not None:
             chk = check_farkas(s, f)
             if chk.ok:
-                return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS, farkas=f)
+                path = (f"Farkas vector from exact backend {name}" if r.farkas.exact
+                        else PATH_FARKAS)
+                return _certified(LPStatus.INFEASIBLE, name, native, path, farkas=f)
         return _fallback(problem, name, native, "dual ray not certified")
     return _fallback(problem, name, native, f"float verdict {r.status.value} without proof")
 
