@@ -33,12 +33,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from lp_suite import CATEGORIES, DEFAULT_COUNT, DEFAULT_SEED, SuiteProblem, make_suite  # noqa: E402
+from lp_suite import CATEGORIES, DEFAULT_COUNT, DEFAULT_SEED, SuiteProblem, make_suite
 
-from fmkernel.errors import FmkernelError  # noqa: E402
-from fmkernel.lp import LPProblem, LPStatus  # noqa: E402
-from fmkernel.lp import solve as lp_solve  # noqa: E402
-from fmkernel.registry import get_registry  # noqa: E402
+from fmkernel.errors import FmkernelError
+from fmkernel.lp import LPProblem, LPStatus
+from fmkernel.lp import solve as lp_solve
+from fmkernel.registry import get_registry
 
 __all__ = ["main", "run"]
 
