@@ -528,3 +528,29 @@ def test_contact_features_are_read_only():
         c.features["moving"]["position"][0] = 5.0
     with pytest.raises(ValueError):
         c.row[0] = 1.0
+
+
+def point_in_polygon(x: float, y: float, P: np.ndarray) -> bool:
+    """Even-odd ray casting (ground truth, independent of convex_pieces)."""
+    inside = False
+    k = len(P)
+    for i in range(k):
+        (x0, y0), (x1, y1) = P[i][:2], P[(i + 1) % k][:2]
+        if (y0 > y) != (y1 > y) and x < x0 + (y - y0) * (x1 - x0) / (y1 - y0):
+            inside = not inside
+    return inside
+
+
+def test_convex_pieces_cover_random_star_polygons_exactly():
+    rng = np.random.default_rng(17)
+    for _ in range(20):
+        k = int(rng.integers(5, 12))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, size=k))
+        rad = rng.uniform(0.3, 1.0, size=k)
+        P = np.array([[r * np.cos(a), r * np.sin(a), 0.0] for r, a in zip(rad, ang, strict=True)])
+        pieces = convex_pieces([P], (0, 0, 1), tol=1e-12)
+        assert len(pieces) <= k
+        for _ in range(200):
+            x = np.array([*rng.uniform(-1, 1, size=2), 0.0])
+            hit = any(all((sd.point - x) @ sd.m >= -1e-12 for sd in pc) for pc in pieces)
+            assert hit == point_in_polygon(x[0], x[1], P)
