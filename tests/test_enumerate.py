@@ -340,9 +340,10 @@ def test_mesh_of_12k_triangles_enumerates_under_2_seconds(tmp_path):
     prism_with_hole("block", 2 * ring, ring, 1.0, z0=-1.0).mesh.export(tmp_path / "block.stl")
     peg, block = load_part(tmp_path / "peg.stl", "peg"), load_part(tmp_path / "block.stl", "block")
     assert len(peg.mesh.faces) + len(block.mesh.faces) >= 5000
-    t0 = time.perf_counter()
+    # CPU time of this process: the shared test machine's other load does not count
+    t0 = time.process_time()
     got = enumerate_contacts(peg, block)
-    elapsed = time.perf_counter() - t0
+    elapsed = time.process_time() - t0
     assert collections.Counter(p.type for p in got) == {"vertex_face": 3 * n,
                                                         "parallel_edge_edge": n}
-    assert elapsed < 2.0
+    assert elapsed < 2.0, f"enumeration took {elapsed:.2f} s of CPU time"
