@@ -426,6 +426,14 @@ def _vec(values: list[Fraction]) -> np.ndarray:
     return out
 
 
+def _exact_farkas(f: Farkas) -> Farkas:
+    """The same multipliers as Fraction object arrays (``exact=True``)."""
+    def ex(part: Any) -> np.ndarray:
+        return _vec([parse_exact(v) for v in part])
+
+    return Farkas(ex(f.eq), ex(f.ub), ex(f.lower), ex(f.upper), exact=True)
+
+
 def _certified(status: LPStatus, name: str, native: str, path: str, *,
                witness: list[Fraction] | None = None, farkas: Farkas | None = None,
                p: LPProblem | None = None) -> LPResult:
@@ -466,11 +474,7 @@ def _fallback(p: LPProblem, name: str, native: str, why: str) -> LPResult:
         chk = check_farkas(p, r.farkas)
         if chk.ok:
             f = r.farkas
-            exact_f = Farkas(_vec([parse_exact(v) for v in f.eq]),
-                             _vec([parse_exact(v) for v in f.ub]),
-                             _vec([parse_exact(v) for v in f.lower]),
-                             _vec([parse_exact(v) for v in f.upper]), exact=True)
-            return _certified(LPStatus.INFEASIBLE, name, native, path, farkas=exact_f)
+            return _certified(LPStatus.INFEASIBLE, name, native, path, farkas=_exact_farkas(f))
         return error(f"{why}; cdd-gmp's Farkas vector fails the exact check: {chk.reason}")
     return error(f"{why}; cdd-gmp: {r.status.value} {r.message}".rstrip())
 
@@ -534,7 +538,7 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
                                           farkas=f)
         return _fallback(problem, name, native, "float point not certified")
     if r.status is LPStatus.INFEASIBLE and r.farkas is not None:
-        f = (r.farkas if r.farkas.exact else farkas_from_float(problem, r.farkas))
+        f = (_exact_farkas(r.farkas) if r.farkas.exact else farkas_from_float(problem, r.farkas))
         if f is not None:
             chk = check_farkas(s, f)
             if chk.ok:

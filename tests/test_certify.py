@@ -245,6 +245,9 @@ def test_float_backend_choice_and_exact_backend():
     _assert_certified(p, r, True)
     r = solve(p, certify=True)                      # through fmkernel.lp.solve
     _assert_certified(p, r, True)
+    q = LPProblem.build(["x"], A_ub=[[3], [-1]], b_ub=[1, -1], mode=Mode.EXACT)  # x<=1/3, x>=1
+    for name in ("cdd", "cdd-gmp", "highs"):
+        _assert_certified(q, certify(q, backend=name), False)
 
 
 def test_objective_is_solved_exactly_by_the_fallback():
