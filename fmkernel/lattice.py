@@ -77,7 +77,7 @@ from .dimension import affine_hulls, matrix_rank
 from .errors import FmkernelError, InputError
 from .io import write_atomic
 from .lp import Farkas, LPProblem, LPResult, LPStatus, solve
-from .numbers import Mode, as_exact_array, format_number
+from .numbers import Mode, as_exact_array, format_number, fraction_to_str
 from .polytope import HPolytope
 from .space import Space
 
@@ -97,6 +97,7 @@ __all__ = [
     "contact_lattice",
     "decide",
     "homogenized_problem",
+    "lattice_certificate",
     "lattice_to_dot",
     "lattice_to_json",
     "match_state",
@@ -104,6 +105,7 @@ __all__ = [
     "max_slack_problem",
     "region",
     "render",
+    "strict_problem",
 ]
 
 #: Float mode only: ``t* > FLOAT_SLACK_TOL`` counts as strictly separated.
@@ -1104,6 +1106,86 @@ def check_cells(contacts: Sequence[Contact], cells: Sequence[Cell], *,
                            f"({P.labels_ub[i] if i < len(P.labels_ub) else ''}) has slack "
                            f"on H_l (min a·x = {val} < {b})")
     return bad
+
+
+def strict_problem(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cell, space: Space,
+                   delta: Fraction) -> LPProblem:
+    """The region with every other contact's separation row tightened by ``delta > 0``.
+
+    ``(∩_{i∈C} H_i) ∩ L_j ∩ {a_l x <= b_l − δ, l ∉ C}`` (exact, no objective): a point of it is
+    a self-evident proof that C is exactly the contact set somewhere in ``L_j``.
+    """
+    if not delta > 0:
+        raise InputError("the tightening must be positive", field="delta")
+    P = region(in_c, cell, space).to_mode(Mode.EXACT)
+    B, d = _sep_rows(others, cell.to_mode(Mode.EXACT), space)
+    A = np.concatenate([P.A_ub, B], axis=0) if B.shape[0] else P.A_ub
+    b = np.concatenate([P.b_ub, [v - delta for v in d]]) if B.shape[0] else P.b_ub
+    labels = (list(P.labels_ub) or [""] * P.A_ub.shape[0]) + [
+        f"sep[{c.id}] - {fraction_to_str(delta)}" for c in others]
+    lo, hi = space.bounds(Mode.EXACT)
+    return LPProblem.build(space.names, A_eq=P.A_eq, b_eq=P.b_eq, A_ub=A, b_ub=b,
+                           bounds=list(zip(lo, hi, strict=True)), mode=Mode.EXACT,
+                           labels_eq=P.labels_eq, labels_ub=labels)
+
+
+def lattice_certificate(lattice: Lattice) -> dict[str, Any]:
+    """A ``fmkernel-certificate`` object with one exact item per verdict claim.
+
+    Items (kind ``"lp-feasibility"``, checked by ``fmkernel check-certificate``), with ids
+    ``"{c1,c3} in L: exact"`` and so on:
+
+    * ``valid`` — a witness of :func:`region`; ``invalid`` — a Farkas vector of the region
+      (:func:`region` or :func:`batch_region_problem`);
+    * ``exact`` — a witness of :func:`strict_problem` with ``δ`` the smallest slack of the
+      verdict's exact witness (so its rows show ``δ > 0`` by themselves);
+    * ``not-exact`` — a Farkas vector of :func:`homogenized_problem` (a Motzkin certificate).
+
+    A ``not-exact`` verdict decided by the exact max-slack LP (unbounded space) has no such
+    item; it is listed under ``"unsupported"``.
+
+    Raises
+    ------
+    InputError
+        If the lattice was not built in certified mode.
+    """
+    from .certificate import build_certificate, lp_item
+
+    if not lattice.certified:
+        raise InputError("only a certified lattice has certificates",
+                         fix="build it with certify=True (fmkernel states --certify)")
+    space = lattice.space
+    cts = {c.id: c.to_mode(Mode.EXACT) for c in lattice.contacts}
+    cells = {c.id: c.to_mode(Mode.EXACT) for c in lattice.cells}
+    items: list[dict[str, Any]] = []
+    unsupported: list[str] = []
+    for st in (*lattice.states, *lattice.invalid):
+        in_c = [cts[i] for i in st.contacts]
+        others = [c for i, c in cts.items() if i not in st.contacts]
+        for v in st.verdicts:
+            for c in v.certificates:
+                ident = f"{{{','.join(st.contacts)}}} in {v.cell}: {c.claim}"
+                if c.claim == "exact":
+                    if not others:
+                        continue
+                    assert v.witness is not None
+                    x = as_exact_array(list(v.witness))
+                    B, d = _sep_rows(others, cells[v.cell], space)
+                    delta = min(d[k] - sum((a * xi for a, xi in zip(B[k], x, strict=True)),
+                                           Fraction(0)) for k in range(B.shape[0]))
+                    p = strict_problem(in_c, others, cells[v.cell], space, delta)
+                    res = LPResult(LPStatus.FEASIBLE, witness=x, exact=True, certified=True,
+                                   message=f"exactly C: every other contact separated by "
+                                           f">= {fraction_to_str(delta)}")
+                    items.append(lp_item(p, res, ident))
+                elif c.kind in ("witness", "farkas"):
+                    items.append(lp_item(c.problem, c.result, ident))
+                else:
+                    unsupported.append(ident)
+    cert = build_certificate(items)
+    if unsupported:
+        cert["unsupported"] = unsupported
+    return cert
 
 
 # ---------------------------------------------------------------------------------------------

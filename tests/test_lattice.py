@@ -30,6 +30,7 @@ from fmkernel.lattice import (
     contact_from_primitive,
     contact_lattice,
     decide,
+    lattice_certificate,
     lattice_to_dot,
     lattice_to_json,
     match_state,
@@ -509,6 +510,44 @@ def test_certified_verdicts_carry_checkable_certificates() -> None:
     doc = lattice_to_json(lat2)
     assert [s["contacts"] for s in doc["invalid_sets"]] == [["c1", "c2"], ["c3", "c4"]]
     assert doc["invalid_sets"][0]["verdicts"][0]["certificates"][0]["kind"] == "farkas"
+
+
+def test_lattice_certificate_checks_and_tampering_fails() -> None:
+    """The certificate file of a certified lattice passes check-certificate's exact checker;
+    changing one witness value or one Farkas multiplier makes it fail."""
+    from fmkernel.certificate import check_certificate, dumps_certificate, load_certificate
+
+    cts, cells, _ = slot_example(F(1, 200), Mode.EXACT)
+    lat = contact_lattice(cts, cells, certify=True, dimensions=False)
+    cert = lattice_certificate(lat)
+    ids = [it["id"] for it in cert["items"]]
+    assert "{c1,c4} in L: exact" in ids and "{c1,c2} in L: invalid" in ids
+    # the 9 valid sets (∅ included) each have one exact claim (it implies valid); 2 invalid
+    assert len(ids) == 9 + 2
+    rep = check_certificate(load_certificate(dumps_certificate(cert)))
+    assert rep.valid
+    # the strict problem of {c1,c4}: rows tightened by a positive δ, the witness inside
+    it = next(i for i in cert["items"] if i["id"] == "{c1,c4} in L: exact")
+    assert "exactly C" in it["note"]
+    bad = json.loads(dumps_certificate(cert))
+    k = next(i for i, x in enumerate(bad["items"]) if x["id"] == "{c1,c4} in L: exact")
+    bad["items"][k]["witness"][0] = "1/7"
+    assert not check_certificate(bad).valid
+    bad = json.loads(dumps_certificate(cert))
+    k = next(i for i, x in enumerate(bad["items"]) if x["id"] == "{c1,c2} in L: invalid")
+    f = bad["items"][k]["farkas"]
+    part = "ub" if any(v != "0" for v in f["ub"]) else "eq"
+    j = next(i for i, v in enumerate(f[part]) if v != "0")
+    f[part][j] = "0"
+    assert not check_certificate(bad).valid
+    # a not-exact claim: the closing slot (ε = c), {c1, c2} valid but never alone
+    cts2, cells2, _ = slot_example(C_, Mode.EXACT)
+    cert2 = lattice_certificate(contact_lattice(cts2, cells2, certify=True, dimensions=False))
+    ids2 = [it["id"] for it in cert2["items"]]
+    assert "{c1,c2} in L: not-exact" in ids2 and "{c1,c2} in L: valid" in ids2
+    assert check_certificate(cert2).valid
+    with pytest.raises(InputError, match="certified"):
+        lattice_certificate(contact_lattice(cts, cells, dimensions=False))
 
 
 def test_unbounded_space_in_every_mode() -> None:
