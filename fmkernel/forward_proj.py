@@ -271,13 +271,12 @@ def solvesys(rows: Sequence[Half], n: int, mode: Mode = Mode.FLOAT) -> np.ndarra
         return np.asarray(x, dtype=float)
     from .numbers import fmpq_mat_to_array, to_fmpq_mat
 
-    # independent rows by reduced row echelon form of [A | b], then x = A^T (A A^T)^{-1} b
-    keep: list[int] = []
-    for i in range(len(rows)):
-        trial = [*keep, i]
-        M = to_fmpq_mat(A[trial])
-        if M.rank() == len(trial):
-            keep = trial
+    # least-norm solution x = A_k^T (A_k A_k^T)^{-1} b_k over independent rows A_k
+    # independent rows of A = pivot columns of the reduced row echelon form of A^T
+    Rt, rank = to_fmpq_mat(A).transpose().rref()
+    keep = []
+    for i in range(int(rank)):
+        keep.append(next(j for j in range(Rt.ncols()) if Rt[i, j] != 0))
     Ak, bk = A[keep], b[keep]
     Mk = to_fmpq_mat(Ak)
     G = Mk * Mk.transpose()
@@ -534,8 +533,22 @@ def forward_proj_chain(R0: PaperRegion, velocities: Sequence[Any],
     return tuple(out)
 
 
+def _scaled(H: Half, mode: Mode) -> Half:
+    """(N, D) divided by max |N_j| (exact mode): the same halfspace with entries in [−1, 1], so
+    that a float view of the polytope never overflows."""
+    N, D = H
+    if mode is not Mode.EXACT:
+        return N, D
+    m = max((abs(Fraction(q)) for q in N), default=Fraction(0))
+    if m == 0:
+        return N, D
+    return np.array([Fraction(q) / m for q in N], dtype=object), Fraction(D) / m
+
+
 def _polytope(space: Space, mode: Mode, eq: Sequence[Half], ub: Sequence[Half],
               labels_ub: Sequence[str]) -> HPolytope:
+    eq = [_scaled(H, mode) for H in eq]
+    ub = [_scaled(H, mode) for H in ub]
     return HPolytope.build(space, A_eq=[N for N, _ in eq], b_eq=[D for _, D in eq],
                            A_ub=[N for N, _ in ub], b_ub=[D for _, D in ub], mode=mode,
                            labels_eq=[f"surface {j + 1}" for j in range(len(eq))],

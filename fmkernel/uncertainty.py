@@ -167,26 +167,55 @@ def to_float(vec: np.ndarray) -> np.ndarray:
     return np.array([float(q) for q in vals])
 
 
+def _int_primitive(vals: list[Fraction]) -> list[int]:
+    nz = [q for q in vals if q != 0]
+    if not nz:
+        return [0] * len(vals)
+    den = math.lcm(*(q.denominator for q in nz))
+    ints = [q.numerator * (den // q.denominator) for q in vals]
+    g = math.gcd(*ints)
+    return [i // g for i in ints]
+
+
 def gram_schmidt(vectors: np.ndarray, mode: Mode, *, tol: float = 1e-12) -> np.ndarray:
     """Gram–Schmidt orthogonalization of the rows; dependent rows are dropped.
 
-    Exact mode is unnormalized (orthogonal, not orthonormal: DESIGN §8); float mode normalizes.
+    Exact mode is unnormalized (orthogonal, not orthonormal: DESIGN §8) and fraction-free:
+    every vector is a primitive integer vector and ``r ← (q·q) r − (r·q) q`` keeps the
+    arithmetic in integers.  Float mode normalizes.
     """
+    n = vectors.shape[1] if vectors.ndim == 2 else 0
+    if mode is Mode.EXACT:
+        basis: list[list[int]] = []
+        norms: list[int] = []
+        for v in vectors:
+            r = _int_primitive([Fraction(q) for q in v])
+            for qi, qq in zip(basis, norms, strict=True):
+                rq = sum(a * b for a, b in zip(r, qi, strict=True))
+                if rq:
+                    r = [qq * a - rq * b for a, b in zip(r, qi, strict=True)]
+                    g = math.gcd(*r)
+                    if g > 1:
+                        r = [a // g for a in r]
+            nr = sum(a * a for a in r)
+            if nr:
+                basis.append(r)
+                norms.append(nr)
+        if not basis:
+            return np.zeros((0, n), dtype=object)
+        return np.array([[Fraction(a) for a in r] for r in basis],
+                        dtype=object).reshape(len(basis), n)
     out: list[np.ndarray] = []
     for v in vectors:
-        r = np.array(v, dtype=object if mode is Mode.EXACT else float)
-        for q in out:
-            r = r - q * (dot(r, q) / dot(q, q))
-        nr = dot(r, r)
-        if mode is Mode.EXACT:
-            if nr != 0:
-                out.append(primitive(r))
-        elif nr > tol * max(1.0, float(np.dot(np.asarray(v, float), np.asarray(v, float)))):
-            out.append(r / math.sqrt(nr))
-    n = vectors.shape[1] if vectors.ndim == 2 else 0
+        rf = np.array(v, dtype=float)
+        for qf in out:
+            rf = rf - qf * float(np.dot(rf, qf))
+        nrf = float(np.dot(rf, rf))
+        if nrf > tol * max(1.0, float(np.dot(np.asarray(v, float), np.asarray(v, float)))):
+            out.append(rf / math.sqrt(nrf))
     if not out:
-        return np.zeros((0, n), dtype=object if mode is Mode.EXACT else float)
-    return np.array(out, dtype=object if mode is Mode.EXACT else float).reshape(len(out), n)
+        return np.zeros((0, n))
+    return np.array(out, dtype=float).reshape(len(out), n)
 
 
 # ---------------------------------------------------------------------------------------------

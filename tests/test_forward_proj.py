@@ -286,7 +286,7 @@ def zonotope_faces(m: int, d: int, k: int) -> int:
 
 
 @pytest.mark.parametrize(("mode", "eps"), [(Mode.FLOAT, "0"), (Mode.FLOAT, "0.01"),
-                                           (Mode.EXACT, "0")])
+                                           (Mode.EXACT, "0"), (Mode.EXACT, "0.01")])
 def test_six_dof_two_steps_match_zonotope_face_counts(mode: Mode, eps: str) -> None:
     """6 pose dofs + 1 tolerance.  Step 1 (free space → S1): the exterior (t+4)-facets are the
     facets of a 5-D zonotope (2·C(6,4) = 30) and EDGES_1 its ridges (120); step 2 (S1 → S1 ∩ S2):
