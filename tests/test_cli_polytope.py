@@ -123,6 +123,12 @@ def test_certificate_from_exact_backend(tmp_path):
     assert _run("check-certificate", str(cert)).exit_code == 0
 
 
+def test_certificate_into_a_missing_directory(tmp_path):
+    cert = tmp_path / "no" / "c.json"
+    r = _run("polytope", "check", _write(tmp_path, PROBLEMS), "--certify", "-o", str(cert))
+    assert r.exit_code == 2 and "does not exist" in r.stderr and r.stdout == ""
+
+
 def test_certificate_needs_exact_mode(tmp_path):
     cert = tmp_path / "c.json"
     r = _run("polytope", "check", _write(tmp_path, PROBLEMS), "-o", str(cert))

@@ -147,6 +147,9 @@ def register(group: click.Group) -> None:
         if cert_path is not None and not exact:
             raise InputError("a certificate needs exact verdicts", field="-o",
                              fix="add --certify, or use an exact backend: --backend cdd-gmp")
+        if cert_path is not None and not (Path(cert_path).resolve().parent.is_dir()):
+            raise InputError(f"the directory of {cert_path} does not exist", field="-o",
+                             fix="create it or write the certificate elsewhere")
         problems, as_list = read_problems(file, Mode.EXACT if exact else Mode.FLOAT)
         results = check_problems(problems, backend, certify)
         if cert_path is not None:
@@ -158,7 +161,11 @@ def register(group: click.Group) -> None:
                     click.echo(f"fmkernel: warning: problem {i} left out of the certificate: "
                                f"{exc}", err=True)
             if items:
-                write_atomic(cert_path, dumps_certificate(build_certificate(items)))
+                try:
+                    write_atomic(cert_path, dumps_certificate(build_certificate(items)))
+                except OSError as exc:
+                    raise InputError(f"cannot write the certificate ({exc})", source=cert_path,
+                                     field="-o") from None
             else:
                 click.echo("fmkernel: warning: no exact verdict, no certificate written",
                            err=True)
