@@ -374,6 +374,42 @@ def test_corner_cells_by_hand_and_brute_force() -> None:
             == lattice_map(lat)
 
 
+def _on_segment(p: tuple[F, F], a: tuple[F, F], b: tuple[F, F]) -> bool:
+    """Exact: point p on the closed segment ab."""
+    cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0])
+    return cross == 0 and min(a[0], b[0]) <= p[0] <= max(a[0], b[0]) \
+        and min(a[1], b[1]) <= p[1] <= max(a[1], b[1])
+
+
+def test_corner_against_the_actual_parts_on_a_grid() -> None:
+    """Ground truth from the parts themselves: the unit-square peg [dx, dx+1] × [dz, dz+1]
+    and the block [-1, 0] × [-1, 0], translated on the exact grid dx, dz in {k/4}.  At each
+    pose: overlap iff the open squares intersect; touching features by exact point-on-segment
+    tests.  Every touching set seen at a legal pose is a contact state of the lattice, every
+    contact state is seen, and no overlapping pose lies in a LEGAL cell."""
+    cts, cells, _ = corner_example(Mode.EXACT)
+    lat = contact_lattice(cts, cells, mode=Mode.EXACT)
+    states = {s.key for s in lat.contact_states}
+    seen: set[frozenset[str]] = set()
+    grid = [F(k, 4) for k in range(-3, 4)]
+    for dx in grid:
+        for dz in grid:
+            overlap = max(dx, F(-1)) < min(dx + 1, F(0)) and max(dz, F(-1)) < min(dz + 1, F(0))
+            in_cell = any(c.polytope.contains([dx, dz]) for c in cells)
+            assert in_cell == (not overlap), (dx, dz)
+            if overlap:
+                continue
+            V, R = (dx, dz), (F(0), F(0))
+            touching = {
+                "e1": _on_segment(V, (F(-1), F(0)), (F(0), F(0))),     # V on the top face F
+                "e2": _on_segment(V, (F(0), F(-1)), (F(0), F(0))),     # V on the wall G
+                "e3": _on_segment(R, (dx, dz), (dx + 1, dz)),          # R on the peg bottom B
+                "e4": _on_segment(R, (dx, dz), (dx, dz + 1)),          # R on the peg side S
+            }
+            seen.add(frozenset(k for k, t in touching.items() if t))
+    assert seen == states
+
+
 def test_corner_naive_cells_miss_a_state() -> None:
     """Why the cell contract asks for refined cells: LEGAL as just {dz >= 0} ∪ {dx >= 0}, with
     one separation row per cell for every contact, cannot see that e2 is unmade at (dx < 0,
@@ -410,6 +446,43 @@ def test_comb_lp_count_and_pruning() -> None:
     assert not top.valid and len(top.contacts) == 12
     small = contact_lattice(*comb_example(6), dimensions=False)
     assert lattice_map(small) == brute_force(*comb_example(6))
+
+
+def random_example(seed: int) -> tuple[list[Contact], list[Cell]]:
+    """Random integer instance in the box [-1, 1]^3: 5 C-surfaces a·x = b (b in {-1/2, 0, 1/2}),
+    each with one random extent row through the critical point, and one cell, the intersection
+    of the separated sides a·x >= b (those are the separation rows)."""
+    rng = np.random.default_rng(seed)
+    space = Space(tuple(Variable(nm, -1, 1) for nm in ("u", "v", "w")))
+    cts = []
+    seps: list[Row] = []
+    for i in range(5):
+        a = [0, 0, 0]
+        while not any(a):
+            a = [int(v) for v in rng.integers(-2, 3, 3)]
+        g = dict(zip("uvw", a, strict=True))
+        e = dict(zip("uvw", (int(v) for v in rng.integers(-2, 3, 3)), strict=True))
+        g0 = -F(int(rng.integers(-1, 2)), 2)
+        cts.append(gap_contact(space, f"r{i}", g, g0, [(e, 0)] if any(e.values()) else [],
+                               Mode.EXACT))
+        seps.append((neg(g), g0))
+    cell = Cell.build("L", HPolytope.from_rows(space, ub=seps, mode=Mode.EXACT,
+                                               labels_ub=[f"r{i}" for i in range(5)]),
+                      {f"r{i}": f"r{i}" for i in range(5)})
+    return cts, [cell]
+
+
+def test_random_instances_all_modes_against_brute_force() -> None:
+    kinds = set()
+    for seed in range(12):
+        cts, cells = random_example(seed)
+        truth = brute_force(cts, cells)
+        for mode, certify in ((Mode.FLOAT, False), (Mode.EXACT, False), (Mode.FLOAT, True)):
+            lat = contact_lattice(cts, cells, mode=mode, certify=certify, dimensions=False)
+            assert lattice_map(lat) == truth, (seed, mode, certify)
+        kinds.add((len(truth) < 32, any(not e for e in truth.values())))
+    # the sample has lattices with invalid sets and with valid-but-not-exact sets
+    assert (True, True) in kinds
 
 
 def test_lattice_is_closed_under_subsets_and_edges_differ_by_one() -> None:
