@@ -596,6 +596,9 @@ class _Runner:
         exact_solve = mode is Mode.EXACT and not certify
         self.name = (backend or "cdd-gmp") if exact_solve else self.float_name
         self.backend = get_registry().lp_backend(self.name)
+        if exact_solve and not getattr(self.backend, "exact", False):
+            raise InputError(f"LP backend {self.name!r} is not exact", field="backend",
+                             fix="use an exact backend such as cdd-gmp, or float/certified mode")
         if hasattr(self.backend, "solve_with_extra_rows") and not exact_solve:
             stats.batched = "extra-rows"
         elif hasattr(self.backend, "solve_many"):
@@ -966,7 +969,11 @@ def contact_lattice(
             results = run.max_slack(bases[cell.id], blocks, full)
             for C, (a, _b), r in zip(sets, members, results, strict=True):
                 what = f"cell {cell.id}, contacts {{{', '.join(c.id for c in a)}}}"
-                v = _float_verdict(r, cell, n, work is Mode.EXACT, what)
+                if certify and r.status in (LPStatus.ERROR, LPStatus.UNBOUNDED):
+                    # a failed float solve is no verdict: the certified path decides alone
+                    v = Verdict(cell.id, True, False)
+                else:
+                    v = _float_verdict(r, cell, n, work is Mode.EXACT, what)
                 if certify:
                     ce = cls_exact[j]
                     in_q = [cts_exact[i] for i in sorted(C)]

@@ -732,6 +732,44 @@ def test_batch_restarts_after_infeasible_or_unbounded() -> None:
     assert lattice_map(lat) == lattice_map(contact_lattice(cts, cells, dimensions=False))
 
 
+class _ErrorBackend(_PlainBackend):
+    """A float backend that fails every solve (status ERROR)."""
+
+    name = "error-test"
+
+    def solve(self, problem: LPProblem) -> Any:
+        self.calls += 1
+        return LPResult(LPStatus.ERROR, backend=self.name, message="always fails")
+
+
+def test_certified_mode_survives_a_failing_float_backend() -> None:
+    """Float mode reports the failure; certified mode still decides every verdict exactly
+    (the certifier falls back to cdd-gmp), with the same lattice as brute force."""
+    from fmkernel.errors import FmkernelError
+
+    reg = get_registry()
+    be = _ErrorBackend()
+    reg.lp_backends[be.name] = be
+    try:
+        cts, cells, _ = slot_example(C_, Mode.EXACT)
+        with pytest.raises(FmkernelError, match="LP ended in error"):
+            contact_lattice(cts, cells, backend=be.name)
+        lat = contact_lattice(cts, cells, backend=be.name, certify=True, dimensions=False)
+    finally:
+        del reg.lp_backends[be.name]
+    assert lattice_map(lat) == brute_force(cts, cells)
+    for s in lat.states:
+        for v in s.verdicts:
+            for c in v.certificates:
+                _check_certificate(c)
+
+
+def test_exact_mode_refuses_a_float_backend() -> None:
+    cts, cells, _ = slot_example(C_)
+    with pytest.raises(InputError, match="not exact"):
+        contact_lattice(cts, cells, mode=Mode.EXACT, backend="highs")
+
+
 def test_json_output() -> None:
     cts, cells, _ = slot_example(C_, Mode.EXACT)
     lat = contact_lattice(cts, cells, mode=Mode.EXACT)
