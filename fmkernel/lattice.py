@@ -27,7 +27,8 @@ is decided by ONE LP per (C, cell):
 As ``t`` is free below, the LP is feasible iff ``(∩_{i∈C} H_i) ∩ L_j ≠ ∅`` (C valid in
 ``L_j``), and its optimum ``t* > 0`` iff some point of that region keeps every other contact
 strictly separated (C is *exactly* the contact set there).  C is a **contact state** (the
-paper's §5 notion) iff it is exact in some cell.
+paper's §5 notion) iff it is exact in some cell.  (The separation rows are rows of ``L_j``,
+so ``t = 0`` is feasible whenever the region is: ``t* >= 0`` for every valid C.)
 
 Number modes
 ------------
@@ -49,6 +50,12 @@ Number modes
     and ``z >= 0, z ≠ 0`` on the separation rows, ``yA + zB = 0`` and ``y·b + z·d <= 0``.
     When ``P`` is bounded ``λ = 0`` is impossible; otherwise a ``λ = 0`` answer is inconclusive
     and the max-``t`` LP is solved exactly by ``cdd-gmp`` (certificate kind ``"exact-lp"``).
+  - fast path: an invalid verdict of the batched float solve is first certified from that
+    solve's own dual ray (rounded, checked exactly against :func:`batch_region_problem`); the
+    region is re-solved only when that check fails.
+  - a float solve that fails (ERROR) is no verdict: the certified path decides alone.
+
+:func:`lattice_certificate` writes every claim as an item for ``fmkernel check-certificate``.
 
 Lattice
 -------
