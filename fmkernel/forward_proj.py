@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .lp import LPResult
+from .lp import LPResult, LPStatus, solve
 from .numbers import Mode
 from .pnt import PNT, surface_row
 from .polytope import HPolytope
@@ -58,6 +58,7 @@ from .uncertainty import (
     nullspace,
     pose_indices,
     sqrt_upper,
+    tangent_basis,
     to_float,
     tolerance_indices,
     trig_outward,
@@ -67,6 +68,7 @@ __all__ = [
     "BoxModel",
     "Facet",
     "ForwardProjStep",
+    "PaperMiss",
     "PaperRegion",
     "exterior",
     "forward_polytope",
@@ -75,6 +77,7 @@ __all__ = [
     "forward_proj_pnt",
     "halfspace",
     "initial_paper_region",
+    "paper_misses",
     "perp",
     "projdir",
     "projpoint",
@@ -203,6 +206,8 @@ class ForwardProjStep:
     directions : dict face → w_g
     notes : tuple of str
         Outward roundings made in exact mode.
+    velocity : ndarray of shape (n,)
+        The command velocity v_i.
     """
 
     forward: tuple[Half, ...]
@@ -211,6 +216,7 @@ class ForwardProjStep:
     exterior_facets: tuple[Face, ...]
     directions: Mapping[Face, np.ndarray]
     notes: tuple[str, ...]
+    velocity: np.ndarray
 
 
 # ---------------------------------------------------------------------------------------------
@@ -513,7 +519,7 @@ def forward_proj(R: PaperRegion, v: Any, new_surface: tuple[Any, Any], p_next: A
     # Seal off the "bottom" of the forward-projection volume
     FORWARD.append(halfspace(Nn, Dn, R.point))
     R_next = PaperRegion(space, mode, model, surfaces_next, tuple(REGION), FACES, EDGES, p1)
-    return ForwardProjStep(tuple(FORWARD), R_next, R, tuple(ext), dirs, tuple(notes))
+    return ForwardProjStep(tuple(FORWARD), R_next, R, tuple(ext), dirs, tuple(notes), vi)
 
 
 def forward_proj_chain(R0: PaperRegion, velocities: Sequence[Any],
@@ -593,3 +599,80 @@ def verify_forward(step: ForwardProjStep, undesired: Mapping[str, HPolytope], *,
     F = forward_polytope(step)
     return {lab: F.intersect(H.to_mode(F.mode)).feasible(certify=certify, backend=backend)
             for lab, H in undesired.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class PaperMiss:
+    """A reachable pose outside the paper's F_i (float witness).
+
+    Attributes
+    ----------
+    facet : face
+        The exterior facet g whose plane Γ_g cuts the pose off.
+    start : ndarray (n,)
+        A start pose in R_i on the boundary of Γ_g's halfspace.
+    velocity : ndarray (n,)
+        A unit admissible velocity (tangent, angle ε(u) to v exactly, pose only).
+    hit : ndarray (n,)
+        Where the straight trajectory meets the new C-surface.
+    excess : float
+        Distance of ``hit`` beyond Γ_g (``(N_g · hit − D_g) / |N_g|``).
+    """
+
+    facet: Face
+    start: np.ndarray
+    velocity: np.ndarray
+    hit: np.ndarray
+    excess: float
+
+
+def paper_misses(step: ForwardProjStep, error: VelocityError, *,
+                 tol: float = 1e-9) -> tuple[PaperMiss, ...]:
+    """Poses reachable under the velocity cone that the paper's F_i leaves out (DESIGN §6).
+
+    For each bounding plane Γ_g (``N_g · X <= D_g``): the start pose maximizing ``N_g · x`` over
+    R_i (one LP), and the admissible velocity maximizing ``N_g · w``,
+    ``w* = cos ε v̂ + sin ε n̂`` with n̂ the unit projection of N_g onto the lateral tangent space
+    (pose only, ⊥ v and the active normals) and ε = ε_v(n̂); the straight trajectory from there
+    to the new C-surface ends beyond Γ_g exactly when the plane does not support the sweep.
+    Computed in float; returns the misses larger than ``tol``.
+    """
+    R = step.start
+    space = R.space
+    Rp = region_polytope(R).to_mode(Mode.FLOAT)
+    Nn = to_float(as_vector(step.region.surfaces[-1][0], R.mode))
+    Dn = float(step.region.surfaces[-1][1])
+    T = tangent_basis(space, [to_float(N) for N, _ in R.surfaces], Mode.FLOAT)
+    vf = to_float(step.velocity)
+    vf = T.T @ (T @ vf)
+    vh = vf / np.linalg.norm(vf)
+    out = []
+    for g in step.exterior_facets:
+        hs = step.region.faces[g].halfspace
+        if hs is None:
+            continue
+        N, D = hs
+        Nf, Df = to_float(N), float(D)
+        nrm = float(np.linalg.norm(Nf))
+        lat = T.T @ (T @ Nf)
+        lat = lat - (lat @ vh) * vh
+        if np.linalg.norm(lat) < 1e-14:
+            continue
+        nh = lat / np.linalg.norm(lat)
+        eps = error.epsilon(nh[pose_indices(space)])
+        w = math.cos(eps) * vh + math.sin(eps) * nh
+        nw = float(Nn @ w)
+        if abs(nw) < 1e-14 or nw * float(Nn @ vh) <= 0:
+            continue                   # this velocity never reaches the new C-surface
+        res = solve(Rp.to_lp(list(-Nf)))
+        if res.status is not LPStatus.OPTIMAL or res.witness is None:
+            continue
+        x = np.asarray(res.witness, dtype=float)
+        s_hit = (Dn - Nn @ x) / nw
+        if s_hit < 0:
+            continue
+        y = x + s_hit * w
+        excess = (Nf @ y - Df) / nrm
+        if excess > tol:
+            out.append(PaperMiss(g, x, w, y, float(excess)))
+    return tuple(out)

@@ -470,3 +470,44 @@ def test_six_dof_exact_witness_replays_exactly() -> None:
     assert sum(a * b for a, b in zip(N1, w.start, strict=True)) == 0        # start on S1
     assert contains_point(steps[0].R_next, list(w.start))                  # start in R_1
     assert sum(a * b for a, b in zip(N2, w.hit, strict=True)) <= 3          # before S2
+
+
+def test_paper_misses_reports_witnesses_with_the_predicted_excess() -> None:
+    """`paper_misses` on the 45° box: every witness is checked independently (start in R_0,
+    unit velocity at angle exactly ε from v, hit on the floor, outside the paper's F_0, inside
+    the sound F_0), edges orthogonal to v (along y) give none, and the excess per unit distance
+    matches the geometry: for an edge at angle β to v, Γ_g's unit normal n makes
+    cos∠(n, v) = −sin β sin ε / sqrt(sin²β + cos²β sin²ε), and the best cone direction leans
+    cos(∠(n, v) − ε) across it."""
+    from fmkernel.forward_proj import paper_misses
+
+    eps = 0.3
+    err = VelocityError(half_angle="0.3")
+    center, half = [0, 0, 4], [0.5, 0.5, 0.5]
+    paper = forward_proj(initial_paper_region(BOX3, half, center), [1, 0, -1],
+                         ([0, 0, 1], 0), [4, 0, 0], err)
+    sound = sound_step(initial_region(BOX3, half, center), [1, 0, -1], ([0, 0, 1], 0), err)
+    misses = paper_misses(paper, err)
+    assert {m.facet for m in misses} == {(-1, -1, 0), (-1, 1, 0), (0, -1, 1), (0, 1, 1)}
+    Fp = forward_polytope(paper)
+    vh = np.array([1.0, 0, -1]) / math.sqrt(2)
+    cos_b = 1 / math.sqrt(2)                         # edges along z and along x: 45° to v
+    sin_b = math.sqrt(1 - cos_b ** 2)
+    cos_n = -sin_b * math.sin(eps) / math.sqrt(sin_b ** 2 + cos_b ** 2 * math.sin(eps) ** 2)
+    th = math.acos(cos_n)
+    for m in misses:
+        assert np.all(np.abs(m.start - np.array(center)) <= 0.5 + 1e-12)
+        assert np.linalg.norm(m.velocity) == pytest.approx(1.0)
+        assert math.acos(m.velocity @ vh) == pytest.approx(eps, abs=1e-9)
+        assert m.hit[2] == pytest.approx(0.0, abs=1e-12)
+        assert not Fp.contains(list(m.hit), tol=1e-9)
+        assert contains_point(sound.F, list(m.hit))
+        dist = float(np.linalg.norm(m.hit - m.start))
+        assert m.excess == pytest.approx(dist * math.cos(th - eps), rel=1e-9)
+    # fig. 6 (every lifted edge is orthogonal to v): no misses
+    space = Space((Variable("x", kind="pose"), Variable("y", kind="pose"),
+                   Variable("T", "-1/10", "1/10", kind="tolerance")))
+    e6 = VelocityError(half_angle="0.1")
+    st6 = forward_proj(initial_paper_region(space, [1, "1/2"], [0, 3]), [1, -2],
+                       ([0, 1, -1], 0), ["3/2", 0], e6)
+    assert paper_misses(st6, e6) == ()
