@@ -318,7 +318,8 @@ class Verdict:
     exact : bool
         Some point of that region keeps every other contact strictly separated (``t* > 0``).
     slack : float or Fraction or None
-        ``t*`` (None when invalid, or when certified without solving the max-slack LP).
+        ``t*`` (None when invalid; in certified mode None unless the max-slack LP was solved
+        exactly, the proof being in ``certificates``).
     witness : ndarray of shape (n,), or None
         A point of the region (in the lattice space order); strictly separating when ``exact``.
     certificates : tuple of Certificate
@@ -789,7 +790,7 @@ def _certify_verdict(fv: Verdict, in_c: Sequence[Contact], others: Sequence[Cont
     if fv.exact and others:
         ok, x = try_hom()
         if ok:
-            return Verdict(cell.id, True, True, fv.slack, x, tuple(certs))
+            return Verdict(cell.id, True, True, None, x, tuple(certs))
         certs.clear()
     preg = region(in_c, cell, space).to_mode(Mode.EXACT).to_lp()
     rp = run.certified(preg)
@@ -801,12 +802,12 @@ def _certify_verdict(fv: Verdict, in_c: Sequence[Contact], others: Sequence[Cont
     assert rp.witness is not None
     xw = as_exact_array(list(rp.witness))
     if not others:  # nothing else to keep separated: exactly C wherever C is valid
-        return Verdict(cell.id, True, True, fv.slack, xw, tuple(certs))
+        return Verdict(cell.id, True, True, None, xw, tuple(certs))
     ok, x = try_hom()
     if ok is True:
-        return Verdict(cell.id, True, True, fv.slack, x, tuple(certs))
+        return Verdict(cell.id, True, True, None, x, tuple(certs))
     if ok is False:
-        return Verdict(cell.id, True, False, fv.slack, xw, tuple(certs))
+        return Verdict(cell.id, True, False, None, xw, tuple(certs))
     # λ = 0: unbounded region, inconclusive — solve the max-slack LP exactly.
     ms = max_slack_problem(in_c, others, cell.to_mode(Mode.EXACT), space).to_mode(Mode.EXACT)
     re = run.exact_lp(ms)
