@@ -47,6 +47,7 @@ __all__ = [
     "Check",
     "ExactSystem",
     "check_farkas",
+    "check_integer_farkas",
     "check_integer_point",
     "check_witness",
     "dyadic_integers",
@@ -297,21 +298,31 @@ def check_farkas(problem: LPProblem | ExactSystem, farkas: Farkas) -> Check:
         part = [parse_exact(a) for a in (arr if arr is not None else [])]
         if len(part) != sizes[key]:
             return Check(False, f"farkas.{key}", f"has {len(part)} entries, needs {sizes[key]}")
-        if key != "eq":
-            for t, q in enumerate(part):
-                if q < 0:
-                    return Check(False, f"farkas.{key}[{t}]", f"multiplier {q} is negative")
-        if key in ("lower", "upper"):
-            bounds = s.L if key == "lower" else s.H
-            for j, q in enumerate(part):
-                if q != 0 and bounds[j] is None:
-                    return Check(False, f"farkas.{key}[{j}]", f"multiplier {q} on the absent "
-                                 f"{key} bound of {s.variables[j]}")
         vals.extend(part)
     num, t = _fraction_integers(vals)
+    return check_integer_farkas(s, num, t)
+
+
+def check_integer_farkas(s: ExactSystem, num: Sequence[int], t: int) -> Check:
+    """:func:`check_farkas` for multipliers ``num / t`` (integers, ``t > 0``), stacked as
+    ``[eq (m_eq), ub (m_ub), lower (n), upper (n)]``."""
     k, n = s.m_eq + s.m_ub, s.n
+    if t <= 0 or len(num) != k + 2 * n:
+        return Check(False, "farkas", "needs m_eq + m_ub + 2n numerators and a positive "
+                     "denominator")
     u, lo_m, hi_m = num[:k], num[k:k + n], num[k + n:]
-    w = (flint.fmpz_mat(1, k, u) * s.G).entries() if k else [0] * (n + 1)
+    for name, part, off in (("ub", u, s.m_eq), ("lower", lo_m, 0), ("upper", hi_m, 0)):
+        for idx in range(off, len(part)):
+            if part[idx] < 0:
+                return Check(False, f"farkas.{name}[{idx - off}]",
+                             f"multiplier {Fraction(part[idx], t)} is negative")
+    for name, part, bounds in (("lower", lo_m, s.L), ("upper", hi_m, s.H)):
+        for j in range(n):
+            if part[j] != 0 and bounds[j] is None:
+                return Check(False, f"farkas.{name}[{j}]",
+                             f"multiplier {Fraction(part[j], t)} on the absent {name} bound "
+                             f"of {s.variables[j]}")
+    w = (flint.fmpz_mat(1, k, list(u)) * s.G).entries() if k else [0] * (n + 1)
     for j in range(n):
         c = int(w[j]) - s.D * lo_m[j] + s.D * hi_m[j]
         if c != 0:

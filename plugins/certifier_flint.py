@@ -48,6 +48,7 @@ from fmkernel.errors import FmkernelError
 from fmkernel.exactcheck import (
     ExactSystem,
     check_farkas,
+    check_integer_farkas,
     check_integer_point,
     check_witness,
     dyadic_integers,
@@ -320,8 +321,8 @@ def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
 # --------------------------------------------------------------------------------------------
 # Infeasible: exact Farkas vector from the float one
 # --------------------------------------------------------------------------------------------
-def farkas_from_float(p: LPProblem, farkas: Farkas) -> Farkas | None:
-    """Round a float Farkas vector to an exact candidate (not yet checked).
+def farkas_from_float(p: LPProblem, farkas: Farkas) -> IntFarkas | None:
+    """Round a float Farkas vector to an exact candidate ``(num, t)`` (not yet checked).
 
     ``y_eq`` and ``max(y_ub, 0)`` are taken at their exact binary values; the column
     combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly and absorbed into
@@ -340,33 +341,43 @@ def farkas_from_float(p: LPProblem, farkas: Farkas) -> Farkas | None:
     return _absorbed(s, num, scale)
 
 
-def _absorbed(s: ExactSystem, num: list[int], scale: int) -> Farkas | None:
+IntFarkas = tuple[list[int], int]
+"""An exact Farkas candidate as integer numerators ``[eq, ub, lower, upper]`` over one ``t > 0``."""
+
+
+def _absorbed(s: ExactSystem, num: list[int], scale: int) -> IntFarkas | None:
     """Farkas candidate from row multipliers ``y = num / scale`` (eq rows, then ub rows):
     the column combination ``r = y·A`` is computed exactly and absorbed into the bound
     multipliers ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``; None if a needed bound is
-    absent."""
+    absent.  Everything is returned over the denominator ``t = D·scale``."""
     if not any(num):
         return None
     w = (flint.fmpz_mat(1, len(num), num) * s.G).entries()   # D·scale·[r | −y·b]
-    y_lower = [Fraction(0)] * s.n
-    y_upper = [Fraction(0)] * s.n
-    Ds = s.D * scale
+    lower = [0] * s.n
+    upper = [0] * s.n
     for j in range(s.n):
         r = int(w[j])
         if r > 0:
             if s.L[j] is None:
                 return None
-            y_lower[j] = Fraction(r, Ds)
+            lower[j] = r
         elif r < 0:
             if s.H[j] is None:
                 return None
-            y_upper[j] = Fraction(-r, Ds)
-    yq = [Fraction(v, scale) for v in num]
-    return Farkas(eq=_vec(yq[:s.m_eq]), ub=_vec(yq[s.m_eq:]), lower=_vec(y_lower),
-                  upper=_vec(y_upper), exact=True)
+            upper[j] = -r
+    return [v * s.D for v in num] + lower + upper, s.D * scale
 
 
-def farkas_from_basis(p: LPProblem, result: LPResult, failed: str) -> Farkas | None:
+def _farkas(s: ExactSystem, cand: IntFarkas) -> Farkas:
+    """The :class:`~fmkernel.lp.Farkas` (Fraction arrays) of an integer candidate."""
+    num, t = cand
+    q = [Fraction(v, t) for v in num]
+    k = s.m_eq + s.m_ub
+    return Farkas(eq=_vec(q[:s.m_eq]), ub=_vec(q[s.m_eq:k]), lower=_vec(q[k:k + s.n]),
+                  upper=_vec(q[k + s.n:]), exact=True)
+
+
+def farkas_from_basis(p: LPProblem, result: LPResult, failed: str) -> IntFarkas | None:
     """Farkas candidate when the exact basic solution violates the row ``failed``.
 
     The float solver accepted a point that is infeasible by less than its tolerance.  At the
@@ -532,19 +543,22 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
                                       witness=_fractions(cand))
                 if path == PATH_BASIS and chk.failed:
                     # the float solver accepted a point infeasible by less than its tolerance
-                    f = farkas_from_basis(problem, r, chk.failed)
-                    if f is not None and check_farkas(s, f).ok:
+                    fc = farkas_from_basis(problem, r, chk.failed)
+                    if fc is not None and check_integer_farkas(s, *fc).ok:
                         return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS_BASIS,
-                                          farkas=f)
+                                          farkas=_farkas(s, fc))
         return _fallback(problem, name, native, "float point not certified")
     if r.status is LPStatus.INFEASIBLE and r.farkas is not None:
-        f = (_exact_farkas(r.farkas) if r.farkas.exact else farkas_from_float(problem, r.farkas))
-        if f is not None:
-            chk = check_farkas(s, f)
-            if chk.ok:
-                path = (f"Farkas vector from exact backend {name}" if r.farkas.exact
-                        else PATH_FARKAS)
-                return _certified(LPStatus.INFEASIBLE, name, native, path, farkas=f)
+        if r.farkas.exact:
+            f = _exact_farkas(r.farkas)
+            if check_farkas(s, f).ok:
+                return _certified(LPStatus.INFEASIBLE, name, native,
+                                  f"Farkas vector from exact backend {name}", farkas=f)
+        else:
+            fc = farkas_from_float(problem, r.farkas)
+            if fc is not None and check_integer_farkas(s, *fc).ok:
+                return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS,
+                                  farkas=_farkas(s, fc))
         return _fallback(problem, name, native, "dual ray not certified")
     return _fallback(problem, name, native, f"float verdict {r.status.value} without proof")
 
