@@ -62,6 +62,7 @@ __all__ = [
     "lifted_region",
     "sound_chain",
     "sound_step",
+    "starts_before_contact",
     "verify_pnt",
     "verify_step",
 ]
@@ -492,22 +493,44 @@ def critical_half_angle(R0: HPolytope, v: Any, target: tuple[Any, Any] | HPolyto
     return b
 
 
+def starts_before_contact(R: LiftedRegion | HPolytope, step: SoundStep, *,
+                          certify: bool = False, backend: str | None = None) -> bool:
+    """True iff all of R_i lies on the free side ``N · y <= D`` of the step's new C-surface
+    (max of ``N · y`` over R_i by LP, exact in exact mode)."""
+    P = R.lifted if isinstance(R, LiftedRegion) else R
+    N, D = step.target
+    c = np.empty(P.space.dim, dtype=object if P.mode is Mode.EXACT else float)
+    c[:] = _zero(P.mode)
+    c[:step.F.space.dim] = -N
+    res = _solve(P, list(c), certify=certify, backend=backend)
+    if res.status is LPStatus.INFEASIBLE:
+        return True
+    if res.status is not LPStatus.OPTIMAL or res.witness is None:
+        return False
+    y = _values(P, np.asarray(res.witness), step.F.space.names)
+    val = dot(N, y)
+    return bool(val <= D) if P.mode is Mode.EXACT else float(val) <= float(D) + 1e-9
+
+
 @dataclass(frozen=True, eq=False)
 class StepReport:
     """Verification of one PNT step by the sound method.
 
     ``ok`` iff every undesired contact is excluded, every landing point lies within the new
-    contact's extent, and every generator of K_i approaches the new C-surface.
+    contact's extent, every generator of K_i approaches the new C-surface, and R_i lies
+    entirely before it (``start_clear``).
     """
 
     step: SoundStep
     contacts: tuple[ContactCheck, ...]
     extent: tuple[ExtentCheck, ...]
+    start_clear: bool
 
     @property
     def ok(self) -> bool:
         return (all(c.verdict is ContactVerdict.EXCLUDED for c in self.contacts)
-                and all(e.ok for e in self.extent) and self.step.all_generators_approach)
+                and all(e.ok for e in self.extent) and self.step.all_generators_approach
+                and self.start_clear)
 
 
 def verify_pnt(R0: HPolytope, pnt: PNT, contacts: Mapping[str, HPolytope],
@@ -524,10 +547,13 @@ def verify_pnt(R0: HPolytope, pnt: PNT, contacts: Mapping[str, HPolytope],
     steps = sound_chain(R0, list(pnt.velocities), [contacts[c] for c in pnt.new_contacts],
                         error, initial_normals=init)
     out = []
+    start: LiftedRegion = lifted_region(R0)
     for i, st in enumerate(steps):
+        clear = starts_before_contact(start, st, certify=certify, backend=backend)
+        start = st.R_next
         undesired = {lab: H for lab, H in contacts.items() if lab not in pnt.states[i + 1]}
         checks = verify_step(st, undesired, certify=certify, backend=backend, error=error)
         ext = lands_within_extent(st, contacts[pnt.new_contacts[i]], certify=certify,
                                   backend=backend)
-        out.append(StepReport(st, checks, ext))
+        out.append(StepReport(st, checks, ext, clear))
     return tuple(out)

@@ -511,3 +511,15 @@ def test_paper_misses_reports_witnesses_with_the_predicted_excess() -> None:
     st6 = forward_proj(initial_paper_region(space, [1, "1/2"], [0, 3]), [1, -2],
                        ([0, 1, -1], 0), ["3/2", 0], e6)
     assert paper_misses(st6, e6) == ()
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_start_region_must_lie_before_the_new_contact(mode: Mode) -> None:
+    from fmkernel.sound_proj import starts_before_contact
+
+    floor = ([0, 1], 0)
+    err = VelocityError(half_angle="0.1")
+    clear = initial_region(XZ, [A, A], [0, "1/2"], mode=mode)          # z ∈ [0, 1]: touches
+    cross = initial_region(XZ, [A, A], [0, "2/5"], mode=mode)          # z ∈ [-1/10, 9/10]
+    assert starts_before_contact(clear, sound_step(clear, [0, -1], floor, err))
+    assert not starts_before_contact(cross, sound_step(cross, [0, -1], floor, err))
