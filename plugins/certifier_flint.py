@@ -9,8 +9,9 @@ Feasible (float), tried in order, each candidate checked exactly on every row:
    its float slacks are all >= 0 and it has no equality rows to break);
 2. **witness from float point (moved inside)**: the float solution is a vertex, so rounding
    breaks its active rows half of the time.  From the basis we take the direction ``d`` that
-   keeps the equalities and leaves every active row and bound with slope −1 (one small float
-   solve), step ``x + ε d`` half-way to the nearest blocking row, and, if there are equality
+   keeps the equalities and leaves every active row ``i`` with slope ``−|a_i|₁`` and every
+   active bound with slope −1 (one small float solve), step ``x + ε d`` half-way to the
+   nearest blocking row (skipped at degenerate vertices), and, if there are equality
    rows, re-solve them exactly for ``m_eq`` well-chosen coordinates (pivot columns of
    ``A_eq``) with the others fixed at their binary values (an ``m_eq × m_eq`` exact solve);
 3. **witness from basis**: fix the active set (nonbasic columns at their bound, nonbasic rows
@@ -82,6 +83,7 @@ PATH_BASIS = "witness from basis"
 PATH_FARKAS = "Farkas from dual ray"
 PATH_FARKAS_BASIS = "Farkas from basis"
 PATH_CDD = "fallback cdd-gmp"
+
 
 def _rows(s: ExactSystem, rows: Any = None) -> list[list[int]]:
     """Rows of ``s.G`` as lists of Python ints (all rows, or the given row indices)."""
