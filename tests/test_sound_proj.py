@@ -370,7 +370,9 @@ def test_verify_pnt_wall_then_floor(mode: Mode) -> None:
     for eps, ok in ((eps_star - 1e-3, True), (eps_star + 1e-3, False)):
         err = VelocityError(half_angle=eps)
         rep = verify_pnt(R0, pnt, C, err)
-        assert rep[0].ok is ok and rep[1].ok
+        assert rep[0].ok is ok and rep[0].start_clear
+        # above ε* some landings on the wall lie below the floor: R_1 crosses it
+        assert rep[1].ok is ok and rep[1].start_clear is ok
         floor_chk = rep[0].contacts[0]
         assert floor_chk.label == "floor"
         assert (floor_chk.verdict is ContactVerdict.EXCLUDED) is ok
