@@ -323,11 +323,14 @@ def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
 # --------------------------------------------------------------------------------------------
 # Infeasible: exact Farkas vector from the float one
 # --------------------------------------------------------------------------------------------
-def farkas_from_float(p: LPProblem, farkas: Farkas) -> IntFarkas | None:
+def farkas_from_float(p: LPProblem, farkas: Farkas, *,
+                      snap: int | None = None) -> IntFarkas | None:
     """Round a float Farkas vector to an exact candidate ``(num, t)`` (not yet checked).
 
-    ``y_eq`` and ``max(y_ub, 0)`` are taken at their exact binary values; the column
-    combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly and absorbed into
+    ``y_eq`` and ``max(y_ub, 0)`` are taken at their exact binary values (or, with ``snap``,
+    scaled to ``max |y| = 1`` and rounded to the nearest fractions with denominators at most
+    ``snap``, which removes float noise when the true multipliers are simple rationals); the
+    column combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly and absorbed into
     ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``.  Returns None when some ``r_j ≠ 0``
     has no finite bound on the side that would absorb it.
     """
@@ -336,11 +339,21 @@ def farkas_from_float(p: LPProblem, farkas: Farkas) -> IntFarkas | None:
                         np.maximum(np.asarray(farkas.ub, dtype=float).reshape(p.m_ub), 0.0)])
     if y.size == 0 or not np.all(np.isfinite(y)) or not np.any(y):
         return None
+    if snap is not None:
+        top = float(np.abs(y).max())
+        fr = [Fraction(v / top).limit_denominator(snap) for v in y.tolist()]
+        num, scale = _fraction_ints(fr)
+        return _absorbed(s, num, scale)
     ex = np.frexp(y)[1]
-    top = int(ex[y != 0].max())
-    y = np.where(ex < top - 900, 0.0, y)               # keep the exponent range bounded
+    top_ex = int(ex[y != 0].max())
+    y = np.where(ex < top_ex - 900, 0.0, y)            # keep the exponent range bounded
     num, scale = dyadic_integers(y)
     return _absorbed(s, num, scale)
+
+
+def _fraction_ints(values: list[Fraction]) -> tuple[list[int], int]:
+    den = math.lcm(*(v.denominator for v in values))
+    return [v.numerator * (den // v.denominator) for v in values], den
 
 
 IntFarkas = tuple[list[int], int]
@@ -557,10 +570,11 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
                 return _certified(LPStatus.INFEASIBLE, name, native,
                                   f"Farkas vector from exact backend {name}", farkas=f)
         else:
-            fc = farkas_from_float(problem, r.farkas)
-            if fc is not None and check_integer_farkas(s, *fc).ok:
-                return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS,
-                                  farkas=_farkas(s, fc))
+            for snap in (None, 10**6):
+                fc = farkas_from_float(problem, r.farkas, snap=snap)
+                if fc is not None and check_integer_farkas(s, *fc).ok:
+                    return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS,
+                                      farkas=_farkas(s, fc))
         return _fallback(problem, name, native, "dual ray not certified")
     return _fallback(problem, name, native, f"float verdict {r.status.value} without proof")
 
