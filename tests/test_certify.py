@@ -15,7 +15,7 @@ from fmkernel_plugins import certifier_flint
 from fmkernel_plugins.certifier_flint import certify
 
 from fmkernel.hookspecs import hookimpl
-from fmkernel.lp import LPProblem, LPResult, LPStatus, solve
+from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus, solve
 from fmkernel.numbers import Mode
 from fmkernel.registry import get_registry
 
@@ -286,3 +286,16 @@ def test_unknown_float_backend_raises():
     p = LPProblem.build(["x"], A_ub=[[1]], b_ub=[1])
     with pytest.raises(BackendUnavailableError, match="nope"):
         certify(p, backend="nope")
+
+
+def test_noisy_dual_ray_on_free_columns_is_snapped():
+    # x + y <= 1 and −x − y <= −2 with x, y free: y_ub = (1, 1) proves 0 <= −1.
+    p = LPProblem.build(["x", "y"], A_ub=[[1, 1], [-1, -1]], b_ub=[1, -2], mode=Mode.EXACT)
+    noisy = Farkas(np.zeros(0), np.array([1.0 + 1e-13, 1.0]), np.zeros(2), np.zeros(2))
+    # at its binary values the noise leaves 1e-13 in the free columns: nothing absorbs it
+    assert certifier_flint.farkas_from_float(p, noisy) is None
+    num, t = certifier_flint.farkas_from_float(p, noisy, snap=10**6)
+    y = [Fr(v, t) for v in num]
+    assert y[0] == y[1] > 0 and y[2:] == [0, 0, 0, 0]        # ub rows, then lower, upper
+    assert _farkas_ok(p, Farkas(np.zeros(0, dtype=object), np.array(y[:2], dtype=object),
+                                np.array(y[2:4], dtype=object), np.array(y[4:], dtype=object)))
