@@ -27,7 +27,8 @@ Infeasible (float): **Farkas from dual ray**.  ``y_eq``, ``y_ub`` (negatives cli
 the float Farkas vector are taken at their exact binary values, ``r = y_eq A_eq + y_ub A_ub``
 is computed exactly and absorbed into the bound multipliers (``y_lower = max(r, 0)``,
 ``y_upper = max(−r, 0)``, which needs a finite bound wherever ``r_j ≠ 0``), so the column
-identity holds by construction and only ``y·b < 0`` can fail; if it fails: fallback cdd-gmp.
+identity holds by construction and only ``y·b < 0`` can fail; a second try snaps the scaled ray
+to simple fractions (float noise on columns without bounds); if both fail: fallback cdd-gmp.
 
 Problems with an objective are solved by cdd-gmp directly (optimality is not certified from a
 float basis here) and its point is checked exactly.
