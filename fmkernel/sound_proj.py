@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
-from .lp import LPResult, LPStatus, solve
+from .lp import LPProblem, LPResult, LPStatus, solve
 from .numbers import Mode, parse_exact
 from .pnt import PNT, surface_row
 from .polytope import HPolytope
@@ -58,6 +58,7 @@ __all__ = [
     "Witness",
     "contains_point",
     "critical_half_angle",
+    "critical_tan_squared",
     "lands_within_extent",
     "lifted_region",
     "sound_chain",
@@ -557,3 +558,138 @@ def verify_pnt(R0: HPolytope, pnt: PNT, contacts: Mapping[str, HPolytope],
                                   backend=backend)
         out.append(StepReport(st, checks, ext, clear))
     return tuple(out)
+
+
+def critical_tan_squared(R: LiftedRegion | HPolytope, v: Any,
+                         target: tuple[Any, Any] | HPolytope, undesired: HPolytope, *,
+                         normals: Sequence[Any] = (), backend: str | None = None) -> Any:
+    """tan² ε* of the least half-angle ε* at which ``undesired`` becomes reachable — exactly.
+
+    Only for one lateral dimension (the tangent space of the state is 2-D: e.g. 2 pose dofs in
+    free space, or planar mode with one contact), where the polyhedral cone is the circular cone
+    itself.  With ``w = σ v + ℓ b`` (b spanning the lateral space) a trajectory needs
+    ``tan ε >= |ℓ| |b| / (σ |v|)``: minimizing the ratio over ``x ∈ R_i``, ``σ >= 0`` and a hit
+    ``Y = x + w ∈ H ∩ {before the target}`` is a linear-fractional program, solved as one LP by
+    the Charnes–Cooper substitution ``α = 1/σ, x' = α x, Y' = α Y, y' = ℓ/σ``::
+
+        min u  s.t.  R_i(x') scaled by α,  Y' = x' + v + y' b (pose),  Y'_τ = x'_τ,
+                     N · Y' <= α D,  H(Y') scaled by α,  |y'| <= u,  α >= 0,
+
+    and ``tan² ε* = u*² |b|² / |v|²`` (a rational in exact mode).
+
+    Returns
+    -------
+    Fraction, float or None
+        None when no half-angle below π/2 reaches the contact.
+
+    Raises
+    ------
+    InputError
+        More than one lateral dimension (use :func:`critical_half_angle`).
+    """
+    from .uncertainty import nullspace, tangent_basis, tangent_velocity
+
+    Rl = lifted_region(R) if isinstance(R, HPolytope) else R
+    space, mode = Rl.space, Rl.mode
+    P = Rl.lifted
+    n = space.dim
+    vt = tangent_velocity(space, v, normals, mode)
+    T = tangent_basis(space, normals, mode)
+    lateral = nullspace([vt, *list(nullspace(list(T), n, mode))], n, mode)
+    if lateral.shape[0] != 1:
+        raise InputError(f"the lateral space has dimension {lateral.shape[0]}: the exact "
+                         "threshold needs exactly one", fix="use critical_half_angle")
+    b = lateral[0]
+    N, D = _descriptor(target, space, mode)
+    if dot(N, vt) < 0:
+        N, D = -N, -D
+    H = undesired.to_mode(mode)
+    H = H.lift(space) if H.space != space else H
+    pidx = pose_indices(space)
+    nz = P.space.dim
+    ia, iy, iu = nz, nz + 1, nz + 2
+    iY = nz + 3
+    ncol = nz + 3 + n
+    z = _zero(mode)
+    rows_eq: list[list[Any]] = []
+    rhs_eq: list[Any] = []
+    rows_ub: list[list[Any]] = []
+    rhs_ub: list[Any] = []
+
+    def row() -> list[Any]:
+        return [z] * ncol
+
+    for A, bb, rows, rhs in ((P.A_eq, P.b_eq, rows_eq, rhs_eq), (P.A_ub, P.b_ub, rows_ub, rhs_ub)):
+        for r in range(A.shape[0]):
+            rr = row()
+            rr[:nz] = list(A[r])
+            rr[ia] = -bb[r]
+            rows.append(rr)
+            rhs.append(z)
+    lo, hi = P.space.bounds(mode)
+    for k in range(nz):
+        for sgn, val in ((1, hi[k]), (-1, lo[k])):
+            if val is not None:
+                rr = row()
+                rr[k] = z + sgn
+                rr[ia] = -sgn * val
+                rows_ub.append(rr)
+                rhs_ub.append(z)
+    for c in range(n):                      # Y' = x' + v + y' b (pose);  Y'_τ = x'_τ
+        rr = row()
+        rr[iY + c] = z + 1
+        rr[c] = z - 1
+        if c in pidx:
+            rr[iy] = -b[c]
+            rows_eq.append(rr)
+            rhs_eq.append(vt[c])
+        else:
+            rows_eq.append(rr)
+            rhs_eq.append(z)
+    rr = row()
+    rr[iY:iY + n] = list(N)
+    rr[ia] = -D
+    rows_ub.append(rr)
+    rhs_ub.append(z)
+    for A, bb, rows, rhs in ((H.A_eq, H.b_eq, rows_eq, rhs_eq), (H.A_ub, H.b_ub, rows_ub, rhs_ub)):
+        for r in range(A.shape[0]):
+            rr = row()
+            rr[iY:iY + n] = list(A[r])
+            rr[ia] = -bb[r]
+            rows.append(rr)
+            rhs.append(z)
+    hlo, hhi = H.space.bounds(mode)
+    for k in range(n):
+        for sgn, val in ((1, hhi[k]), (-1, hlo[k])):
+            if val is not None:
+                rr = row()
+                rr[iY + k] = z + sgn
+                rr[ia] = -sgn * val
+                rows_ub.append(rr)
+                rhs_ub.append(z)
+    for sgn in (1, -1):                     # |y'| <= u
+        rr = row()
+        rr[iy] = z + sgn
+        rr[iu] = z - 1
+        rows_ub.append(rr)
+        rhs_ub.append(z)
+    names = [*(f"x.{nm}" for nm in P.space.names), "alpha", "ylat", "u",
+             *(f"Y.{nm}" for nm in space.names)]
+    bounds: list[list[Any] | None] = [None] * ncol
+    bounds[ia] = [0, None]
+    bounds[iu] = [0, None]
+    cost = row()
+    cost[iu] = z + 1
+    lp = LPProblem.build(names, A_eq=rows_eq, b_eq=rhs_eq, A_ub=rows_ub, b_ub=rhs_ub,
+                         bounds=bounds, c=cost, mode=mode)
+    res = solve(lp, backend=backend)
+    if res.status is LPStatus.INFEASIBLE:
+        return None
+    if res.status is not LPStatus.OPTIMAL or res.witness is None:
+        raise InputError(f"threshold LP failed: {res.status.value} {res.message}")
+    w = res.witness
+    if (w[ia] <= 0) if mode is Mode.EXACT else float(w[ia]) <= 1e-12:
+        raise InputError("the threshold is approached only by infinitely long motions",
+                         fix="bound the undesired contact polytope")
+    u = w[iu]
+    return u * u * dot(b, b) / dot(vt, vt)

@@ -525,3 +525,26 @@ def test_start_region_must_lie_before_the_new_contact(mode: Mode) -> None:
     cross = initial_region(XZ, [A, A], [0, "2/5"], mode=mode)          # z ∈ [-1/10, 9/10]
     assert starts_before_contact(clear, sound_step(clear, [0, -1], floor, err))
     assert not starts_before_contact(cross, sound_step(cross, [0, -1], floor, err))
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_exact_threshold_by_linear_fractional_program(mode: Mode) -> None:
+    """One lateral dimension: tan² ε* exactly.  Square over the floor with the wall:
+    tan ε* = 3/7 (see above).  Wall-then-floor step: tan(π/4 + ε*) = 29/21, so
+    (1 + t)/(1 − t) = 29/21 and t = tan ε* = 4/25."""
+    from fmkernel.sound_proj import critical_tan_squared
+
+    R0, floor, wall, _ = threshold_setup(mode)
+    t2 = critical_tan_squared(R0, [0, -1], floor, wall)
+    R1, C = xz_pnt_setup(mode)
+    s2 = critical_tan_squared(R1, [1, -1], C["wall"], C["floor"])
+    never = HPolytope.from_rows(XZ, eq=[({"z": 1}, 20)], mode=mode)
+    assert critical_tan_squared(R1, [1, -1], C["wall"], never) is None
+    if mode is Mode.EXACT:
+        assert t2 == Fr(9, 49) and s2 == Fr(16, 625)
+    else:
+        assert t2 == pytest.approx(9 / 49, abs=1e-12) and s2 == pytest.approx(16 / 625, abs=1e-12)
+    with pytest.raises(InputError, match="lateral space has dimension 2"):
+        critical_tan_squared(initial_region(BOX3, [1, 1, 1], [0, 0, 4], mode=mode), [0, 0, -1],
+                             ([0, 0, 1], 0), HPolytope.from_rows(BOX3, eq=[({"x": 1}, 5)],
+                                                                 mode=mode))
