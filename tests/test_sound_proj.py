@@ -548,3 +548,55 @@ def test_exact_threshold_by_linear_fractional_program(mode: Mode) -> None:
         critical_tan_squared(initial_region(BOX3, [1, 1, 1], [0, 0, 4], mode=mode), [0, 0, -1],
                              ([0, 0, 1], 0), HPolytope.from_rows(BOX3, eq=[({"x": 1}, 5)],
                                                                  mode=mode))
+
+
+@pytest.mark.parametrize("eps", [0.02, 0.1])
+def test_monte_carlo_10000_planar_with_tolerance(eps: float) -> None:
+    """Planar mode + one tolerance variable, target floor, two side walls.  10,000 sampled
+    trajectories (start and τ uniform in R_0, direction uniform in the ε-cone) on the
+    linearized model: every first contact is the floor or a contact verification listed as
+    possible; at ε = 0.1 the right wall is actually hit (the check is not vacuous)."""
+    space = Space.pose(planar=True).extend([Variable("tau", "-1/50", "1/50", kind="tolerance")])
+    R0 = initial_region(space, ["1/20", "1/20", "1/50"], [0, 1, 0])
+    rows = {   # (N, D, extent on dz)
+        "floor": ([0.0, 1.0, 0.5, -1.0], 0.0, None),
+        "right": ([1.0, 0.0, -0.3, 1.0], 0.2, (-0.1, 2.0)),
+        "left": ([-1.0, 0.0, -0.3, 0.0], 0.25, (-0.1, 2.0)),
+    }
+    polys = {lab: HPolytope.from_rows(space, eq=[(dict(zip(space.names, N, strict=True)), D)],
+                                      ub=[({"dz": -1}, -ext[0]), ({"dz": 1}, ext[1])])
+             for lab, (N, D, ext) in rows.items() if ext is not None}
+    v = np.array([0.05, -1.0, 0.0])
+    st = sound_step(R0, list(v), (rows["floor"][0], 0.0), VelocityError(half_angle=eps))
+    possible = {c.label for c in verify_step(st, polys)
+                if c.verdict is ContactVerdict.POSSIBLE}
+    rng = np.random.default_rng(2026)
+    n = 10_000
+    x = np.column_stack([rng.uniform(-0.05, 0.05, n), rng.uniform(0.95, 1.05, n),
+                         rng.uniform(-0.02, 0.02, n), rng.uniform(-0.02, 0.02, n)])
+    lat = null_space(v.reshape(1, 3))
+    g = rng.normal(size=(n, 2))
+    u = (g / np.linalg.norm(g, axis=1, keepdims=True)) @ lat.T
+    th = eps * np.sqrt(rng.uniform(0, 1, n))
+    w = np.cos(th)[:, None] * (v / np.linalg.norm(v)) + np.sin(th)[:, None] * u
+    W = np.column_stack([w, np.zeros(n)])
+    s_first = np.full(n, np.inf)
+    first = np.array(["none"] * n, dtype=object)
+    for lab, (N, D, ext) in rows.items():
+        Nv = np.array(N)
+        nw = W @ Nv
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = (D - x @ Nv) / nw
+        hit = x + s[:, None] * W
+        ok = (np.abs(nw) > 1e-15) & (s >= 0)
+        if ext is not None:
+            ok &= (hit[:, 1] >= ext[0]) & (hit[:, 1] <= ext[1])
+        better = ok & (s < s_first)
+        s_first[better] = s[better]
+        first[better] = lab
+    assert set(first) <= {"floor"} | possible, (set(first), possible)
+    assert (first == "floor").sum() > n // 2
+    if eps == 0.1:
+        assert "right" in set(first) and "right" in possible
+    else:
+        assert possible == set()
