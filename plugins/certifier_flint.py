@@ -134,6 +134,7 @@ def _float_point(p: LPProblem, x: np.ndarray) -> Point | None:
 
 
 _GEQP3 = lapack.get_lapack_funcs("geqp3", (np.zeros((1, 1)),))
+_GESV = lapack.get_lapack_funcs("gesv", (np.zeros((1, 1)),))
 
 
 def _pivot_columns(A_eq: np.ndarray) -> list[int] | None:
@@ -204,43 +205,50 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
     col = result.basis["col_status"]
     row = result.basis["row_status"]
     m_eq = p.m_eq
-    d = np.zeros(p.n)
+    xl, lol, hil = x.tolist(), lo.tolist(), hi.tolist()
+    dl = [0.0] * p.n
     B: list[int] = []
+    n_fixed = 0
     for j, c in enumerate(col):                 # off the active bounds, into the box
-        if c == "basic":
+        if not hil[j] > lol[j]:
+            n_fixed += 1
+            if c == "basic":
+                B.append(j)
+        elif c == "basic":
             B.append(j)
-        elif hi[j] > lo[j]:
-            d[j] = 1.0 if x[j] - lo[j] <= hi[j] - x[j] else -1.0
+        else:
+            dl[j] = 1.0 if xl[j] - lol[j] <= hil[j] - xl[j] else -1.0
+    d = np.array(dl)
     Rr = [*range(m_eq), *(i for i in range(m_eq, len(row)) if row[i] != "basic")]
-    # inequality rows, then the bounds: slacks at x (fixed columns left out of the bounds)
+    # slacks at x: inequality rows, then the bounds (a fixed column gives two zeros)
     Aub = A[m_eq:]
-    movable = hi > lo
-    slack = np.concatenate([b[m_eq:] - Aub @ x, np.where(movable, x - lo, np.inf),
-                            np.where(movable, hi - x, np.inf)])
-    tol = 1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)) + float(np.abs(b).max(initial=0.0)))
-    tight = int(np.count_nonzero(slack <= tol))
-    if tight > len(Rr) - m_eq + int(np.count_nonzero(d)):
+    slack = np.concatenate([b[m_eq:] - Aub @ x, x - lo, hi - x])
+    tol = 1e-9 * (1.0 + max(map(abs, xl), default=0.0) + max(map(abs, b.tolist()), default=0.0))
+    tight = int(np.count_nonzero(slack <= tol)) - 2 * n_fixed
+    if tight > len(Rr) - m_eq + sum(1 for v in dl if v):
         return None                             # degenerate vertex: leave it to the basis path
     if B:
         AR = A[Rr]
         t = -np.abs(AR).sum(axis=1)             # slope −|a_i|₁ for active rows, 0 for eqs
         t[:m_eq] = 0.0
         M = AR[:, B]
-        try:
-            d[B] = (np.linalg.solve(M, t - AR @ d) if M.shape[0] == M.shape[1]
-                    else np.linalg.lstsq(M, t - AR @ d, rcond=None)[0])
-        except np.linalg.LinAlgError:
-            return None
+        rhs = t - AR @ d
+        if M.shape[0] == M.shape[1]:
+            _, _, dB, info = _GESV(M, rhs)
+            if info != 0:
+                return None
+        else:
+            dB = np.linalg.lstsq(M, rhs, rcond=None)[0]
+        d[B] = dB
     rate = np.concatenate([Aub @ d, -d, d])     # rates of change of the slacks along d
-    block = (rate > 0) & np.isfinite(slack)
+    block = rate > 0
     sb = slack[block]
-    if sb.size == 0:
-        eps = 1.0
-    elif np.all(sb > 0):
-        eps = 0.5 * float(np.min(sb / rate[block]))   # half-way to the first blocking row
-    else:
-        return None                             # a degenerate active row would be crossed
-    if not (eps > 0 and np.all(slack + 1e-9 * (1.0 + np.abs(slack)) >= 0)):
+    eps = 1.0
+    if sb.size:
+        if not sb.min() > 0:
+            return None                         # a degenerate active row would be crossed
+        eps = min(1.0, 0.5 * float((sb / rate[block]).min()))  # half-way to the first block
+    if not (eps > 0 and slack.min() >= -tol):
         return None
     return _solve_eq_exactly(exact_system(p), p, x + eps * d)
 
