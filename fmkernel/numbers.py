@@ -135,7 +135,10 @@ def parse_float(value: Any, *, source: str | None = None, field: str | None = No
         if not math.isfinite(value):
             raise _bad("not a finite number", value, source, field)
         return value
-    return float(parse_exact(value, source=source, field=field))
+    try:
+        return float(parse_exact(value, source=source, field=field))
+    except OverflowError:
+        raise _bad("too large for a float64", value, source, field) from None
 
 
 def float_to_fraction(x: float) -> Fraction:

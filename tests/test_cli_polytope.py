@@ -183,6 +183,19 @@ def test_bad_input_exit_2_with_index_and_field(tmp_path, data, where, what, cert
     assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
 
 
+def test_number_beyond_float64(tmp_path):
+    f = _write(tmp_path, '[{"variables": ["x"], "A_ub": [[1]], "b_ub": [1e400], '
+                         '"bounds": [["1e399", null]]}]')
+    r = _run("polytope", "check", f)                 # float mode: not representable
+    assert r.exit_code == 2 and "problem 0" in r.stderr and "b_ub" in r.stderr
+    assert "float64" in r.stderr and "Traceback" not in r.output
+    r = _run("polytope", "check", f, "--certify", "--json")   # exact mode: fine
+    assert r.exit_code == 0, r.output
+    (o,) = json.loads(r.stdout)
+    assert o["status"] == "feasible" and o["certified"]
+    assert 10**399 <= Fr(o["witness"][0]) <= 10**400
+
+
 def test_unknown_backend(tmp_path):
     r = _run("polytope", "check", _write(tmp_path, PROBLEMS), "--backend", "nope")
     assert r.exit_code == 2 and "unknown LP backend 'nope'" in r.stderr
