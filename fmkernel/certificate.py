@@ -192,16 +192,24 @@ def problem_from_json(obj: Any, *, mode: Mode = Mode.EXACT, source: str | None =
             continue
         if not isinstance(A, list) or not all(isinstance(r, list) for r in A):
             raise _err(error, "must be a list of rows (lists of numbers)", source, key)
+        for i, r in enumerate(A):
+            for j, v in enumerate(r):
+                if isinstance(v, list | dict):
+                    raise _err(error, "must be a number", source, f"{key}[{i}][{j}]")
     for key in ("b_eq", "b_ub"):
         b = obj.get(key)
         if b is not None and not isinstance(b, list):
             raise _err(error, "must be a list of numbers", source, key)
+        for i, v in enumerate(b or []):
+            if isinstance(v, list | dict):
+                raise _err(error, "must be a number", source, f"{key}[{i}]")
     bounds = obj.get("bounds")
     if bounds is not None:
         if not isinstance(bounds, list):
             raise _err(error, "must be a list of [lo, hi] or null", source, "bounds")
         for j, bd in enumerate(bounds):
-            if bd is not None and not (isinstance(bd, list) and len(bd) == 2):
+            if bd is not None and not (isinstance(bd, list) and len(bd) == 2
+                                       and not any(isinstance(v, list | dict) for v in bd)):
                 raise _err(error, "a bound must be [lo, hi] or null", source, f"bounds[{j}]",
                            "write [lo, hi], null for a free side")
     try:

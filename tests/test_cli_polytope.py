@@ -165,6 +165,8 @@ BAD_INPUTS = [
     ([{"variables": ["x"], "A_ub": 3}], "problem 0", "A_ub"),
     ([{"variables": ["x"], "typo": 3}], "problem 0", "typo"),
     ([], None, "empty"),
+    ([{"variables": ["x"], "A_ub": [[1]], "b_ub": [[]]}], "problem 0", "b_ub[0]"),
+    ([{"variables": ["x"], "A_ub": [[{"a": 1}]], "b_ub": [1]}], "problem 0", "A_ub[0][0]"),
     ("7", "problem 0", "JSON object"),
 ]
 
