@@ -549,7 +549,7 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
     native = r.native_status
     if r.status.has_point and r.witness is not None:
         if be.exact:
-            x = [Fraction(v) for v in r.witness]
+            x = [parse_exact(v) for v in r.witness]
             if check_witness(s, x).ok:
                 return _certified(LPStatus.FEASIBLE, name, native,
                                   f"witness from exact backend {name}", witness=x)
