@@ -93,26 +93,39 @@ def contact_set(asm: Assembly, pose: Pose, *, tol: float | None = None) -> froze
     return frozenset(enumerate_contacts(asm.moving_at(pose), asm.stationary, tol=tol))
 
 
-def _face_planes(part: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Normals (k, 3) and offsets (k,) of the faces (planar parts: of the edges)."""
+def _face_planes(part: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Normals (k, 3), offsets (k,) and bounding boxes lo, hi (k, 3) of the faces (planar
+    parts: of the edges)."""
     if part.planar:
         feats = [e for e in part.edges if np.any(np.asarray(e.normal) != 0)]
         normals = np.array([np.asarray(e.normal, dtype=float) for e in feats]).reshape(-1, 3)
-        points = np.array([np.asarray(e.p0, dtype=float) for e in feats]).reshape(-1, 3)
+        pts = [np.array([e.p0, e.p1], dtype=float) for e in feats]
     else:
         normals = np.array([np.asarray(f.normal, dtype=float) for f in part.faces]).reshape(-1, 3)
-        points = np.array([np.asarray(f.point, dtype=float) for f in part.faces]).reshape(-1, 3)
-    return normals, np.einsum("ij,ij->i", normals, points)
+        pts = [np.asarray(f.polygon, dtype=float) for f in part.faces]
+    lo = np.array([q.min(axis=0) for q in pts]).reshape(-1, 3)
+    hi = np.array([q.max(axis=0) for q in pts]).reshape(-1, 3)
+    points = np.array([q[0] for q in pts]).reshape(-1, 3)
+    return normals, np.einsum("ij,ij->i", normals, points), lo, hi
 
 
 def _vertices(part: Any) -> np.ndarray:
     return np.array([np.asarray(v.position, dtype=float) for v in part.vertices]).reshape(-1, 3)
 
 
-def translation_events(moving: Any, stationary: Any, delta: np.ndarray,
-                       *, max_pairs: int = 4_000_000) -> np.ndarray:
+def _chunks(n: int, per: int, budget: int = 1_000_000) -> list[slice]:
+    step = max(1, budget // max(per, 1))
+    return [slice(i, min(n, i + step)) for i in range(0, n, step)]
+
+
+def translation_events(moving: Any, stationary: Any, delta: np.ndarray) -> np.ndarray:
     """Parameters s ∈ [0, 1] at which a translation by ``s·delta`` of ``moving`` brings a vertex
-    onto a face plane of the other part (either way round), or two edge lines into contact.
+    onto a face of the other part (either way round), or two edges into contact.
+
+    A vertex ``v`` meets the plane ``n·x = c`` at ``s = (c − n·v) / (n·delta)`` (a moving face
+    plane is ``n·x = c + s n·delta``); the event is kept when the meeting point lies in the face
+    polygon's bounding box.  Two edge lines meet where ``(v1 × v2)·(a1 + s·delta − a2) = 0``;
+    kept when the translated segments' bounding boxes overlap.  Pairs are processed in chunks.
 
     Parameters
     ----------
@@ -120,17 +133,15 @@ def translation_events(moving: Any, stationary: Any, delta: np.ndarray,
         Both in the world frame, the moving part at s = 0.
     delta : (3,) array
         The translation of the segment.
-    max_pairs : int
-        Edge–edge events are skipped when the number of edge pairs exceeds this.
 
     Returns
     -------
     (k,) array, sorted, unique to 1e-12.
     """
     d = np.asarray(delta, dtype=float)
+    pad = 1e-6 * float(max(moving.scale, stationary.scale))
     out: list[np.ndarray] = []
-    # moving vertex v + s d on stationary plane n·x = c:  s = (c − n·v) / (n·d)
-    for verts, (normals, offsets), sign in (
+    for verts, (normals, offsets, lo, hi), sign in (
         (_vertices(moving), _face_planes(stationary), 1.0),
         (_vertices(stationary), _face_planes(moving), -1.0),
     ):
@@ -138,32 +149,40 @@ def translation_events(moving: Any, stationary: Any, delta: np.ndarray,
             continue
         nd = normals @ (sign * d)
         ok = np.abs(nd) > 1e-15
-        if not np.any(ok):
-            continue
-        s = (offsets[ok][None, :] - verts @ normals[ok].T) / nd[ok][None, :]
-        out.append(s.reshape(-1))
-    if not moving.planar:
-        e1 = moving.edges
-        e2 = stationary.edges
-        if 0 < len(e1) * len(e2) <= max_pairs:
-            a1 = np.array([e.p0 for e in e1], dtype=float)
-            u1 = np.array([e.direction for e in e1], dtype=float)
-            a2 = np.array([e.p0 for e in e2], dtype=float)
-            u2 = np.array([e.direction for e in e2], dtype=float)
-            w = np.cross(u1[:, None, :], u2[None, :, :])            # (m, n, 3)
+        normals, offsets, lo, hi, nd = normals[ok], offsets[ok], lo[ok], hi[ok], nd[ok]
+        for sl in _chunks(len(verts), 3 * len(normals)):
+            v = verts[sl]
+            s = (offsets[None, :] - v @ normals.T) / nd[None, :]            # (m, k)
+            P = v[:, None, :] + (sign * s)[..., None] * d                  # meeting points
+            inbox = np.all((P >= lo[None] - pad) & (P <= hi[None] + pad), axis=2)
+            out.append(s[inbox & (s >= -1e-12) & (s <= 1 + 1e-12)])
+    if not moving.planar and len(moving.edges) and len(stationary.edges):
+        a1 = np.array([e.p0 for e in moving.edges], dtype=float)
+        b1 = np.array([e.p1 for e in moving.edges], dtype=float)
+        u1 = np.array([e.direction for e in moving.edges], dtype=float)
+        a2 = np.array([e.p0 for e in stationary.edges], dtype=float)
+        b2 = np.array([e.p1 for e in stationary.edges], dtype=float)
+        u2 = np.array([e.direction for e in stationary.edges], dtype=float)
+        lo2, hi2 = np.minimum(a2, b2) - pad, np.maximum(a2, b2) + pad
+        for sl in _chunks(len(a1), 9 * len(a2)):
+            w = np.cross(u1[sl, None, :], u2[None, :, :])                 # (m, n, 3)
             wd = w @ d
-            num = np.einsum("mnk,mnk->mn", w, a2[None, :, :] - a1[:, None, :])
-            ok = np.abs(wd) > 1e-15
-            out.append((num[ok] / wd[ok]).reshape(-1))
+            num = np.einsum("mnk,mnk->mn", w, a2[None, :, :] - a1[sl, None, :])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = np.where(np.abs(wd) > 1e-15, num / wd, np.nan)
+            lo1 = np.minimum(a1[sl], b1[sl])[:, None, :] + s[..., None] * d
+            hi1 = np.maximum(a1[sl], b1[sl])[:, None, :] + s[..., None] * d
+            overlap = np.all((lo1 <= hi2[None]) & (hi1 >= lo2[None]), axis=2)
+            keep = overlap & np.isfinite(s) & (s >= -1e-12) & (s <= 1 + 1e-12)
+            out.append(s[keep])
     if not out:
         return np.zeros(0)
-    s = np.concatenate(out)
-    s = s[np.isfinite(s) & (s >= -1e-12) & (s <= 1 + 1e-12)]
-    s = np.clip(np.sort(s), 0.0, 1.0)
-    if len(s) == 0:
-        return s
-    keep = np.concatenate([[True], np.diff(s) > 1e-12])
-    return s[keep]
+    s_all = np.concatenate(out)
+    s_all = np.clip(np.sort(s_all[np.isfinite(s_all)]), 0.0, 1.0)
+    if len(s_all) == 0:
+        return s_all
+    keep_u = np.concatenate([[True], np.diff(s_all) > 1e-12])
+    return s_all[keep_u]
 
 
 # ------------------------------------------------------------------------------------------------
@@ -280,9 +299,23 @@ def _segment_changes(at: Callable[[float], frozenset[Any]], events: np.ndarray, 
         if at(mid) != at(hi):
             bisect(mid, hi, depth + 1)
 
-    for lo, hi in itertools.pairwise(pts):
-        if at(float(lo)) != at(float(hi)):
-            bisect(float(lo), float(hi))
+    for lo_, hi_ in itertools.pairwise(pts):
+        lo, hi = float(lo_), float(hi_)
+        if at(lo) == at(hi):
+            continue
+        # a single change at an event inside [lo, hi] needs no bisection: the set just before
+        # the event is the one at lo and the set just after it the one at hi
+        done = False
+        for e in events[(events >= lo) & (events <= hi)]:
+            e = float(e)
+            w = min(window, 0.5 * (hi - lo))
+            left, right = max(lo, e - w), min(hi, e + w)
+            if at(left) == at(lo) and at(right) == at(hi):   # the change is within w of e
+                changes.append(e)
+                done = True
+                break
+        if not done:
+            bisect(lo, hi)
     return changes
 
 

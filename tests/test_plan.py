@@ -414,3 +414,27 @@ def test_exact_mode_keeps_a_non_decimal_clearance_exact(tmp_path: Path) -> None:
     contacts = json.loads(result.stdout)["critical_points"][0]["contacts"]
     # every contact at "inside" touches a wall or a wall's corner: rhs = -dc exactly
     assert [c["rhs"] for c in contacts] == ["-1/30"] * 4
+
+
+def test_pose_at_on_a_rotating_segment_is_the_geodesic_midpoint() -> None:
+    plan = loads_plan(box_plan("{translation = [0, 0, 40]}, {translation = [0, 0, 30], "
+                               "rotation = {axis = [0, 0, 1], angle_deg = 90}}",
+                               cps='[[critical_points]]\nid = "a"\nat = 0\n'))
+    mid = pose_at(plan.trajectory, F(1, 2))
+    c = s = math.sqrt(0.5)                     # 45° about z
+    assert np.allclose(mid.R, [[c, -s, 0], [s, c, 0], [0, 0, 1]], atol=1e-15)
+    assert mid.translation == (0, 0, 35) and not mid.rotation_exact
+
+
+def test_translation_events_by_hand() -> None:
+    from fmkernel.critical import translation_events
+
+    asm = load_assembly(load_plan(EXAMPLES / "box_peg_rim.toml"))
+    start = Pose(translation=(F(3), F(3), F(15)))
+    ev = translation_events(asm.moving_at(start), asm.stationary, np.array([0.0, 0.0, -20.0]))
+    # going down 20 from z = 15: the peg's base (z = 0 in its frame) reaches the rim plane
+    # z = 0 at s = 15/20 and the block's bottom plane z = -20 beyond s = 1; the peg's top
+    # (z = 20) reaches the rim plane at s = 35/20 > 1.  The hole walls are vertical (parallel to
+    # the motion).  The base corner over the hole, (-2, -2), reaches the plane z = -20 of the
+    # block's bottom only for s > 1.  So the only event in [0, 1] is 3/4.
+    assert ev.tolist() == [0.75]
