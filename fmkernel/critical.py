@@ -347,10 +347,11 @@ def _triangles(part: Any) -> np.ndarray:
     return tris
 
 
-def _winding(points: np.ndarray, tris: np.ndarray, chunk: int = 2048) -> np.ndarray:
+def _winding(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
     """Generalized winding number (m,) of points (m, 3) w.r.t. a closed outward-oriented
     triangle mesh (n, 3, 3): ≈ 1 inside, ≈ 0 outside (Van Oosterom–Strackee solid angles)."""
     out = np.zeros(len(points))
+    chunk = max(1, 250_000 // max(len(tris), 1))
     for s in range(0, len(points), chunk):
         p = points[s:s + chunk, None, :]
         A, B, C = tris[None, :, 0] - p, tris[None, :, 1] - p, tris[None, :, 2] - p
@@ -369,9 +370,10 @@ def _seg_dist(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.norm(p - (a + t[..., None] * ab), axis=2)
 
 
-def _surface_distance(points: np.ndarray, tris: np.ndarray, chunk: int = 1024) -> np.ndarray:
+def _surface_distance(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
     """Euclidean distance (m,) from points to the triangle mesh."""
     out = np.full(len(points), np.inf)
+    chunk = max(1, 250_000 // max(len(tris), 1))
     a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
     n = np.cross(b - a, c - a)
     n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
