@@ -197,10 +197,6 @@ def test_box_rim_edge_edge_extent_along_the_peg_edge(box_report: tuple[str, dict
         assert _extent_ok(c, {"dx": dx, "tau_x": tx}) is inside, (dx, tx, lo, hi)
 
 
-@pytest.mark.xfail(strict=True, reason="contacts.py bounds the contact point on the stationary "
-                   "edge by the clearance-free end points: the rim edge's ends do not move with "
-                   "the adjacent walls' clearance and tolerance (reported to the contacts "
-                   "engineer)")
 def test_box_rim_edge_edge_extent_along_the_rim_edge(box_report: tuple[str, dict[str, Any]]
                                                      ) -> None:
     """The crossing at (5, -2) slides along the rim edge x = 5 when the peg translates by dy.
