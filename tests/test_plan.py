@@ -438,3 +438,69 @@ def test_translation_events_by_hand() -> None:
     # the motion).  The base corner over the hole, (-2, -2), reaches the plane z = -20 of the
     # block's bottom only for s > 1.  So the only event in [0, 1] is 3/4.
     assert ev.tolist() == [0.75]
+
+
+# ------------------------------------------------------------------------------------------------
+# Robustness: any one value of a valid plan replaced by junk gives a plan or an InputError
+# ------------------------------------------------------------------------------------------------
+def _leaves(obj: object, path: tuple = ()) -> list[tuple]:
+    if isinstance(obj, dict):
+        return [p for k, v in obj.items() for p in _leaves(v, (*path, k))] + [path]
+    if isinstance(obj, list):
+        return [p for i, v in enumerate(obj) for p in _leaves(v, (*path, i))] + [path]
+    return [path]
+
+
+def _inline(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) \
+            else repr(v)
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_inline(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f'"{k}" = {_inline(x)}' for k, x in v.items()) + "}"
+    raise TypeError(type(v))
+
+
+def _replace(doc: object, path: tuple, value: object) -> object:
+    if not path:
+        return value
+    if isinstance(doc, dict):
+        return {k: (_replace(v, path[1:], value) if k == path[0] else v) for k, v in doc.items()}
+    assert isinstance(doc, list)
+    return [(_replace(v, path[1:], value) if i == path[0] else v) for i, v in enumerate(doc)]
+
+
+def test_junk_values_give_input_errors_only() -> None:
+    import tomllib
+
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    doc = tomllib.loads((EXAMPLES / "planar_peg_slot.toml").read_text())
+    leaves = [p for p in _leaves(doc) if p]
+    junk = st.one_of(
+        st.integers(-3, 3), st.floats(allow_nan=True, allow_infinity=True, width=32),
+        st.text(alphabet="ab*._/1", max_size=6), st.booleans(),
+        st.lists(st.integers(-2, 2), max_size=4), st.just({}), st.just([]),
+        st.just({"x": 1}), st.just("1/0"), st.just([[0, 0]]))
+
+    @settings(max_examples=120, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(st.sampled_from(leaves), junk)
+    def check(path: tuple, value: object) -> None:
+        bad = _replace(doc, path, value)
+        assert isinstance(bad, dict)
+        text = "\n".join(f'"{k}" = {_inline(v)}' for k, v in bad.items())
+        try:
+            plan = loads_plan(text, source="fuzz.toml", base_dir=EXAMPLES)
+            load_assembly(plan)
+        except InputError as exc:
+            assert str(exc).startswith("fuzz.toml")
+    check()
