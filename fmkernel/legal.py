@@ -1,0 +1,488 @@
+"""LEGAL as a union of convex cells built from the primitive contacts (paper §4; DESIGN §5).
+
+The paper builds the convex volumes ``L_j`` of LEGAL from above/below assignments of the moving
+part's rim vertices.  The rule behind it is the separating-axis theorem: two locally convex
+pieces are apart iff some plane separates them, and near a critical point the candidate planes
+are the linearized C-surfaces of the primitive contacts between the two pieces.  So
+
+    LEGAL = ∩_{groups g} ∪_{axes s ∈ g} ∩_{i ∈ s} {g_i(X) >= 0}           (near the point)
+
+where a *group* is the set of contacts between one pair of locally convex pieces and an *axis*
+is the set of its contacts that share one separating plane (the same outward normal).  The
+intersection of unions is distributed into convex cells (one axis chosen per group), and every
+infeasible partial choice is pruned by LP before it is extended.
+
+Groups (:func:`contact_groups`).  A union arises where one vertex touches several faces that
+meet at a *convex* edge of the other part (the paper's rim vertex: "above the rim face" or
+"beside the hole wall").  Contacts sharing a moving vertex (vertex–face, vertex–edge) or a
+stationary vertex (face–vertex, edge–vertex) form one group when every two of its faces are
+convex to each other (some point of one face lies strictly behind the other's plane); with a
+concave pair, or for any other contact, each contact is a group of its own (its halfspace is
+intersected: a vertex in a concave corner must clear both faces).  Contacts with the same
+outward normal in a group form one axis.
+
+Cells then get a separation row for every contact (:class:`fmkernel.lattice.Cell` contract):
+the contact's own C-surface row when the cell's axis contains it; else the cell is split into
+the separated side and the penetrating side (strictly beside the plane: not on the C-surface);
+and where the cell meets the C-surface past one of the contact's extent rows, a further copy
+separates by the negated extent row.  Each split is pruned by LP.
+
+The cells are local: every pose variable is bounded by a *neighbourhood* box ``|dx_j| <= r``,
+``|δ_j| <= r/ℓ`` (``ℓ`` the largest moment arm of the C-surfaces), with ``r`` half the largest
+radius at which every extent row that is slack at the critical point (over the whole tolerance
+box) stays slack, rounded down to 1, 2 or 5 × 10^k so float and exact mode share it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .lattice import Cell, Contact, Lattice, check_cells, contact_from_primitive, contact_lattice
+from .lp import LPStatus, solve
+from .numbers import Mode
+from .polytope import HPolytope
+from .space import Space
+
+__all__ = [
+    "AxisGroup",
+    "Legal",
+    "Row",
+    "build_legal",
+    "contact_groups",
+    "contact_states",
+    "neighbourhood",
+]
+
+_VERTEX_MOVING = ("vertex_face", "vertex_edge")
+_VERTEX_STATIONARY = ("face_vertex", "edge_vertex")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One labeled cell row ``a·x <= b`` (``a`` over the space, float or Fraction entries)."""
+
+    a: tuple[Any, ...]
+    b: Any
+    label: str
+
+
+@dataclass(frozen=True)
+class AxisGroup:
+    """Contacts between one pair of locally convex pieces, by separating plane.
+
+    Attributes
+    ----------
+    axes : tuple of tuple of int
+        Contact indices per axis: LEGAL within this group is ``∪_axes ∩_{i ∈ axis} {g_i >= 0}``.
+    reason : str
+        Why these contacts form a group (shared vertex, or a single contact).
+    """
+
+    axes: tuple[tuple[int, ...], ...]
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class Legal:
+    """The cells of LEGAL at one critical point and how they were built.
+
+    Attributes
+    ----------
+    contacts : tuple of Contact
+        The lattice contacts, in the order of the primitive contacts.
+    cells : tuple of Cell
+        The convex cells ``L_j``, every row labeled with its reason.
+    groups : tuple of AxisGroup
+    radius : float
+        Translation radius ``r`` of the neighbourhood box.
+    arm : float
+        Moment arm ``ℓ``: rotations are bounded by ``r / ℓ``.
+    lps : int
+        Feasibility LPs solved to prune partial cells.
+    pruned : int
+        Partial cells found infeasible.
+    """
+
+    contacts: tuple[Contact, ...]
+    cells: tuple[Cell, ...]
+    groups: tuple[AxisGroup, ...]
+    radius: float
+    arm: float
+    lps: int
+    pruned: int
+
+
+# ---------------------------------------------------------------------------------------------
+# groups
+# ---------------------------------------------------------------------------------------------
+
+def _plane_feature(pc: Any) -> Mapping[str, Any] | None:
+    """The face (3-D) or edge (planar) of a vertex contact, the one carrying the plane."""
+    if pc.type in _VERTEX_MOVING:
+        return pc.features.get("stationary")
+    if pc.type in _VERTEX_STATIONARY:
+        return pc.features.get("moving")
+    return None
+
+
+def _feature_points(f: Mapping[str, Any]) -> np.ndarray:
+    if "loops" in f:
+        return np.concatenate([np.asarray(lp, float) for lp in f["loops"]], axis=0)
+    if "polygon" in f:
+        return np.asarray(f["polygon"], float)
+    return np.array([np.asarray(f["p0"], float), np.asarray(f["p1"], float)])
+
+
+def _normal(f: Mapping[str, Any]) -> np.ndarray:
+    n = np.asarray(f["normal"], float)
+    return n / np.linalg.norm(n)
+
+
+def _behind(f1: Mapping[str, Any], f2: Mapping[str, Any], tol: float) -> bool:
+    """True if some point of ``f2`` lies strictly behind the plane of ``f1`` (inside the part)."""
+    n1 = _normal(f1)
+    p1 = _feature_points(f1)[0]
+    return bool(np.any((_feature_points(f2) - p1) @ n1 < -tol))
+
+
+def contact_groups(primitive: Sequence[Any], tol: float = 1e-9) -> list[AxisGroup]:
+    """Group the primitive contacts by pair of locally convex pieces (module docstring).
+
+    Parameters
+    ----------
+    primitive : sequence of fmkernel.contacts.PrimitiveContact
+        With ``type``, ``moving``, ``stationary``, ``features`` (world geometry) and ``row``.
+    tol : float
+        Length tolerance of the convexity test.
+
+    Returns
+    -------
+    list of AxisGroup
+        Every contact in exactly one group.
+    """
+    by_vertex: dict[tuple[str, str], list[int]] = {}
+    for i, pc in enumerate(primitive):
+        if pc.type in _VERTEX_MOVING:
+            by_vertex.setdefault(("moving", pc.moving), []).append(i)
+        elif pc.type in _VERTEX_STATIONARY:
+            by_vertex.setdefault(("stationary", pc.stationary), []).append(i)
+    groups: list[AxisGroup] = []
+    grouped: set[int] = set()
+    for (side, vertex), members in by_vertex.items():
+        if len(members) < 2:
+            continue
+        feats = [_plane_feature(primitive[i]) for i in members]
+        axes: list[list[int]] = []
+        normals: list[np.ndarray] = []
+        ok = all(f is not None and "normal" in f for f in feats)
+        for i, f in zip(members, feats, strict=True):
+            if not ok or f is None:
+                break
+            n = _normal(f)
+            k = next((k for k, m in enumerate(normals) if float(n @ m) > 1 - 1e-9), None)
+            if k is None:
+                normals.append(n)
+                axes.append([i])
+            else:
+                axes[k].append(i)
+        if not ok or len(axes) < 2:
+            continue
+        convex = True
+        for a in range(len(axes)):
+            for b in range(len(axes)):
+                fa = _plane_feature(primitive[axes[a][0]])
+                fb = _plane_feature(primitive[axes[b][0]])
+                if a != b and fa is not None and fb is not None and not _behind(fa, fb, tol):
+                    convex = False
+        if not convex:
+            continue
+        groups.append(AxisGroup(tuple(tuple(ax) for ax in axes),
+                                f"{side} vertex {vertex} at a convex edge: separated by any "
+                                f"of {len(axes)} planes"))
+        grouped.update(members)
+    for i, pc in enumerate(primitive):
+        if i not in grouped:
+            groups.append(AxisGroup(((i,),), f"{pc.id} alone: its C-surface must separate"))
+    return groups
+
+
+# ---------------------------------------------------------------------------------------------
+# neighbourhood
+# ---------------------------------------------------------------------------------------------
+
+def _nice_floor(r: float) -> float:
+    """The largest 1, 2 or 5 × 10^k not above ``r`` (> 0)."""
+    k = math.floor(math.log10(r))
+    for m in (5, 2, 1):
+        v = m * 10.0 ** k
+        if v <= r * (1 + 1e-12):
+            return float(f"{v:.12g}")
+    return float(f"{10.0 ** (k - 1):.12g}")
+
+
+def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9
+                  ) -> tuple[float, float, list[tuple[int, int]]]:
+    """Radius ``r``, moment arm ``ℓ`` and the extent rows that are tight at the critical point.
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+    space : Space
+        Pose variables first (3 translations and 3 rotations, or ``dx dz dtheta`` planar).
+    tol : float
+
+    Returns
+    -------
+    r : float
+        Translation radius (rotation radius ``r / ℓ``).
+    arm : float
+        ``ℓ``: the largest ratio ‖rotation part‖ / ‖translation part‖ of the C-surface rows
+        (at least 1).
+    tight : list of (contact index, extent row index)
+        Extent rows whose slack at pose 0 can vanish within the tolerance box: the candidates
+        for "past the extent" cells.
+    """
+    planar = "dtheta" in space
+    nt = 2 if planar else 3
+    npose = 3 if planar else 6
+    lo, hi = space.bounds(Mode.FLOAT)
+    arm = 1.0
+    for c in contacts:
+        row = np.asarray(c.polytope.lift(space).to_mode(Mode.FLOAT).A_eq[0], float)
+        t = float(np.linalg.norm(row[:nt]))
+        if t > 0:
+            arm = max(arm, float(np.linalg.norm(row[nt:npose])) / t)
+    radii: list[float] = []
+    tight: list[tuple[int, int]] = []
+    for i, c in enumerate(contacts):
+        H = c.polytope.lift(space).to_mode(Mode.FLOAT)
+        for k in range(H.A_ub.shape[0]):
+            a = np.asarray(H.A_ub[k], float)
+            worst = 0.0
+            for j in range(npose, space.dim):
+                cand = [a[j] * v for v in (lo[j], hi[j]) if v is not None]
+                if len(cand) < 2 and a[j] != 0:
+                    worst = math.inf
+                    break
+                worst += max(cand) if cand else 0.0
+            slack = float(H.b_ub[k]) - worst
+            w = float(np.abs(a[:nt]).sum() + np.abs(a[nt:npose]).sum() / arm)
+            if slack <= tol * (1.0 + abs(float(H.b_ub[k]))):
+                tight.append((i, k))
+            elif w > 0:
+                radii.append(slack / w)
+    r = _nice_floor(min(radii) / 2) if radii else 1.0
+    return r, arm, tight
+
+
+# ---------------------------------------------------------------------------------------------
+# cells
+# ---------------------------------------------------------------------------------------------
+
+class _Builder:
+    """Rows, feasibility LPs and LP counts for one construction."""
+
+    def __init__(self, space: Space, mode: Mode, exact_prune: bool) -> None:
+        self.space, self.mode, self.exact_prune = space, mode, exact_prune
+        self.lps = 0
+        self.pruned = 0
+
+    def poly(self, rows: Sequence[Row], eq: Sequence[Row] = ()) -> HPolytope:
+        n = self.space.dim
+        return HPolytope.build(
+            self.space, A_ub=[list(r.a) for r in rows] or np.zeros((0, n)),
+            b_ub=[r.b for r in rows], A_eq=[list(r.a) for r in eq] or np.zeros((0, n)),
+            b_eq=[r.b for r in eq], mode=self.mode, labels_ub=[r.label for r in rows],
+            labels_eq=[r.label for r in eq])
+
+    def feasible(self, rows: Sequence[Row], eq: Sequence[Row] = ()) -> bool:
+        self.lps += 1
+        P = self.poly(rows, eq)
+        if self.exact_prune and P.mode is not Mode.EXACT:
+            P = P.to_mode(Mode.EXACT)
+        r = solve(P.to_lp())
+        if r.status is LPStatus.ERROR:
+            raise InputError(f"LP failed while building LEGAL: {r.message}",
+                             fix="report this plan; try --exact")
+        ok = r.status is not LPStatus.INFEASIBLE
+        if not ok:
+            self.pruned += 1
+        return ok
+
+
+def _row(P: HPolytope, k: int, label: str, sign: int = 1) -> Row:
+    a = P.A_ub[k] if sign > 0 else -P.A_ub[k]
+    b = P.b_ub[k] if sign > 0 else -P.b_ub[k]
+    return Row(tuple(a), b, label)
+
+
+def _neighbourhood_rows(space: Space, r: float, arm: float, mode: Mode) -> list[Row]:
+    planar = "dtheta" in space
+    names = space.names[: 3 if planar else 6]
+    nt = 2 if planar else 3
+    rq: Any = Fraction(str(r)) if mode is Mode.EXACT else r
+    armq: Any = Fraction(arm).limit_denominator(10**6) if mode is Mode.EXACT else arm
+    rows = []
+    for j, name in enumerate(names):
+        bound = rq if j < nt else rq / armq
+        for s in (1, -1):
+            a: list[Any] = [0] * space.dim
+            a[j] = s
+            if mode is Mode.EXACT:
+                a = [Fraction(v) for v in a]
+            rows.append(Row(tuple(a), bound,
+                            f"neighbourhood: {'' if s > 0 else '-'}{name} <= {float(bound):.6g}"))
+    return rows
+
+
+def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
+                mode: Mode = Mode.FLOAT, exact_prune: bool = False,
+                radius: float | None = None, check: bool = True) -> Legal:
+    """Build the convex cells of LEGAL at one critical point (paper §4, DESIGN §5).
+
+    Parameters
+    ----------
+    primitive : sequence of fmkernel.contacts.PrimitiveContact
+        The primitive contacts of the critical point (all in one mode and space).
+    space : Space, optional
+        Default: the contacts' space.
+    mode : Mode
+        Number mode of the cells (the contacts are converted to it).
+    exact_prune : bool
+        Decide the pruning LPs in rational arithmetic (certified mode).
+    radius : float, optional
+        Override the neighbourhood radius ``r``.
+    check : bool
+        Verify every separation row with :func:`fmkernel.lattice.check_cells`.
+
+    Returns
+    -------
+    Legal
+    """
+    contacts = tuple(contact_from_primitive(pc).to_mode(mode) for pc in primitive)
+    if space is None:
+        if not primitive:
+            raise InputError("no contacts and no space: nothing to build LEGAL in",
+                             fix="pass the space of the plan")
+        space = primitive[0].space
+    assert space is not None
+    groups = contact_groups(primitive)
+    r, arm, tight = neighbourhood(contacts, space)
+    if radius is not None:
+        r = radius
+    bld = _Builder(space, mode, exact_prune)
+    base = _neighbourhood_rows(space, r, arm, mode)
+    Hs = [c.polytope.lift(space) for c in contacts]
+    seps = [c.separated.lift(space) for c in contacts]
+    sep_rows = [_row(S, 0, f"{c.id} separated: {S.labels_ub[0] if S.labels_ub else ''}")
+                for c, S in zip(contacts, seps, strict=True)]
+    pen_rows = [Row(tuple(-np.asarray(s.a, dtype=object if mode is Mode.EXACT else float)),
+                    -s.b, f"{c.id} beside its C-surface (penetrating side, off the surface)")
+                for c, s in zip(contacts, sep_rows, strict=True)]
+    eq_rows = [Row(tuple(H.A_eq[0]), H.b_eq[0], f"{c.id} C-surface")
+               for c, H in zip(contacts, Hs, strict=True)]
+    # 1. distribute the intersection of unions, one axis per group, pruning as we go
+    partial: list[tuple[list[Row], tuple[int, ...]]] = [(list(base), ())]
+    order = sorted(range(len(groups)), key=lambda g: len(groups[g].axes))
+    for g in order:
+        grp = groups[g]
+        nxt = []
+        for rows, chosen in partial:
+            for ax in grp.axes:
+                new = rows + [Row(sep_rows[i].a, sep_rows[i].b,
+                                  f"{sep_rows[i].label} [{grp.reason}]") for i in ax]
+                if len(grp.axes) == 1 or bld.feasible(new):
+                    nxt.append((new, (*chosen, *ax)))
+        partial = nxt
+    if partial and len(groups) and all(len(grp.axes) == 1 for grp in groups):
+        if not bld.feasible(partial[0][0]):
+            partial = []
+    # 2. a separation row per contact: own row, else split sep / pen; past-extent copies
+    tight_by: dict[int, list[int]] = {}
+    for i, k in tight:
+        tight_by.setdefault(i, []).append(k)
+    cells: list[Cell] = []
+    seen: set[tuple[Any, ...]] = set()
+    for rows0, chosen in partial:
+        variants: list[tuple[list[Row], dict[str, int]]] = [(rows0, {})]
+        for i, c in enumerate(contacts):
+            nxt2: list[tuple[list[Row], dict[str, int]]] = []
+            for rows, sep in variants:
+                opts: list[tuple[Row | None, int | None]] = []
+                if i in chosen:
+                    own = next(k for k, rw in enumerate(rows) if rw.a == sep_rows[i].a
+                               and rw.b == sep_rows[i].b)
+                    opts.append((None, own))
+                else:
+                    opts.extend([(sep_rows[i], None), (pen_rows[i], None)])
+                for k in tight_by.get(i, []):
+                    neg = _row(Hs[i], k, f"{c.id} past its extent: "
+                               f"{Hs[i].labels_ub[k] if Hs[i].labels_ub else k}", -1)
+                    if bld.feasible([*rows, neg], [eq_rows[i]]):
+                        opts.append((neg, None))
+                for extra, at in opts:
+                    if extra is None:
+                        assert at is not None
+                        nxt2.append((rows, {**sep, c.id: at}))
+                        continue
+                    new = [*rows, extra]
+                    if len(opts) == 1 or bld.feasible(new):
+                        nxt2.append((new, {**sep, c.id: len(new) - 1}))
+            variants = nxt2
+        for rows, sep in variants:
+            key = (tuple((rw.a, rw.b) for rw in rows),
+                   tuple(sorted((cid, (rows[k].a, rows[k].b)) for cid, k in sep.items())))
+            if key in seen:
+                continue
+            seen.add(key)
+            cells.append(Cell(f"L{len(cells) + 1}", bld.poly(rows), sep))
+    if check and cells and contacts:
+        bad = check_cells(list(contacts), cells)
+        if bad:
+            raise InputError(f"LEGAL construction gave unsound separation rows: {bad}",
+                             fix="report this plan (a contact type with an unusual extent)")
+    return Legal(contacts, tuple(cells), tuple(groups), r, arm, bld.lps, bld.pruned)
+
+
+def contact_states(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
+                   certify: bool = False, *, dimensions: bool = True) -> Lattice:
+    """The contact-state lattice of one critical point of a plan (paper §4–5).
+
+    Contacts from :func:`fmkernel.plan.contacts_at` (exact rows in exact and certified mode),
+    LEGAL from :func:`build_legal`, states from :func:`fmkernel.lattice.contact_lattice`.
+
+    Parameters
+    ----------
+    plan : Plan or Assembly
+    critical_point_id : str
+    mode : Mode
+        ``FLOAT`` or ``EXACT``.
+    certify : bool
+        Float solves, every verdict proved exactly (and the cell pruning decided exactly).
+    dimensions : bool
+
+    Returns
+    -------
+    Lattice
+    """
+    from .plan import Assembly, contacts_at, load_assembly
+
+    asm = plan if isinstance(plan, Assembly) else load_assembly(plan)
+    geo_mode = Mode.EXACT if (mode is Mode.EXACT or certify) else Mode.FLOAT
+    primitive = contacts_at(asm, critical_point_id, geo_mode)
+    legal = build_legal(primitive, asm.plan.space(), mode=geo_mode,
+                        exact_prune=geo_mode is Mode.EXACT)
+    if not legal.cells:
+        raise InputError(f"LEGAL is empty at critical point {critical_point_id!r}: the "
+                         "contacts cannot all be cleared", source=str(asm.plan.source),
+                         field=f"critical_points.{critical_point_id}",
+                         fix="check the clearances and tolerance bounds of the plan")
+    return contact_lattice(list(legal.contacts), list(legal.cells), mode=mode, certify=certify,
+                           dimensions=dimensions, critical_point=critical_point_id)
