@@ -454,18 +454,51 @@ def _tname(value: Any) -> str:
     return type(value).__name__
 
 
+#: Magnitudes a plan number may have (float64 geometry stays meaningful well inside these).
+MAX_MAGNITUDE = Fraction(10) ** 15
+MIN_MAGNITUDE = Fraction(1, 10**30)
+_DEC_TEXT = re.compile(r"^\s*[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?\s*$")
+_RAT_TEXT = re.compile(r"^\s*([+-]?\d+)\s*/\s*([+-]?\d+)\s*$")
+
+
 def _num(rd: _Reader, value: Any, where: str) -> Fraction:
-    """A finite number (TOML integer or float, or a string "p/q" / "0.25"), exactly."""
+    """A finite number (TOML integer or float, or a string "p/q" / "0.25"), exactly, with
+    ``1e-30 <= |x| <= 1e15`` unless it is 0."""
     if isinstance(value, decimal.Decimal) and not value.is_finite():
         raise rd.error(where, f"{value} is not a finite number",
                        fix="give a finite number (TOML nan and inf are not allowed)")
     if isinstance(value, bool) or not isinstance(value, int | decimal.Decimal | str):
         raise rd.error(where, f"expected a number, got {_tname(value)}",
                        fix='give a number such as 0.25 or a rational string such as "1/4"')
+    # check the magnitude before building a Fraction (1e-999999999 would take forever)
+    mag: Fraction | None = None
+    if isinstance(value, str) and _DEC_TEXT.match(value):
+        try:
+            value = decimal.Decimal(value.strip())
+        except decimal.DecimalException:
+            raise rd.error(where, f"number {value!r} is out of range",
+                           fix="give a number between 1e-30 and 1e15 in magnitude") from None
+    elif isinstance(value, str) and (m := _RAT_TEXT.match(value)):
+        if len(m.group(1)) > 60 or len(m.group(2)) > 60:
+            raise rd.error(where, "rational with more than 60 digits",
+                           fix="give a number between 1e-30 and 1e15 in magnitude")
+    if isinstance(value, decimal.Decimal) and value != 0:
+        e = value.adjusted()
+        if e > 15 or e < -31:
+            raise rd.error(where, f"{value} is out of range",
+                           fix="give 0 or a number between 1e-30 and 1e15 in magnitude")
+    if isinstance(value, int) and abs(value) > 10**16:
+        raise rd.error(where, f"{value} is out of range",
+                       fix="give a number between 1e-30 and 1e15 in magnitude")
     try:
-        return parse_exact(value)
+        q = parse_exact(value)
     except InputError as exc:
         raise rd.error(where, exc.message, fix=exc.fix) from None
+    mag = abs(q)
+    if mag > MAX_MAGNITUDE or (mag != 0 and mag < MIN_MAGNITUDE):
+        raise rd.error(where, f"{_show(q)} is out of range",
+                       fix="give 0 or a number between 1e-30 and 1e15 in magnitude")
+    return q
 
 
 def _vec(rd: _Reader, value: Any, n: int, where: str) -> tuple[Fraction, ...]:
@@ -737,6 +770,13 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
     base = Path(base_dir) if base_dir is not None else Path(".")
     try:
         doc = tomllib.loads(text, parse_float=decimal.Decimal)
+    except decimal.DecimalException:
+        raise InputError("a number in the file is out of range", source=source,
+                         fix="give numbers between 1e-30 and 1e15 in magnitude") from None
+    except RecursionError:
+        raise InputError("arrays or tables are nested too deeply", source=source,
+                         fix="a plan nests at most a few levels (see docs/plan-format.md)"
+                         ) from None
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         line = _syntax_line(text, msg)

@@ -504,3 +504,23 @@ def test_junk_values_give_input_errors_only() -> None:
         except InputError as exc:
             assert str(exc).startswith("fuzz.toml")
     check()
+
+
+@pytest.mark.parametrize("value", ["1e400", "-1e400", "1e-400", "1e999999999", "1e308",
+                                   "1e99999999999999999999", '"1e-999999999"',
+                                   "123456789012345678901234567890", '"1/0"'])
+def test_out_of_range_numbers_are_input_errors(value: str) -> None:
+    text = (EXAMPLES / "box_peg_rim.toml").read_text().replace("dc = 0.05", f"dc = {value}")
+    with pytest.raises(InputError, match=r"out of range|zero denominator"):
+        loads_plan(text, source="p.toml")
+
+
+@pytest.mark.parametrize("value", ["1e-12", "1e6", "0"])
+def test_extreme_but_valid_clearances_are_read(value: str) -> None:
+    text = (EXAMPLES / "box_peg_rim.toml").read_text().replace("dc = 0.05", f"dc = {value}")
+    assert loads_plan(text).clearances[0].dc == Fraction(value)
+
+
+def test_deep_nesting_is_an_input_error() -> None:
+    with pytest.raises(InputError, match="nested too deeply"):
+        loads_plan("title = " + "[" * 100_000 + "]" * 100_000)
