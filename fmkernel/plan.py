@@ -184,8 +184,8 @@ class Pose:
 class PartSpec:
     """One ``[parts.<name>]`` table.
 
-    ``file`` is the resolved path of a mesh (relative names are taken relative to the plan
-    file), or None for a generator part; ``params`` the generator's parameters as sorted
+    ``file`` is the resolved absolute path of a mesh (relative names are taken relative to
+    the plan file's directory), or None for a generator part; ``params`` the generator's parameters as sorted
     ``(key, value)`` pairs (numbers as Fractions, arrays as tuples).
     """
 
@@ -712,7 +712,7 @@ def _parts(rd: _Reader, value: Any, base_dir: Path, planar: bool) -> tuple[PartS
         if has_file:
             _check_keys(rd, p, _PART_KEYS, where)
             fname = _str(rd, p["file"], f"{where}.file")
-            path = (base_dir / fname) if not Path(fname).is_absolute() else Path(fname)
+            path = ((base_dir / fname) if not Path(fname).is_absolute() else Path(fname)).resolve()
             scale = _num(rd, p["scale"], f"{where}.scale") if "scale" in p else Fraction(1)
             if scale <= 0:
                 raise rd.error(f"{where}.scale", f"scale must be positive, got {_show(scale)}",
