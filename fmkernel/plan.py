@@ -185,8 +185,8 @@ class PartSpec:
     """One ``[parts.<name>]`` table.
 
     ``file`` is the resolved absolute path of a mesh (relative names are taken relative to
-    the plan file's directory), or None for a generator part; ``params`` the generator's parameters as sorted
-    ``(key, value)`` pairs (numbers as Fractions, arrays as tuples).
+    the plan file's directory), or None for a generator part; ``params`` the generator's
+    parameters as sorted ``(key, value)`` pairs (numbers as Fractions, arrays as tuples).
     """
 
     name: str
