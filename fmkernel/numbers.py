@@ -30,6 +30,7 @@ import numpy as np
 from .errors import InputError
 
 __all__ = [
+    "MAX_DECIMAL_EXPONENT",
     "Mode",
     "as_exact_array",
     "as_float_array",
@@ -52,6 +53,11 @@ class Mode(enum.Enum):
     FLOAT = "float"
     EXACT = "exact"
 
+
+#: Largest decimal exponent read (``1e1000`` is accepted, ``1e1001`` is not): ``1e999999999`` would
+#: otherwise become a billion-digit integer.  No plan, tolerance or LP needs more than float64's
+#: range (about 1e±308); the limit only guards against absurd input.
+MAX_DECIMAL_EXPONENT = 1000
 
 _RATIONAL_RE = re.compile(r"^\s*([+-]?\d+)\s*/\s*([+-]?\d+)\s*$")
 _DECIMAL_RE = re.compile(r"^\s*[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?\s*$")
@@ -81,7 +87,8 @@ def parse_exact(value: Any, *, source: str | None = None, field: str | None = No
     Raises
     ------
     InputError
-        For booleans, NaN, infinities, zero denominators and anything that is not a number.
+        For booleans, NaN, infinities, zero denominators, decimal exponents beyond
+        ``MAX_DECIMAL_EXPONENT`` (``"1e999999999"``) and anything that is not a number.
 
     Examples
     --------
@@ -97,7 +104,7 @@ def parse_exact(value: Any, *, source: str | None = None, field: str | None = No
     if isinstance(value, decimal.Decimal):
         if not value.is_finite():
             raise _bad("not a finite number", value, source, field)
-        return Fraction(value)
+        return _decimal_to_fraction(value, str(value), source, field)
     if isinstance(value, float):
         if not math.isfinite(value):
             raise _bad("not a finite number", value, source, field)
@@ -118,9 +125,33 @@ def parse_exact(value: Any, *, source: str | None = None, field: str | None = No
                 raise _bad("zero denominator", value, source, field)
             return Fraction(int(m.group(1)), den)
         if _DECIMAL_RE.match(value):
-            return Fraction(decimal.Decimal(value.strip()))
+            try:
+                d = decimal.Decimal(value.strip())
+            except decimal.InvalidOperation:    # an exponent beyond the decimal module's range
+                raise _bad_exponent(value, source, field) from None
+            return _decimal_to_fraction(d, value, source, field)
         raise _bad("not a number", value, source, field)
     raise _bad("not a number", value, source, field)
+
+
+def _bad_exponent(value: object, source: str | None, field: str | None) -> InputError:
+    return InputError(
+        f"decimal exponent out of range (at most {MAX_DECIMAL_EXPONENT} either way): {value!r}",
+        source=source,
+        field=field,
+        fix=f"give a number between 1e-{MAX_DECIMAL_EXPONENT} and 1e{MAX_DECIMAL_EXPONENT} "
+            "in magnitude (or 0)",
+    )
+
+
+def _decimal_to_fraction(d: decimal.Decimal, shown: object, source: str | None,
+                         field: str | None) -> Fraction:
+    """``Fraction(d)`` for a finite Decimal whose exponent is within ``MAX_DECIMAL_EXPONENT``."""
+    if d and abs(d.adjusted()) > MAX_DECIMAL_EXPONENT:
+        raise _bad_exponent(shown, source, field)
+    if not d:
+        return Fraction(0)          # "0e999999999" and "-0" are zero
+    return Fraction(d)
 
 
 def parse_float(value: Any, *, source: str | None = None, field: str | None = None) -> float:
@@ -246,10 +277,18 @@ def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not a finite number")
 
 
+def _json_decimal(text: str) -> decimal.Decimal:
+    try:
+        return decimal.Decimal(text)
+    except decimal.InvalidOperation:    # "1e99999999999999999999": beyond the decimal module
+        raise ValueError(f"number {text} has an exponent out of range") from None
+
+
 def load_json_exact(text: str) -> Any:
     """``json.loads`` that keeps JSON numbers as :class:`decimal.Decimal` (exact decimals).
 
-    ``NaN``/``Infinity`` literals raise ``ValueError``.  Pass the resulting numbers to
+    ``NaN``/``Infinity`` literals, and exponents beyond the decimal module's range, raise
+    ``ValueError``.  Pass the resulting numbers to
     :func:`parse_exact` (exact) or :func:`parse_float`.
 
     Examples
@@ -257,7 +296,7 @@ def load_json_exact(text: str) -> Any:
     >>> parse_exact(load_json_exact('{"x": 0.1}')["x"])
     Fraction(1, 10)
     """
-    return json.loads(text, parse_float=decimal.Decimal, parse_constant=_reject_constant)
+    return json.loads(text, parse_float=_json_decimal, parse_constant=_reject_constant)
 
 
 def iter_fractions(values: Iterable[Any]) -> list[Fraction]:
