@@ -204,13 +204,57 @@ def contact_groups(primitive: Sequence[Any], tol: float = 1e-9) -> list[AxisGrou
         if not convex:
             continue
         groups.append(AxisGroup(tuple(tuple(ax) for ax in axes),
-                                f"{side} vertex {vertex} at a convex edge: separated by any "
-                                f"of {len(axes)} planes"))
+                                f"{side} vertex {vertex} at a convex edge"))
         grouped.update(members)
+    groups = _merge_groups(groups, primitive)
     for i, pc in enumerate(primitive):
         if i not in grouped:
             groups.append(AxisGroup(((i,),), f"{pc.id} alone: its C-surface must separate"))
     return groups
+
+
+def _halfspace_key(pc: Any) -> tuple[Any, ...]:
+    """The separated halfspace ``row·X >= rhs`` of a contact, scaled to max-norm 1."""
+    v = [*list(pc.row), pc.rhs]
+    m = max(abs(x) for x in v)
+    if isinstance(m, Fraction) or pc.mode is Mode.EXACT:
+        return tuple(Fraction(x) / Fraction(m) for x in v)
+    return tuple(round(float(x) / float(m), 9) + 0.0 for x in v)
+
+
+def _merge_groups(groups: list[AxisGroup], primitive: Sequence[Any]) -> list[AxisGroup]:
+    """Merge vertex groups that share a separating halfspace (one pair of convex pieces seen
+    from both sides: a peg corner at a rim corner is "V above the rim or beside the wall" and
+    "the rim corner below the peg or beside its side" — the same two planes)."""
+    keys = [_halfspace_key(pc) for pc in primitive]
+    parent = list(range(len(groups)))
+
+    def find(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    owner: dict[tuple[Any, ...], int] = {}
+    for g, grp in enumerate(groups):
+        for ax in grp.axes:
+            for i in ax:
+                if keys[i] in owner:
+                    parent[find(g)] = find(owner[keys[i]])
+                else:
+                    owner[keys[i]] = g
+    out: list[AxisGroup] = []
+    for root in sorted({find(g) for g in range(len(groups))}):
+        members = [g for g in range(len(groups)) if find(g) == root]
+        by_key: dict[tuple[Any, ...], list[int]] = {}
+        for g in members:
+            for ax in groups[g].axes:
+                for i in ax:
+                    by_key.setdefault(keys[i], []).append(i)
+        axes = tuple(tuple(sorted(v)) for v in by_key.values())
+        why = " and ".join(groups[g].reason for g in members)
+        out.append(AxisGroup(axes, f"{why}: separated by any of {len(axes)} planes"))
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -316,6 +360,23 @@ class _Builder:
             self.pruned += 1
         return ok
 
+    def strictly_below(self, rows: Sequence[Row], row: Row) -> bool:
+        """True if some point of the cell ``rows`` has ``row.a · x < row.b`` (one LP)."""
+        self.lps += 1
+        P = self.poly(rows)
+        if self.exact_prune and P.mode is not Mode.EXACT:
+            P = P.to_mode(Mode.EXACT)
+        c = [Fraction(v) for v in row.a] if P.mode is Mode.EXACT else [float(v) for v in row.a]
+        r = solve(P.to_lp(c))
+        if r.status is LPStatus.INFEASIBLE:
+            return False
+        if r.status is not LPStatus.OPTIMAL:
+            return True
+        if P.mode is Mode.EXACT:
+            return bool(r.objective < Fraction(row.b))
+        scale = 1.0 + abs(float(row.b))
+        return float(r.objective) < float(row.b) - 1e-9 * scale
+
 
 def _row(P: HPolytope, k: int, label: str, sign: int = 1) -> Row:
     a = P.A_ub[k] if sign > 0 else -P.A_ub[k]
@@ -410,6 +471,7 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
         tight_by.setdefault(i, []).append(k)
     cells: list[Cell] = []
     seen: set[tuple[Any, ...]] = set()
+    found: list[tuple[tuple[Any, ...], list[Row], dict[str, int]]] = []
     for rows0, chosen in partial:
         variants: list[tuple[list[Row], dict[str, int]]] = [(rows0, {})]
         for i, c in enumerate(contacts):
@@ -421,7 +483,10 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
                                and rw.b == sep_rows[i].b)
                     opts.append((None, own))
                 else:
-                    opts.extend([(sep_rows[i], None), (pen_rows[i], None)])
+                    # split only where the cell has points strictly on both sides
+                    sides = [rw for rw in (sep_rows[i], pen_rows[i])
+                             if bld.strictly_below(rows, rw)]
+                    opts.extend((rw, None) for rw in (sides or [sep_rows[i]]))
                 for k in tight_by.get(i, []):
                     neg = _row(Hs[i], k, f"{c.id} past its extent: "
                                f"{Hs[i].labels_ub[k] if Hs[i].labels_ub else k}", -1)
@@ -437,12 +502,18 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
                         nxt2.append((new, {**sep, c.id: len(new) - 1}))
             variants = nxt2
         for rows, sep in variants:
-            key = (tuple((rw.a, rw.b) for rw in rows),
-                   tuple(sorted((cid, (rows[k].a, rows[k].b)) for cid, k in sep.items())))
-            if key in seen:
-                continue
-            seen.add(key)
-            cells.append(Cell(f"L{len(cells) + 1}", bld.poly(rows), sep))
+            key = (frozenset((rw.a, rw.b) for rw in rows),
+                   frozenset((cid, rows[k].a, rows[k].b) for cid, k in sep.items()))
+            if key not in seen:
+                seen.add(key)
+                found.append((key, rows, sep))
+    # 3. merge: drop a cell whose rows include another's and that separates the same way
+    #    (it is a subset of that cell, with the same separation rows)
+    for n, (key, rows, sep) in enumerate(found):
+        if any(m != n and k2[1] == key[1] and k2[0] <= key[0] and (k2[0] < key[0] or m < n)
+               for m, (k2, _, _) in enumerate(found)):
+            continue
+        cells.append(Cell(f"L{len(cells) + 1}", bld.poly(rows), sep))
     if check and cells and contacts:
         bad = check_cells(list(contacts), cells)
         if bad:
