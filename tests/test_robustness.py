@@ -588,6 +588,28 @@ def test_plugins_command(env: str | None, as_json: bool,
 # ------------------------------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("where", ["missing_directory", "is_a_directory"])
+@pytest.mark.parametrize("cmd", [c for c in COMMANDS if c.out], ids=lambda c: c.name)
+def test_output_path_problems(cmd: Cmd, where: str, tmp_path: Path) -> None:
+    """Every output option: a missing directory or a directory as the file is a clean exit 2
+    (found: ``wrench --plot nodir/x.png`` was a FileNotFoundError traceback)."""
+    inp = tmp_path / f"input{SUFFIX[cmd.kind]}"
+    inp.write_text(SEEDS[cmd.kind], encoding="utf-8")
+    out = tmp_path / "nodir" / cmd.out if where == "missing_directory" else tmp_path / "adir"
+    if where == "is_a_directory":
+        out.mkdir()
+    before = set(os.listdir(tmp_path))
+    argv = [str(inp) if a == "{in}" else str(out) if a == "{out}" else a for a in cmd.argv]
+    r = _RUNNER.invoke(main, argv)
+    assert r.exception is None or isinstance(r.exception, SystemExit), r.output
+    assert r.exit_code == 2, r.output
+    assert r.stderr.strip().splitlines()[-1].startswith(("fmkernel: error:", "Error: "))
+    assert r.stdout == ""
+    assert set(os.listdir(tmp_path)) == before
+    if where == "is_a_directory":
+        assert os.listdir(out) == []
+
+
 def test_certificate_not_written_for_bad_input(tmp_path: Path) -> None:
     cmd = COMMANDS[1]
     bad = LP_SEED.replace('"-1/3"', '"1/0"', 1)

@@ -6,6 +6,7 @@ one-line message and exit code 2 (through the group's handler), and no output fi
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import click
@@ -85,6 +86,9 @@ def register(group: click.Group) -> None:
         FILE (JSON, or TOML by suffix) gives mu, planar, origin, contacts (point, normal,
         velocity), and optionally extra_vectors, wrenches to classify and radius (for --plot).
         """
+        if plot_path is not None and not Path(plot_path).resolve().parent.is_dir():
+            raise InputError(f"the directory of {plot_path} does not exist", field="--plot",
+                             fix="create it or write the diagram elsewhere")
         mode = Mode.EXACT if exact else Mode.FLOAT
         problem = load_wrench_file(file, mode=mode)
         try:
