@@ -504,6 +504,30 @@ def test_wrench_near_float_max(tmp_path: Path) -> None:
         assert "origin" in run.result.stderr, run.result.stderr
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "fmkernel/wrench.py _unit (line ~424, exact mode): a normal of irrational length with a "
+    "1e400 component builds its 'nearby rational unit' hint with float(), which raises "
+    "OverflowError (a real traceback, also outside pytest)"))
+def test_wrench_exact_normal_beyond_float(tmp_path: Path) -> None:
+    data = json.loads(WRENCH_SEED)
+    data["contacts"][1]["normal"] = [1, "1e400"]
+    cmd = Cmd(("wrench", "--exact", "{in}"), "wrench")
+    run = run_in_dir(cmd, json.dumps(data), ".json", tmp_path)
+    check_invariants(cmd, run, expect={2})
+    assert "contacts[1].normal" in run.result.stderr
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "plan/parts (box generator with center 1e15): trimesh grouping.py emits 'RuntimeWarning: "
+    "invalid value encountered in cast' (an extra stderr line; an exception under pytest), and "
+    "the message then blames zero-length edges instead of the magnitude of the coordinates"))
+def test_plan_far_from_the_origin(tmp_path: Path) -> None:
+    cmd = by_kind("plan")[0]
+    text = PLAN_SEED.replace("center = [0, 0, 10]", "center = [0, 0, 1e15]")
+    run = run_in_dir(cmd, text, ".toml", tmp_path)
+    check_invariants(cmd, run)
+
+
 # ------------------------------------------------------------------------------------------
 # Generic bad files to every command in the click tree (new commands are covered at once)
 # ------------------------------------------------------------------------------------------
