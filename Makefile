@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.fmkernel-installed
-APT_PACKAGES := libcdd-dev libgmp-dev
+APT_PACKAGES := libcdd-dev libgmp-dev graphviz
 
 .PHONY: install demo test lint typecheck bench clean sysdeps
 

@@ -1,0 +1,183 @@
+"""LEGAL from the primitive contacts (fmkernel.legal) and the lattices it gives (paper §4–5).
+
+Hand derivations:
+
+* Box peg on the rim (examples/box_peg_rim.toml, "rim").  The peg's base is the plane
+  ``z = f(p) = dz + rx·p_y − ry·p_x`` (p relative to the reference point (3, 3, 0)); each of the
+  five contacts is ``f >= 0`` at one point of the base: the rim vertices A = (−5, 5) [P1],
+  B = (5, −5) [P2], C = (5, 5) [P3] and the rim-edge crossings D = (−5, 2) [P4],
+  E = (2, −5) [P5].  LEGAL is their intersection (one convex cell: nothing here can be
+  cleared "beside" a plane).  C is exactly the contact set iff the points of C lie on a line
+  with every other point strictly on one side: the faces of the convex hull of A…E, a
+  pentagon A–D–E–B–C.  So the contact states are ∅, the 5 singletons, the 5 hull edges
+  {P1,P4} {P4,P5} {P5,P2} {P2,P3} {P3,P1} and all five (f ≡ 0): 12.  Every subset is valid
+  (X = 0 makes all five).  Dimensions in the 8-D space: 8, 7, 6, and 8 − 3 = 5 for the top.
+* Peg at the slot mouth (trajectory parameter 2, fig. 3b): each bottom corner can be above
+  its rim or beside its wall; with the slot 0.02 wider than the peg a corner may go down into
+  the slot, which a single intersection of halfspaces would forbid.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmkernel.lattice import Lattice, check_cells, contact_lattice
+from fmkernel.legal import build_legal, contact_states, neighbourhood
+from fmkernel.numbers import Mode
+from fmkernel.plan import contacts_at, load_plan, loads_plan
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def box_plan():
+    return load_plan(EXAMPLES / "box_peg_rim.toml")
+
+
+def slot_plan():
+    return load_plan(EXAMPLES / "planar_peg_slot.toml")
+
+
+def mouth_plan():
+    text = (EXAMPLES / "planar_peg_slot.toml").read_text().replace(
+        'id = "inside"\nat = 2.5', 'id = "mouth"\nat = 2')
+    return loads_plan(text, source="mouth", base_dir=EXAMPLES)
+
+
+def keys(lat: Lattice, exact: bool | None = None) -> set[frozenset[str]]:
+    return {s.key for s in lat.states if s.valid and (exact is None or s.exact == exact)}
+
+
+def test_box_rim_legal_is_one_cell_of_the_five_halfspaces() -> None:
+    plan = box_plan()
+    prim = contacts_at(plan, "rim")
+    legal = build_legal(prim, plan.space())
+    assert len(legal.contacts) == 5 and len(legal.cells) == 1
+    assert [len(g.axes) for g in legal.groups] == [1] * 5
+    cell = legal.cells[0]
+    labels = cell.polytope.labels_ub
+    for c in legal.contacts:
+        assert labels[cell.separation[c.id]].startswith(f"{c.id} separated")
+    # neighbourhood: the tightest extent row is P4's "before its end p1" (and P1's artificial
+    # cut): slack 0.295 − 0.1·0.02 over the tolerance box, weight 0.1 + 0.5/ℓ with
+    # ℓ = 5√2 (P1's moment arm) -> 1.716; half of it, rounded down to 1/2/5·10^k: 0.5
+    r, arm, tight = neighbourhood(legal.contacts, plan.space())
+    assert arm == pytest.approx(5 * np.sqrt(2)) and r == 0.5 and tight == []
+    assert legal.radius == 0.5
+    assert check_cells(list(legal.contacts), list(legal.cells)) == []
+
+
+def test_box_rim_states_are_the_faces_of_the_pentagon() -> None:
+    lat = contact_states(box_plan(), "rim")
+    ids = [f"P{k}" for k in range(1, 6)]
+    every = {frozenset(c) for n in range(6) for c in combinations(ids, n)}
+    assert keys(lat) == every
+    hull_edges = [("P1", "P4"), ("P4", "P5"), ("P5", "P2"), ("P2", "P3"), ("P3", "P1")]
+    expected = {frozenset(), frozenset(ids), *(frozenset([i]) for i in ids),
+                *(frozenset(e) for e in hull_edges)}
+    assert keys(lat, exact=True) == expected
+    dims = {s.key: (s.dimension, s.rank_dimension) for s in lat.contact_states}
+    assert dims[frozenset()] == (8, 8)
+    assert dims[frozenset(["P2"])] == (7, 7)
+    assert dims[frozenset(["P4", "P5"])] == (6, 6)
+    assert dims[frozenset(ids)] == (5, 5)
+    # exact witnesses really make exactly their contacts: P4 and P5 at 0, the rest > 0
+    s = lat.state(("P4", "P5"))
+    assert s is not None and s.witness is not None
+    g = {c.id: float(np.asarray(c.polytope.A_eq[0], float) @ np.asarray(s.witness, float)
+                     - float(c.polytope.b_eq[0])) for c in lat.contacts}
+    assert abs(g["P4"]) < 1e-9 and abs(g["P5"]) < 1e-9
+    assert min(g["P1"], g["P2"], g["P3"]) > 1e-6
+
+
+def _lattice_shape(lat: Lattice) -> tuple[set[tuple[frozenset[str], bool, int | None]],
+                                          set[tuple[frozenset[str], frozenset[str]]]]:
+    states = {(s.key, s.exact, s.dimension) for s in lat.states if s.valid}
+    edges = {(lat.states[a].key, lat.states[b].key) for a, b in lat.edges}
+    return states, edges
+
+
+@pytest.mark.parametrize(("plan", "cp"), [(box_plan, "rim"), (slot_plan, "rim"),
+                                          (slot_plan, "inside")])
+def test_lattice_closed_under_subsets_edges_one_contact_float_equals_certified(plan, cp) -> None:
+    p = plan()
+    lat = contact_states(p, cp)
+    valid = keys(lat)
+    for C in valid:
+        for k in C:
+            assert C - {k} in valid
+    for a, b in lat.edges:
+        A, B = lat.states[a].key, lat.states[b].key
+        assert A < B and len(B - A) == 1
+    cert = contact_states(p, cp, Mode.FLOAT, certify=True)
+    assert _lattice_shape(cert) == _lattice_shape(lat)
+    exact = contact_states(p, cp, Mode.EXACT)
+    assert _lattice_shape(exact) == _lattice_shape(lat)
+
+
+def test_certified_box_rim_every_verdict_has_an_exact_proof() -> None:
+    lat = contact_states(box_plan(), "rim", Mode.FLOAT, certify=True)
+    n_valid = n_not_exact = 0
+    for s in (*lat.states, *lat.invalid):
+        for v in s.verdicts:
+            claims = {(c.claim, c.kind) for c in v.certificates}
+            if v.valid:
+                n_valid += 1
+                # an exact witness is a point of the region too: it proves validity
+                assert ("valid", "witness") in claims or ("exact", "witness") in claims
+                if len(s.contacts) < len(lat.contacts):
+                    assert (("exact", "witness") in claims) == v.exact
+                    assert v.exact or ("not-exact", "farkas") in claims
+                    n_not_exact += not v.exact
+            else:
+                assert ("invalid", "farkas") in claims
+            for c in v.certificates:
+                assert c.result.exact
+    assert n_valid == 32 and n_not_exact == 32 - 12
+
+
+def test_slot_inside_walls_cannot_both_touch_within_the_tolerance() -> None:
+    """Both corner–wall contacts need the slot to shrink by the clearance: τ_w = 0.01, beyond
+    its bound 0.005 — so {P1, P2} is invalid (hand: gaps dx − τ + 0.01 and −dx − τ + 0.01)."""
+    lat = contact_states(slot_plan(), "inside")
+    assert frozenset(["P1", "P2"]) not in keys(lat)
+    assert frozenset(["P1", "P3"]) in keys(lat, exact=True)
+    assert len(keys(lat)) == 9
+
+
+def test_mouth_legal_is_a_union() -> None:
+    """Hand points (dx, dz, dtheta, tau_w) with the slot walls at ±(1.01 − τ):
+    moved left and down by (0.005, 0.002) both corners are inside the slot — legal although
+    both are below their rims; moved right by 0.02 and down, the right corner is in the block."""
+    plan = mouth_plan()
+    legal = build_legal(contacts_at(plan, "mouth"), plan.space())
+
+    def inside(x: list[float]) -> bool:
+        return any(c.polytope.contains(x, tol=1e-12) for c in legal.cells)
+
+    assert inside([-0.005, -0.002, 0.0, 0.0])
+    assert inside([0.0, 0.001, 0.0, 0.0])
+    assert not inside([0.02, -0.001, 0.0, 0.0])
+    # τ = 0.005 narrows to walls at ±1.005: straight down still fits (clearance 0.005)
+    assert inside([0.0, -0.001, 0.0, 0.005])
+    # the intersection of the "above the rim" halfspaces alone would reject the first point
+    assert len(legal.cells) > 1
+    assert check_cells(list(legal.contacts), list(legal.cells)) == []
+
+
+def test_exact_and_float_legal_agree() -> None:
+    plan = slot_plan()
+    f = build_legal(contacts_at(plan, "inside"), plan.space())
+    q = build_legal(contacts_at(plan, "inside", Mode.EXACT), plan.space(), mode=Mode.EXACT,
+                    exact_prune=True)
+    assert (len(f.cells), f.radius) == (len(q.cells), q.radius)
+    for a, b in zip(f.cells, q.cells, strict=True):
+        assert a.polytope.labels_ub == b.polytope.labels_ub
+        assert np.allclose(np.asarray(a.polytope.A_ub, float),
+                           np.asarray(b.polytope.to_mode(Mode.FLOAT).A_ub, float))
+    lat_f = contact_lattice(list(f.contacts), list(f.cells), dimensions=False)
+    lat_q = contact_lattice(list(q.contacts), list(q.cells), mode=Mode.EXACT, dimensions=False)
+    assert keys(lat_f, exact=True) == keys(lat_q, exact=True)
