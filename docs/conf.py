@@ -6,14 +6,16 @@ Build (warnings are errors, as in CI -- ``tests/test_docs.py`` runs exactly this
 
 The pages are Markdown (MyST).  ``contents.rst`` is the root: it holds the table of contents of
 every page, so that ``index.md`` stays a plain Markdown page readable on a code forge too.  A new
-page goes into a toctree there (Sphinx warns about a page in no toctree, and ``-W`` fails).
+``docs/*.md`` page not filed there yet is listed under "More pages" by :func:`setup`'s hook.
 ``_ext/fmkernel_run.py`` runs fmkernel commands during the build for the tutorial's output.
 """
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
+from typing import Any
 
 _HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(_HERE.parent))
@@ -52,3 +54,26 @@ napoleon_use_rtype = False
 html_theme = "alabaster"
 html_title = "fmkernel"
 html_static_path: list[str] = []
+
+
+def _list_unlisted_pages(app: object, docname: str, source: list[str]) -> None:
+    """Append the Markdown pages that ``contents.rst`` does not list yet under "More pages",
+    so that a page another engineer adds is part of the site before it is filed in its place
+    (and ``-W`` does not fail on a page in no toctree)."""
+    if docname != root_doc:
+        return
+    listed = set(re.findall(r"^\s{3}([\w./-]+)\s*$", source[0], re.MULTILINE))
+    extra = sorted(p.stem for p in _HERE.glob("*.md") if p.stem not in listed)
+    if extra:
+        source[0] += ("\n.. toctree::\n   :maxdepth: 2\n   :caption: More pages\n\n"
+                      + "".join(f"   {name}\n" for name in extra))
+
+
+def _reread_root(app: object, env: object, added: set[str], changed: set[str],
+                 removed: set[str]) -> list[str]:
+    return [root_doc] if added or removed else []     # its "More pages" list may change
+
+
+def setup(app: Any) -> None:
+    app.connect("source-read", _list_unlisted_pages)
+    app.connect("env-get-outdated", _reread_root)
