@@ -72,6 +72,10 @@ class Row:
     b: Any
     label: str
 
+    def relabel(self, label: str) -> Row:
+        """The same row with another label."""
+        return Row(self.a, self.b, label)
+
 
 @dataclass(frozen=True)
 class AxisGroup:
@@ -360,10 +364,10 @@ class _Builder:
             self.pruned += 1
         return ok
 
-    def strictly_below(self, rows: Sequence[Row], row: Row) -> bool:
-        """True if some point of the cell ``rows`` has ``row.a · x < row.b`` (one LP)."""
+    def strictly_below(self, rows: Sequence[Row], row: Row, eq: Sequence[Row] = ()) -> bool:
+        """True if some point of the cell ``rows`` (and ``eq``) has ``row.a · x < row.b``."""
         self.lps += 1
-        P = self.poly(rows)
+        P = self.poly(rows, eq)
         if self.exact_prune and P.mode is not Mode.EXACT:
             P = P.to_mode(Mode.EXACT)
         c = [Fraction(v) for v in row.a] if P.mode is Mode.EXACT else [float(v) for v in row.a]
@@ -477,29 +481,30 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
         for i, c in enumerate(contacts):
             nxt2: list[tuple[list[Row], dict[str, int]]] = []
             for rows, sep in variants:
-                opts: list[tuple[Row | None, int | None]] = []
+                # (extra rows, index of the separation row among rows + extra)
+                opts: list[tuple[list[Row], int]] = []
                 if i in chosen:
                     own = next(k for k, rw in enumerate(rows) if rw.a == sep_rows[i].a
                                and rw.b == sep_rows[i].b)
-                    opts.append((None, own))
+                    opts.append(([], own))
                 else:
                     # split only where the cell has points strictly on both sides
                     sides = [rw for rw in (sep_rows[i], pen_rows[i])
                              if bld.strictly_below(rows, rw)]
-                    opts.extend((rw, None) for rw in (sides or [sep_rows[i]]))
+                    opts.extend(([rw], len(rows)) for rw in (sides or [sep_rows[i]]))
                 for k in tight_by.get(i, []):
                     neg = _row(Hs[i], k, f"{c.id} past its extent: "
                                f"{Hs[i].labels_ub[k] if Hs[i].labels_ub else k}", -1)
-                    if bld.feasible([*rows, neg], [eq_rows[i]]):
-                        opts.append((neg, None))
+                    # only on the C-surface, where some point is strictly past the row: off
+                    # the surface the cell itself separates i
+                    if bld.strictly_below(rows, neg, [eq_rows[i]]):
+                        on = [pen_rows[i].relabel(f"{c.id} on its C-surface (<=)"),
+                              sep_rows[i].relabel(f"{c.id} on its C-surface (>=)")]
+                        opts.append(([neg, *on], len(rows)))
                 for extra, at in opts:
-                    if extra is None:
-                        assert at is not None
-                        nxt2.append((rows, {**sep, c.id: at}))
-                        continue
-                    new = [*rows, extra]
-                    if len(opts) == 1 or bld.feasible(new):
-                        nxt2.append((new, {**sep, c.id: len(new) - 1}))
+                    new = [*rows, *extra]
+                    if not extra or len(opts) == 1 or bld.feasible(new):
+                        nxt2.append((new, {**sep, c.id: at}))
             variants = nxt2
         for rows, sep in variants:
             key = (frozenset((rw.a, rw.b) for rw in rows),

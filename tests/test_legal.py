@@ -181,3 +181,22 @@ def test_exact_and_float_legal_agree() -> None:
     lat_f = contact_lattice(list(f.contacts), list(f.cells), dimensions=False)
     lat_q = contact_lattice(list(q.contacts), list(q.cells), mode=Mode.EXACT, dimensions=False)
     assert keys(lat_f, exact=True) == keys(lat_q, exact=True)
+
+
+def test_mouth_states_by_hand() -> None:
+    """Slot mouth (fig. 3b): P1 = left corner V0 on the left rim, P2 = V0 on the left wall,
+    P5 / P6 = the rim corner V3 on the peg's left side / bottom (P3, P4, P7, P8 the same on the
+    right).  V0 on the rim line over the rim puts V3, which lies between V0 and V2, on the
+    bottom edge: P1 never occurs without P6 (and P2 never without P5: V0 on the wall below the
+    corner puts V3 on the peg's side).  Both corners on their rims needs the peg (width 2) as
+    wide as the slot (2.02 − 2τ): τ = 0.01 > 0.005, invalid.  The corner on the corner is
+    {P1, P2, P5, P6}, of dimension 2 (x and z of the corner fixed; θ and τ free)."""
+    lat = contact_states(mouth_plan(), "mouth")
+    valid, exact = keys(lat), keys(lat, exact=True)
+    assert frozenset(["P1"]) in valid - exact and frozenset(["P2"]) in valid - exact
+    assert {frozenset(["P1", "P6"]), frozenset(["P2", "P5"]), frozenset(["P3", "P8"]),
+            frozenset(["P4", "P7"])} <= exact
+    assert frozenset(["P1", "P4"]) not in valid
+    corner = lat.state(("P1", "P2", "P5", "P6"))
+    assert corner is not None and corner.exact and corner.dimension == 2
+    assert len(exact) == 7   # ∅, the four pairs above, the two corners on corners
