@@ -60,6 +60,7 @@ class Cmd:
     kind: str                                   # "plan" | "lp" | "certificate" | "wrench"
     ok: frozenset[int] = frozenset({0})         # exit codes a well-formed input may give
     out: str | None = None                      # file name that {out} stands for
+    fuzz: bool = True                           # also in the (many-example) property tests
 
     @property
     def name(self) -> str:
@@ -77,6 +78,10 @@ COMMANDS: list[Cmd] = [
     Cmd(("wrench", "--exact", "--json", "--plot", "{out}", "{in}"), "wrench", out="jam.png"),
     Cmd(("contacts", "{in}"), "plan"),
     Cmd(("contacts", "--exact", "--json", "{in}"), "plan"),
+    Cmd(("states", "{in}"), "plan", fuzz=False),
+    Cmd(("states", "--certify", "--json", "-o", "{out}", "{in}"), "plan", out="cert.json",
+        fuzz=False),
+    Cmd(("lattice", "-o", "{out}", "{in}"), "plan", out="lattice.dot", fuzz=False),
     # Commands being built (issue 7) land here, one line each, e.g.
     # Cmd(("plan", "--json", "-o", "{out}", "{in}"), "plan", ok=frozenset({0, 1}), out="r.json"),
     # Cmd(("certify", "{in}", "-o", "{out}"), "plan", ok=frozenset({0, 1}), out="cert.json"),
@@ -424,7 +429,9 @@ _NUMBER = re.compile(r"(?<![\w.\"/])-?\d+(?:\.\d+)?(?:[eE][+-]?\d+)?(?![\w.\"/])
 
 def _property_cmds() -> list[Cmd]:
     # The exact-mode plot variant is slow (matplotlib); its float sibling covers the reader.
-    return [c for c in COMMANDS if c.out != "jam.png"]
+    # Commands with fuzz=False (a whole lattice per run) read plans with the same loader as
+    # contacts, which is fuzzed; they get the corpora and the generic bad files.
+    return [c for c in COMMANDS if c.out != "jam.png" and c.fuzz]
 
 
 @pytest.mark.parametrize("cmd", _property_cmds(), ids=lambda c: c.name)
@@ -449,7 +456,8 @@ def test_extreme_numbers(cmd: Cmd, data: st.DataObject) -> None:
     _extreme_number_case(cmd, data)
 
 
-@pytest.mark.parametrize("cmd", by_kind("plan"), ids=lambda c: c.name)
+@pytest.mark.parametrize("cmd", [c for c in _property_cmds() if c.kind == "plan"],
+                         ids=lambda c: c.name)
 @settings(FAST, max_examples=20)
 @given(data=st.data())
 def test_extreme_numbers_in_plans(cmd: Cmd, data: st.DataObject) -> None:
@@ -612,8 +620,25 @@ def test_plugins_command(env: str | None, as_json: bool,
 # ------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("where", ["missing_directory", "is_a_directory"])
-@pytest.mark.parametrize("cmd", [c for c in COMMANDS if c.out], ids=lambda c: c.name)
+def _output_params() -> Iterator[object]:
+    for c in COMMANDS:
+        if not c.out:
+            continue
+        for where in ("missing_directory", "is_a_directory"):
+            reason = KNOWN_BUGS.get((c.name, f"output:{where}"))
+            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+            yield pytest.param(c, where, id=f"{c.name}:{where}", marks=marks)
+
+
+KNOWN_BUGS[("states --certify --json -o", "output:missing_directory")] = (
+    "fmkernel/cli/states_cmd.py (states, write_atomic at line ~137): -o into a missing "
+    "directory is a FileNotFoundError traceback after the whole lattice was computed")
+KNOWN_BUGS[("lattice -o", "output:missing_directory")] = (
+    "fmkernel/cli/states_cmd.py (lattice, render at line ~175): -o into a missing directory "
+    "is a FileNotFoundError traceback after the whole lattice was computed")
+
+
+@pytest.mark.parametrize(("cmd", "where"), list(_output_params()))
 def test_output_path_problems(cmd: Cmd, where: str, tmp_path: Path) -> None:
     """Every output option: a missing directory or a directory as the file is a clean exit 2
     (found: ``wrench --plot nodir/x.png`` was a FileNotFoundError traceback)."""
