@@ -47,11 +47,16 @@ __all__ = [
     "CriticalPoint",
     "CriticalPointSpec",
     "Displacement",
+    "PNTSpec",
     "PartSpec",
     "Plan",
     "Pose",
     "ToleranceSpec",
+    "UncertaintySpec",
+    "VelocityDirectionSpec",
+    "VirtualConstraintSpec",
     "contacts_at",
+    "deg_to_rad_upper",
     "dumps_plan",
     "exact_face_offset_displacements",
     "feature_displacements",
@@ -70,16 +75,13 @@ UNITS: dict[str, Fraction] = {
     "ft": Fraction(3048, 10),
 }
 
-#: Top-level tables reserved for later stages (issue 4–7): the perturbed nominal trajectory
-#: (contact-state path, target poses, command velocities) and the uncertainty model (pose error
-#: bounds, velocity error).  A plan that uses them is rejected until those stages exist.
-RESERVED_TABLES: dict[str, str] = {
-    "pnt": "the perturbed nominal trajectory (contact-state path, virtual constraints, velocities)",
-    "uncertainty": "the uncertainty model (pose error bounds, velocity error)",
-}
+#: Top-level tables reserved for later stages.  ``[[pnt]]`` and ``[uncertainty]`` were reserved
+#: until the verification stage existed; they are now read (:class:`PNTSpec`,
+#: :class:`UncertaintySpec`), so nothing is reserved.
+RESERVED_TABLES: dict[str, str] = {}
 
 _TOP_KEYS = ("title", "units", "planar", "reference_point", "parts", "trajectory",
-             "critical_points", "clearances", "tolerances")
+             "critical_points", "clearances", "tolerances", "pnt", "uncertainty")
 _PART_KEYS = ("role", "file", "scale", "units", "repair", "generator", "pose")
 _POSE_KEYS = ("translation", "rotation")
 _ROT_KEYS = ("axis", "angle_deg", "angle_rad", "quaternion", "matrix")
@@ -262,6 +264,8 @@ class Plan:
     tolerances: tuple[ToleranceSpec, ...] = ()
     title: str = ""
     text: str = field(default="", compare=False, repr=False)
+    pnt: tuple[PNTSpec, ...] = ()
+    uncertainty: UncertaintySpec | None = None
 
     @property
     def moving(self) -> PartSpec:
@@ -746,6 +750,298 @@ def _parts(rd: _Reader, value: Any, base_dir: Path, planar: bool) -> tuple[PartS
     return tuple(out)
 
 
+# ------------------------------------------------------------------------------------------------
+# [[pnt]] and [uncertainty] (verification stage, paper §6; docs/plan-format.md)
+# ------------------------------------------------------------------------------------------------
+_PNT_KEYS = ("critical_point", "states", "virtual", "start", "velocities")
+_VC_KEYS = ("row", "d", "contact", "offset")
+_UNC_KEYS = ("pose_error", "velocity_error_deg", "velocity_error_rad", "velocity_error", "mu")
+_VTAB_KEYS = ("direction", "angle_deg", "angle_rad")
+
+
+@dataclass(frozen=True)
+class VirtualConstraintSpec:
+    """One virtual constraint (an imaginary face, paper §6, fig. 4b).
+
+    Either a named plane over the pose variables, ``row · X = d`` (``row`` as sorted
+    ``(pose variable, coefficient)`` pairs), or an existing contact's C-surface moved off by
+    ``offset``: ``N^pose · X = D + offset`` (the contact's linearized gap held at ``offset``).
+    """
+
+    row: tuple[tuple[str, Fraction], ...] = ()
+    d: Fraction = Fraction(0)
+    contact: str | None = None
+    offset: Fraction = Fraction(0)
+
+
+@dataclass(frozen=True)
+class PNTSpec:
+    """One ``[[pnt]]`` entry: the PNT through one critical point.
+
+    ``states`` are the contact states C_0 .. C_l as tuples of contact references (a contact id
+    such as ``"P2"`` or a feature pair ``"peg.V2 ~ slot.E6"``, resolved by
+    :func:`fmkernel.verify.resolve_contact`).  Either ``virtual`` (one tuple of
+    :class:`VirtualConstraintSpec` per state) or ``start`` (dX_0) plus ``velocities`` (the
+    command velocities, ray shooting; ``states`` then holds at most C_0, or the whole path to
+    check).  Pose vectors are sorted ``(pose variable, value)`` pairs (missing variables are 0).
+    """
+
+    critical_point: str
+    states: tuple[tuple[str, ...], ...] = ()
+    virtual: tuple[tuple[VirtualConstraintSpec, ...], ...] = ()
+    start: tuple[tuple[str, Fraction], ...] | None = None
+    velocities: tuple[tuple[tuple[str, Fraction], ...], ...] = ()
+
+
+@dataclass(frozen=True)
+class VelocityDirectionSpec:
+    """An entry of a direction table of ε_v: the lateral direction (pose components, sorted
+    pairs) and its half-angle in radians (converted from degrees outward, see
+    :func:`deg_to_rad_upper`)."""
+
+    direction: tuple[tuple[str, Fraction], ...]
+    angle_rad: Fraction
+
+
+@dataclass(frozen=True)
+class UncertaintySpec:
+    """The ``[uncertainty]`` table: pose error bounds (half-widths of R_0 per pose variable,
+    sorted pairs; missing = 0), the velocity error (a constant half-angle in radians, or a
+    direction table) and the friction coefficient μ of the wrench constraints (paper §7)."""
+
+    pose_error: tuple[tuple[str, Fraction], ...] = ()
+    velocity_half_angle: Fraction | None = None
+    velocity_table: tuple[VelocityDirectionSpec, ...] = ()
+    mu: Fraction | None = None
+
+
+def deg_to_rad_upper(deg: Fraction) -> Fraction:
+    """A rational upper bound of ``deg · π / 180`` (interval arithmetic, about 1e-24 wide)."""
+    import mpmath  # type: ignore[import-untyped]
+
+    if deg == 0:
+        return Fraction(0)
+    old = mpmath.iv.prec
+    mpmath.iv.prec = 90
+    try:
+        x = mpmath.iv.pi * mpmath.iv.mpf(deg.numerator) / (
+            mpmath.iv.mpf(deg.denominator) * 180)
+        sign, man, exp, _ = x._mpi_[1]
+        q = Fraction(int(man)) * Fraction(2) ** int(exp)
+        return -q if sign else q
+    finally:
+        mpmath.iv.prec = old
+
+
+def _pose_vector(rd: _Reader, value: Any, where: str, planar: bool
+                 ) -> tuple[tuple[str, Fraction], ...]:
+    names = ("dx", "dz", "dtheta") if planar else ("dx", "dy", "dz", "rx", "ry", "rz")
+    if isinstance(value, list):
+        vec = _vec(rd, value, len(names), where)
+        return tuple(sorted((n, q) for n, q in zip(names, vec, strict=True) if q != 0))
+    tab = _table(rd, value, where)
+    _check_keys(rd, tab, names, where, what="pose variable")
+    return tuple(sorted((k, _num(rd, v, f"{where}.{k}")) for k, v in tab.items()))
+
+
+def _angle(rd: _Reader, tab: Mapping[str, Any], where: str, deg_key: str, rad_key: str
+           ) -> Fraction:
+    if (deg_key in tab) == (rad_key in tab):
+        raise rd.error(where, f"give exactly one of {deg_key} or {rad_key}",
+                       fix=f"e.g. {deg_key} = 2")
+    if deg_key in tab:
+        a = _num(rd, tab[deg_key], f"{where}.{deg_key}")
+        rad = deg_to_rad_upper(a)
+        path = f"{where}.{deg_key}"
+    else:
+        rad = _num(rd, tab[rad_key], f"{where}.{rad_key}")
+        path = f"{where}.{rad_key}"
+    if not 0 <= rad < Fraction(314159, 200000):
+        raise rd.error(path, "the velocity half-angle must lie in [0°, 90°)",
+                       fix="give a non-negative angle below 90 degrees")
+    return rad
+
+
+def _uncertainty(rd: _Reader, value: Any, planar: bool) -> UncertaintySpec:
+    tab = _table(rd, value, "uncertainty")
+    _check_keys(rd, tab, _UNC_KEYS, "uncertainty")
+    pose = _pose_vector(rd, tab["pose_error"], "uncertainty.pose_error", planar) \
+        if "pose_error" in tab else ()
+    for k, q in pose:
+        if q < 0:
+            raise rd.error(f"uncertainty.pose_error.{k}", f"negative pose error bound {_show(q)}",
+                           fix="a pose error bound is a half-width >= 0")
+    given = [k for k in ("velocity_error_deg", "velocity_error_rad", "velocity_error")
+             if k in tab]
+    if len(given) != 1:
+        raise rd.error("uncertainty", "give exactly one of velocity_error_deg, "
+                       "velocity_error_rad or a velocity_error direction table",
+                       fix="e.g. velocity_error_deg = 2")
+    half: Fraction | None = None
+    table: list[VelocityDirectionSpec] = []
+    if given[0] == "velocity_error":
+        raw = tab["velocity_error"]
+        if not isinstance(raw, list) or not raw:
+            raise rd.error("uncertainty.velocity_error", "expected a non-empty array of tables",
+                           fix='velocity_error = [{direction = {dx = 1}, angle_deg = 2}, ...]')
+        for i, e in enumerate(raw):
+            w = f"uncertainty.velocity_error[{i}]"
+            e = _table(rd, e, w)
+            _check_keys(rd, e, _VTAB_KEYS, w)
+            d = _pose_vector(rd, _require(rd, e, "direction", w, "add direction = {dx = 1}"),
+                             f"{w}.direction", planar)
+            if not any(q != 0 for _, q in d):
+                raise rd.error(f"{w}.direction", "zero direction",
+                               fix="give a non-zero lateral direction")
+            table.append(VelocityDirectionSpec(d, _angle(rd, e, w, "angle_deg", "angle_rad")))
+    else:
+        half = _angle(rd, tab, "uncertainty", "velocity_error_deg", "velocity_error_rad")
+    mu = None
+    if "mu" in tab:
+        mu = _num(rd, tab["mu"], "uncertainty.mu")
+        if mu < 0:
+            raise rd.error("uncertainty.mu", f"negative friction coefficient {_show(mu)}",
+                           fix="give mu >= 0")
+    return UncertaintySpec(pose, half, tuple(table), mu)
+
+
+def _contact_ref(rd: _Reader, value: Any, where: str) -> str:
+    s = _str(rd, value, where).strip()
+    if not s:
+        raise rd.error(where, "empty contact reference",
+                       fix='give a contact id ("P2") or a feature pair ("peg.V2 ~ slot.E6")')
+    return s
+
+
+def _vc(rd: _Reader, value: Any, where: str, planar: bool) -> VirtualConstraintSpec:
+    tab = _table(rd, value, where)
+    _check_keys(rd, tab, _VC_KEYS, where)
+    if ("row" in tab) == ("contact" in tab):
+        raise rd.error(where, "a virtual constraint needs exactly one of row (a named plane) "
+                       "or contact (an existing contact's C-surface offset)",
+                       fix='e.g. {row = {dx = 1}, d = 0.1} or {contact = "P3", offset = 0.1}')
+    if "row" in tab:
+        if "offset" in tab:
+            raise rd.error(f"{where}.offset", "offset belongs to the contact form",
+                           fix="use d for a named plane")
+        row = _pose_vector(rd, tab["row"], f"{where}.row", planar)
+        if not any(q != 0 for _, q in row):
+            raise rd.error(f"{where}.row", "zero row", fix="give a non-zero coefficient")
+        d = _num(rd, tab.get("d", 0), f"{where}.d")
+        return VirtualConstraintSpec(row=row, d=d)
+    if "d" in tab:
+        raise rd.error(f"{where}.d", "d belongs to the named-plane form",
+                       fix="use offset for a contact's C-surface")
+    return VirtualConstraintSpec(contact=_contact_ref(rd, tab["contact"], f"{where}.contact"),
+                                 offset=_num(rd, tab.get("offset", 0), f"{where}.offset"))
+
+
+def _pnts(rd: _Reader, value: Any, planar: bool, cp_ids: Sequence[str] | None
+          ) -> tuple[PNTSpec, ...]:
+    if not isinstance(value, list) or not value:
+        raise rd.error("pnt", "expected [[pnt]] tables (one per critical point)",
+                       fix='write [[pnt]] with critical_point = "..." and states = [...]')
+    out: list[PNTSpec] = []
+    for i, raw in enumerate(value):
+        w = f"pnt[{i}]"
+        tab = _table(rd, raw, w)
+        _check_keys(rd, tab, _PNT_KEYS, w)
+        cp = _name(rd, _require(rd, tab, "critical_point", w, 'add critical_point = "rim"'),
+                   f"{w}.critical_point", "critical point id")
+        if cp_ids is not None and cp not in cp_ids:
+            raise rd.error(f"{w}.critical_point", f"no critical point {cp!r}",
+                           fix=_suggest(cp, list(cp_ids)) if cp_ids else
+                           "declare [[critical_points]]")
+        states: list[tuple[str, ...]] = []
+        if "states" in tab:
+            sr = tab["states"]
+            if not isinstance(sr, list) or not sr:
+                raise rd.error(f"{w}.states", "expected a non-empty array of contact states",
+                               fix='states = [[], ["peg.V2 ~ slot.E6"]]')
+            for j, st in enumerate(sr):
+                if not isinstance(st, list):
+                    raise rd.error(f"{w}.states[{j}]", "a contact state is an array of contact "
+                                   "references", fix='e.g. ["P1", "peg.V2 ~ slot.E6"]')
+                states.append(tuple(_contact_ref(rd, c, f"{w}.states[{j}][{k}]")
+                                    for k, c in enumerate(st)))
+        rays = "start" in tab or "velocities" in tab
+        if rays and "virtual" in tab:
+            raise rd.error(w, "give either virtual constraints or start + velocities, not both",
+                           fix="remove one of the two forms")
+        if rays:
+            if "start" not in tab or "velocities" not in tab:
+                raise rd.error(w, "the ray form needs both start (dX_0) and velocities",
+                               fix="add start = {dx = ...} and velocities = [{dz = -1}, ...]")
+            vr = tab["velocities"]
+            if not isinstance(vr, list) or not vr:
+                raise rd.error(f"{w}.velocities", "expected a non-empty array of velocities",
+                               fix="velocities = [{dz = -1}]")
+            vels = tuple(_pose_vector(rd, v, f"{w}.velocities[{j}]", planar)
+                         for j, v in enumerate(vr))
+            for j, v in enumerate(vels):
+                if not any(q != 0 for _, q in v):
+                    raise rd.error(f"{w}.velocities[{j}]", "zero command velocity",
+                                   fix="give a non-zero velocity")
+            out.append(PNTSpec(cp, tuple(states), (),
+                               _pose_vector(rd, tab["start"], f"{w}.start", planar), vels))
+            continue
+        if "virtual" not in tab:
+            raise rd.error(w, "a PNT needs virtual constraints or start + velocities",
+                           fix="add virtual = [[...], ...] (one list per state) or the ray form")
+        if len(states) < 2:
+            raise rd.error(f"{w}.states", "the virtual-constraint form needs at least two "
+                           "contact states", fix='states = [[], ["P1"]]')
+        vr = tab["virtual"]
+        if not isinstance(vr, list) or len(vr) != len(states):
+            raise rd.error(f"{w}.virtual", f"expected one array of virtual constraints per "
+                           f"state ({len(states)})", fix="virtual = [[{row = {dx = 1}, d = 0}]]")
+        virt = []
+        for j, lst in enumerate(vr):
+            if not isinstance(lst, list):
+                raise rd.error(f"{w}.virtual[{j}]", "expected an array of virtual constraints",
+                               fix="[{row = {dx = 1}, d = 0}]")
+            virt.append(tuple(_vc(rd, c, f"{w}.virtual[{j}][{k}]", planar)
+                              for k, c in enumerate(lst)))
+        out.append(PNTSpec(cp, tuple(states), tuple(virt)))
+    return tuple(out)
+
+
+def _pnt_toml(p: PNTSpec) -> list[str]:
+    out = ["\n[[pnt]]", f"critical_point = {_toml_value(p.critical_point)}"]
+    if p.states:
+        out.append(f"states = {_toml_value([list(s) for s in p.states])}")
+    if p.start is not None:
+        out.append(f"start = {_toml_value(dict(p.start))}")
+        out.append(f"velocities = {_toml_value([dict(v) for v in p.velocities])}")
+    if p.virtual:
+        lists = []
+        for lst in p.virtual:
+            items = []
+            for c in lst:
+                if c.contact is not None:
+                    items.append({"contact": c.contact, "offset": c.offset})
+                else:
+                    items.append({"row": dict(c.row), "d": c.d})
+            lists.append(items)
+        out.append(f"virtual = {_toml_value(lists)}")
+    return out
+
+
+def _uncertainty_toml(u: UncertaintySpec) -> list[str]:
+    out = ["\n[uncertainty]"]
+    if u.pose_error:
+        out.append(f"pose_error = {_toml_value(dict(u.pose_error))}")
+    if u.velocity_half_angle is not None:
+        out.append(f"velocity_error_rad = {_toml_value(u.velocity_half_angle)}")
+    if u.velocity_table:
+        out.append("velocity_error = " + _toml_value(
+            [{"direction": dict(e.direction), "angle_rad": e.angle_rad}
+             for e in u.velocity_table]))
+    if u.mu is not None:
+        out.append(f"mu = {_toml_value(u.mu)}")
+    return out
+
+
 def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None = None) -> Plan:
     """Parse and validate plan-file text.
 
@@ -923,10 +1219,13 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
                 disps.append(Displacement(feature=feat, direction=dvec))
         tolerances.append(ToleranceSpec(name=name, bound=bound, displaces=tuple(disps)))
 
+    pnts = _pnts(rd, doc["pnt"], planar, None if auto else [c.id for c in cps]) \
+        if "pnt" in doc else ()
+    unc = _uncertainty(rd, doc["uncertainty"], planar) if "uncertainty" in doc else None
     return Plan(source=source, units=units, planar=planar, reference_point=ref, parts=parts,
                 trajectory=trajectory, critical_points=tuple(cps), critical_auto=auto,
                 clearances=tuple(clearances), tolerances=tuple(tolerances), title=title,
-                text=text)
+                text=text, pnt=pnts, uncertainty=unc)
 
 
 def _syntax_line(text: str, msg: str) -> int | None:
@@ -1082,6 +1381,10 @@ def dumps_plan(plan: Plan) -> str:
                 items.append({"feature": d.feature,
                               "direction": [dv[0], dv[2]] if plan.planar else dv})
         out.append(f"displaces = {_toml_value(items)}")
+    if plan.uncertainty is not None:
+        out.extend(_uncertainty_toml(plan.uncertainty))
+    for pn in plan.pnt:
+        out.extend(_pnt_toml(pn))
     return "\n".join(out) + "\n"
 
 

@@ -1,0 +1,470 @@
+"""The verification stage (paper §6–7): plan file → per critical point, per PNT step, a verdict.
+
+For each ``[[pnt]]`` entry of a plan (one per critical point, chained: the last contact state of
+one critical point's lattice is the first of the next) this module
+
+1. enumerates the primitive contacts H_j at the critical point (:func:`fmkernel.plan.contacts_at`)
+   and resolves the PNT's contact references (:func:`resolve_contact`);
+2. builds the PNT (:mod:`fmkernel.pnt`): target poses from virtual constraints, or dX_0 plus
+   command velocities by ray shooting;
+3. builds R_0 (:func:`fmkernel.uncertainty.initial_region`, centred on dX_0, on the C-surfaces of
+   C_0) and the velocity error ε_v (:func:`velocity_error`);
+4. runs the sound forward projection (:func:`fmkernel.sound_proj.verify_pnt`: every undesired
+   contact of every step excluded with an LP infeasibility proof — a Farkas vector in certified
+   mode — or listed with a witness trajectory; landing within the new contact's extent; R_i
+   clear of the new contact) and/or the paper's Forward-Proj
+   (:func:`fmkernel.forward_proj.forward_proj_pnt`, its LP test and the reachable poses it
+   leaves out, :func:`fmkernel.forward_proj.paper_misses`);
+5. reports the applied-wrench constraints (paper §7, :func:`fmkernel.wrench.
+   wrench_constraints_for_state`) of every traversed contact state.
+
+Everything here is pure (no printing); :mod:`fmkernel.cli.verify_cmd` prints.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .forward_proj import (
+    ForwardProjStep,
+    PaperMiss,
+    forward_proj_pnt,
+    initial_paper_region,
+    paper_misses,
+    verify_forward,
+)
+from .lp import LPProblem, LPResult
+from .numbers import Mode, format_number
+from .plan import Assembly, Plan, PNTSpec, contacts_at, load_assembly
+from .pnt import PNT, pnt_from_rays, pnt_from_virtual_constraints, surface_row
+from .polytope import HPolytope
+from .sound_proj import ContactVerdict, StepReport, verify_pnt
+from .space import Space
+from .uncertainty import VelocityError, as_vector, initial_region, pose_indices, tangent_velocity
+
+__all__ = [
+    "CriticalPointReport",
+    "Method",
+    "PaperStepReport",
+    "StateWrench",
+    "VerifyReport",
+    "certificate_items",
+    "contact_polytopes",
+    "resolve_contact",
+    "uncertainty_region",
+    "velocity_error",
+    "verify_critical_point",
+    "verify_plan",
+]
+
+
+class Method(enum.Enum):
+    """Which forward projection decides the verdict."""
+
+    PAPER = "paper"   #: the paper's Forward-Proj (can miss reachable poses, DESIGN §6)
+    SOUND = "sound"   #: the lifted-LP projection that contains every trajectory
+    BOTH = "both"     #: both; the plan verifies only if both say so
+
+
+@dataclass(frozen=True, eq=False)
+class PaperStepReport:
+    """The paper's Forward-Proj for one step: FORWARD_i, the LP test F_i ∩ H_j per undesired
+    contact (``possible[label]`` True when feasible) and the reachable poses F_i leaves out."""
+
+    step: ForwardProjStep
+    results: Mapping[str, LPResult]
+    misses: tuple[PaperMiss, ...]
+
+    @property
+    def possible(self) -> dict[str, bool]:
+        return {lab: r.feasible for lab, r in self.results.items()}
+
+    @property
+    def ok(self) -> bool:
+        return not any(self.possible.values())
+
+
+@dataclass(frozen=True, eq=False)
+class StateWrench:
+    """Applied-wrench constraints (paper §7) of one traversed contact state, or why there are
+    none (``reason``)."""
+
+    state: tuple[str, ...]
+    constraints: Any
+    reason: str
+
+
+@dataclass(frozen=True, eq=False)
+class CriticalPointReport:
+    """Verification of the PNT through one critical point.
+
+    ``paper`` is None when the paper's method was not asked for; ``paper_error`` says why it
+    could not be applied (e.g. a PNT that starts in contact) when it was asked for with
+    ``both``.
+    """
+
+    critical_point: str
+    contacts: Mapping[str, Any]
+    pnt: PNT
+    R0: HPolytope
+    error: VelocityError
+    sound: tuple[StepReport, ...] | None
+    paper: tuple[PaperStepReport, ...] | None
+    paper_error: str
+    wrench: tuple[StateWrench, ...]
+
+    def undesired(self, i: int) -> dict[str, HPolytope]:
+        """The undesired contact polytopes of step i (every contact not in C_{i+1})."""
+        keep = self.pnt.states[i + 1]
+        return {lab: pc.polytope() for lab, pc in self.contacts.items() if lab not in keep}
+
+
+@dataclass(frozen=True, eq=False)
+class VerifyReport:
+    """The verification of a plan (every ``[[pnt]]``)."""
+
+    plan: Plan
+    mode: Mode
+    method: Method
+    certify: bool
+    critical_points: tuple[CriticalPointReport, ...]
+
+    @property
+    def ok(self) -> bool:
+        for cp in self.critical_points:
+            if cp.sound is not None and not all(s.ok for s in cp.sound):
+                return False
+            if cp.paper is not None and not all(s.ok for s in cp.paper):
+                return False
+        return True
+
+
+# ---------------------------------------------------------------------------------------------
+def _field(i: int, rest: str) -> str:
+    return f"pnt[{i}].{rest}"
+
+
+def resolve_contact(ref: str, contacts: Sequence[Any], *, field: str = "pnt") -> Any:
+    """The primitive contact a plan refers to.
+
+    ``ref`` is a contact id as ``fmkernel contacts`` prints it (``"P2"``, a piece ``"P3.1"``), or
+    a feature pair ``"A ~ B"`` of full feature names (``"peg.V2 ~ slot.E6"``, either order),
+    optionally with a piece suffix ``"#1"``.  A pair that names several pieces is ambiguous.
+    """
+    by_id = {pc.id: pc for pc in contacts}
+    if ref in by_id:
+        return by_id[ref]
+    if "~" not in ref:
+        raise InputError(f"no contact {ref!r} at this critical point", field=field,
+                         fix=f"use an id ({', '.join(by_id)}) or a feature pair 'A ~ B'")
+    piece: str | None = None
+    text = ref
+    if "#" in ref:
+        text, piece = ref.split("#", 1)
+    a, b = (s.strip() for s in text.split("~", 1))
+    hits = [pc for pc in contacts if {pc.moving, pc.stationary} == {a, b}]
+    if piece is not None:
+        hits = [pc for pc in hits if pc.piece == piece.strip() or
+                pc.id.endswith("." + piece.strip())]
+    if not hits:
+        pairs = ", ".join(f"{pc.moving} ~ {pc.stationary}" for pc in contacts)
+        raise InputError(f"no contact between {a} and {b} at this critical point", field=field,
+                         fix=f"the contacts are: {pairs}")
+    if len(hits) > 1:
+        raise InputError(f"{ref!r} names {len(hits)} contacts ({', '.join(p.id for p in hits)})",
+                         field=field, fix="use the contact id or add a piece suffix '#1'")
+    return hits[0]
+
+
+def contact_polytopes(contacts: Sequence[Any]) -> dict[str, HPolytope]:
+    """H_j by contact id."""
+    return {pc.id: pc.polytope() for pc in contacts}
+
+
+def _pose_vec(space: Space, pairs: Sequence[tuple[str, Fraction]], mode: Mode) -> np.ndarray:
+    pidx = pose_indices(space)
+    names = [space.names[c] for c in pidx]
+    vals: list[Any] = [Fraction(0)] * len(pidx)
+    for k, q in pairs:
+        vals[names.index(k)] = q
+    return as_vector(vals, mode)
+
+
+def velocity_error(plan: Plan, space: Space) -> VelocityError:
+    """ε_v from ``[uncertainty]``: a constant half-angle, or a direction table.
+
+    A table ``[(d_1, ε_1), ...]`` is read as the function ε_v(u) = ε_j of the entry whose
+    direction is closest to ±u (largest ``|cos|``), with ``max_half_angle = max ε_j`` for the
+    sound method.
+    """
+    u = plan.uncertainty
+    if u is None:
+        raise InputError("the plan has no [uncertainty] table", source=plan.source,
+                         field="uncertainty",
+                         fix="add [uncertainty] with pose_error and velocity_error_deg")
+    if u.velocity_half_angle is not None:
+        return VelocityError(half_angle=u.velocity_half_angle)
+    dirs = [(np.array([float(x) for x in _pose_vec(space, e.direction, Mode.FLOAT)]),
+             float(e.angle_rad)) for e in u.velocity_table]
+    dirs = [(d / np.linalg.norm(d), a) for d, a in dirs]
+
+    def eps(uvec: np.ndarray) -> float:
+        un = uvec / max(float(np.linalg.norm(uvec)), 1e-300)
+        return max(dirs, key=lambda da: abs(float(da[0] @ un)))[1]
+
+    return VelocityError(func=eps, max_half_angle=max(e.angle_rad for e in u.velocity_table))
+
+
+def uncertainty_region(plan: Plan, space: Space, pnt: PNT, contacts: Mapping[str, HPolytope],
+                       mode: Mode) -> HPolytope:
+    """R_0: the pose-error box about dX_0 with the tolerance bounds (paper §6), on the
+    C-surfaces (and extents) of the initial contact state C_0."""
+    u = plan.uncertainty
+    assert u is not None
+    h = _pose_vec(space, u.pose_error, mode)
+    R0 = initial_region(space, h, pnt.targets[0], mode)
+    if pnt.states[0]:
+        R0 = R0.intersect(*[contacts[c].to_mode(mode) for c in pnt.states[0]])
+    return R0
+
+
+def _build_pnt(spec: PNTSpec, i: int, space: Space, contacts: Sequence[Any],
+               polys: Mapping[str, HPolytope], mode: Mode) -> PNT:
+    def ids(st: Sequence[str], j: int) -> tuple[str, ...]:
+        return tuple(resolve_contact(r, contacts, field=_field(i, f"states[{j}][{k}]")).id
+                     for k, r in enumerate(st))
+
+    states = [ids(st, j) for j, st in enumerate(spec.states)]
+    try:
+        if spec.start is not None:
+            pnt = pnt_from_rays(space, polys, _pose_vec(space, spec.start, mode),
+                                [_pose_vec(space, v, mode) for v in spec.velocities],
+                                initial_state=states[0] if states else (), mode=mode)
+            if len(states) > 1 and [set(s) for s in states] != [set(s) for s in pnt.states]:
+                raise InputError(f"the velocities make the contact states {list(pnt.states)}, "
+                                 f"not the {states} given", field="states",
+                                 fix="correct states or the velocities (or give only C_0)")
+            return pnt
+        virtual = []
+        for j, lst in enumerate(spec.virtual):
+            rows: list[tuple[Any, Any]] = []
+            for k, vc in enumerate(lst):
+                if vc.contact is not None:
+                    pc = resolve_contact(vc.contact, contacts,
+                                         field=_field(i, f"virtual[{j}][{k}].contact"))
+                    N, D = surface_row(polys[pc.id], pc.id, mode)
+                    pidx = pose_indices(space)
+                    rows.append((N[pidx], D + as_vector([vc.offset], mode)[0]))
+                else:
+                    rows.append((dict(vc.row), as_vector([vc.d], mode)[0]))
+            virtual.append(rows)
+        return pnt_from_virtual_constraints(space, polys, states, virtual, mode=mode)
+    except InputError as e:
+        if e.field is not None and e.field.startswith("pnt["):
+            raise
+        raise e.with_context(field_prefix=f"pnt[{i}]") from None
+
+
+def _contact_point(pc: Any) -> np.ndarray:
+    f = pc.features
+    for side in ("moving", "stationary"):
+        if f[side].get("kind") == "vertex":
+            return np.array([float(x) for x in f[side]["position"]])
+    # edge–edge: the point of the stationary edge closest to the moving edge's line
+    a0, a1 = (np.array([float(x) for x in f["moving"][k]]) for k in ("p0", "p1"))
+    b0, b1 = (np.array([float(x) for x in f["stationary"][k]]) for k in ("p0", "p1"))
+    da, db, w = a1 - a0, b1 - b0, b0 - a0
+    M = np.array([[da @ da, -(da @ db)], [da @ db, -(db @ db)]])
+    try:
+        _, t = np.linalg.solve(M, np.array([da @ w, db @ w]))
+    except np.linalg.LinAlgError:
+        t = 0.5
+    return np.asarray(b0 + min(max(t, 0.0), 1.0) * db)
+
+
+def _state_wrench(plan: Plan, space: Space, contacts: Mapping[str, Any],
+                  state: tuple[str, ...], v: np.ndarray | None) -> StateWrench:
+    from .wrench import WrenchContact, wrench_constraints_for_state
+
+    mu = plan.uncertainty.mu if plan.uncertainty is not None else None
+    if not state:
+        return StateWrench(state, None, "free space: no contact to maintain or jam")
+    if mu is None:
+        return StateWrench(state, None, "no friction coefficient: add mu to [uncertainty]")
+    if v is None:
+        return StateWrench(state, None, "no sliding velocity in this state")
+    pidx = pose_indices(space)
+    normals = [np.array([float(x) for x in contacts[c].row]) for c in state]
+    vt = tangent_velocity(space, np.array([float(x) for x in v]), normals, Mode.FLOAT)[pidx]
+    if float(np.linalg.norm(vt)) < 1e-12:
+        return StateWrench(state, None, "the command velocity does not slide in this state")
+    ref = np.array([float(x) for x in next(iter(contacts.values())).reference_point])
+    wcs = []
+    for c in state:
+        pc = contacts[c]
+        N = np.array([float(x) for x in pc.row])[pidx]
+        pt = _contact_point(pc)
+        r = pt - ref
+        if plan.planar:
+            n = N[:2]
+            vel = np.array([vt[0] - vt[2] * r[2], vt[1] + vt[2] * r[0]])
+            wcs.append(WrenchContact(point=[pt[0], pt[2]], normal=list(n), velocity=list(vel)))
+        else:
+            n = N[:3]
+            vel = vt[:3] + np.cross(vt[3:6], r)
+            wcs.append(WrenchContact(point=list(pt), normal=list(n), velocity=list(vel)))
+        # the linearized motion keeps the gap: remove float noise along the normal
+        vel -= n * (vel @ n) / (n @ n)
+        if float(np.linalg.norm(vel)) <= 1e-9 * float(np.linalg.norm(vt)):
+            return StateWrench(state, None, f"contact {c} pivots (no sliding velocity at the "
+                               "contact point): the sliding analysis of §7 does not apply")
+        wcs[-1] = WrenchContact(point=wcs[-1].point, normal=list(n), velocity=list(vel))
+    origin = [ref[0], ref[2]] if plan.planar else list(ref)
+    try:
+        cons = wrench_constraints_for_state(wcs, mu, planar=plan.planar, origin=origin,
+                                            mode=Mode.FLOAT)
+    except InputError as e:
+        return StateWrench(state, None, f"no wrench constraints: {e.message}")
+    return StateWrench(state, cons, "")
+
+
+def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mode.FLOAT,
+                          method: Method = Method.SOUND, certify: bool = False,
+                          backend: str | None = None) -> CriticalPointReport:
+    """Verify ``plan.pnt[index]`` (paper §6) — see the module docstring for the steps."""
+    asm = plan if isinstance(plan, Assembly) else load_assembly(plan)
+    pl = asm.plan
+    spec = pl.pnt[index]
+    contacts = contacts_at(asm, spec.critical_point, mode)
+    if not contacts:
+        raise InputError(f"no primitive contacts at critical point {spec.critical_point!r}",
+                         source=pl.source, field=_field(index, "critical_point"),
+                         fix="choose a critical point where the parts touch")
+    space = contacts[0].space
+    polys = contact_polytopes(contacts)
+    try:
+        pnt = _build_pnt(spec, index, space, contacts, polys, mode)
+        err = velocity_error(pl, space)
+        R0 = uncertainty_region(pl, space, pnt, polys, mode)
+    except InputError as e:
+        raise e if e.source else InputError(e.message, source=pl.source, field=e.field,
+                                            fix=e.fix) from None
+    sound = None
+    if method in (Method.SOUND, Method.BOTH):
+        sound = verify_pnt(R0, pnt, polys, err, certify=certify, backend=backend)
+    paper = None
+    paper_error = ""
+    if method in (Method.PAPER, Method.BOTH):
+        try:
+            h = _pose_vec(space, pl.uncertainty.pose_error if pl.uncertainty else (), mode)
+            R0p = initial_paper_region(space, list(h), list(pnt.targets[0]), mode)
+            steps = forward_proj_pnt(R0p, pnt, polys, err)
+            reps = []
+            for i, fst in enumerate(steps):
+                und = {lab: H for lab, H in polys.items() if lab not in pnt.states[i + 1]}
+                reps.append(PaperStepReport(fst, verify_forward(fst, und, certify=certify,
+                                                                backend=backend),
+                                            paper_misses(fst, err)))
+            paper = tuple(reps)
+        except InputError as e:
+            if method is Method.PAPER:
+                raise InputError(f"the paper's Forward-Proj does not apply: {e.message}",
+                                 source=pl.source, field=_field(index, "states"),
+                                 fix="use --method sound") from None
+            paper_error = e.message
+    by_id = {pc.id: pc for pc in contacts}
+    wr = []
+    for j, st in enumerate(pnt.states):
+        v = pnt.velocities[j] if j < len(pnt.velocities) else pnt.velocities[-1]
+        wr.append(_state_wrench(pl, space, by_id, st, v))
+    return CriticalPointReport(spec.critical_point, by_id, pnt, R0, err, sound, paper,
+                               paper_error, tuple(wr))
+
+
+def _pairs(cp: CriticalPointReport, state: Sequence[str]) -> set[frozenset[str]]:
+    return {frozenset((cp.contacts[c].moving, cp.contacts[c].stationary)) for c in state}
+
+
+def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.SOUND,
+                certify: bool = False, backend: str | None = None) -> VerifyReport:
+    """Verify every ``[[pnt]]`` of a plan, chained over the critical points.
+
+    Raises
+    ------
+    InputError
+        No ``[[pnt]]`` or ``[uncertainty]``; a contact reference that resolves to nothing; a
+        chain whose last state (as feature pairs) is not the first state of the next PNT; any
+        PNT construction error (wrong number of virtual constraints, a ray that reaches
+        nothing, ...).
+    """
+    if not plan.pnt:
+        raise InputError("the plan has no [[pnt]]", source=plan.source, field="pnt",
+                         fix="add [[pnt]] tables (docs/plan-format.md)")
+    if plan.uncertainty is None:
+        raise InputError("the plan has no [uncertainty] table", source=plan.source,
+                         field="uncertainty",
+                         fix="add [uncertainty] with pose_error and velocity_error_deg")
+    if certify:
+        mode = Mode.EXACT
+    asm = load_assembly(plan)
+    reps: list[CriticalPointReport] = []
+    for i in range(len(plan.pnt)):
+        rep = verify_critical_point(asm, i, mode=mode, method=method, certify=certify,
+                                    backend=backend)
+        if reps:
+            last, first = _pairs(reps[-1], reps[-1].pnt.states[-1]), _pairs(rep,
+                                                                           rep.pnt.states[0])
+            if last != first:
+                show = sorted(" ~ ".join(sorted(p)) for p in last)
+                raise InputError(f"the chain breaks: PNT {i} starts in a state other than the "
+                                 f"last state of PNT {i - 1} ({show})", source=plan.source,
+                                 field=_field(i, "states[0]"),
+                                 fix="start each PNT in the last contact state of the previous "
+                                     "one")
+        reps.append(rep)
+    return VerifyReport(plan, mode, method, certify, tuple(reps))
+
+
+def certificate_items(report: VerifyReport) -> list[dict[str, Any]]:
+    """``lp-feasibility`` certificate items (:func:`fmkernel.certificate.lp_item`) for every
+    sound verdict of a certified report: the Farkas vector of each excluded contact and the
+    witness point of each possible one, checkable by ``fmkernel check-certificate``."""
+    from .certificate import lp_item
+
+    if not report.certify:
+        raise InputError("certificate items need certified mode", fix="run with --certify")
+    items = []
+    for cp in report.critical_points:
+        if cp.sound is None:
+            continue
+        for i, st in enumerate(cp.sound):
+            und = cp.undesired(i)
+            for chk in st.contacts:
+                P = st.step.F.lifted.intersect(und[chk.label].to_mode(st.step.F.mode))
+                prob: LPProblem = P.to_lp()
+                items.append(lp_item(prob, chk.lp, f"{cp.critical_point}/step{i}/{chk.label}"))
+    return items
+
+
+def _angle_deg(rad: Any) -> float:
+    return math.degrees(float(rad))
+
+
+def num(x: Any, mode: Mode) -> str:
+    """A number as a JSON string (``"p/q"`` in exact mode)."""
+    if mode is Mode.EXACT and not isinstance(x, float):
+        return format_number(Fraction(x))
+    return repr(float(x) + 0.0)
+
+
+def verdict_of(chk: Any) -> str:
+    """``"possible"`` / ``"excluded"`` of a sound contact check."""
+    return "possible" if chk.verdict is ContactVerdict.POSSIBLE else "excluded"
