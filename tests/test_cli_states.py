@@ -50,6 +50,19 @@ def test_states_json_every_critical_point() -> None:
     assert s["witness_cell"] == "L1"
 
 
+def test_states_certify_slot_invalid_sets_have_farkas_items(tmp_path: Path) -> None:
+    """Inside the slot {P1, P2} (both corners on both walls) is invalid: its certificate item
+    is a Farkas vector, checked like the rest."""
+    cert = tmp_path / "slot.cert.json"
+    code, _, err = run("states", SLOT, "--certify", "-o", str(cert))
+    assert code == 0, err
+    ids = [it["id"] for it in json.loads(cert.read_text())["items"]]
+    assert "inside: {P1,P2} in L1: invalid" in ids
+    code, out, err = run("check-certificate", str(cert))
+    assert code == 0, err
+    assert "valid certificate" in out
+
+
 def test_states_certify_writes_a_certificate_that_checks(tmp_path: Path) -> None:
     cert = tmp_path / "box.cert.json"
     code, out, err = run("states", BOX, "--certify", "-o", str(cert))
@@ -87,9 +100,12 @@ def test_lattice_dot_and_svg(tmp_path: Path) -> None:
     (("lattice", SLOT, "-o", "x.dot"), "choose one with --critical-point"),
     (("lattice", SLOT, "-o", "x.txt", "--critical-point", "rim"), "unknown output type"),
     (("states", "/no/such/plan.toml"), "plan"),
+    (("states", SLOT, "--certify", "-o", "nodir/x.json"), "does not exist"),
+    (("lattice", SLOT, "--critical-point", "rim", "-o", "nodir/x.dot"), "does not exist"),
 ])
 def test_bad_input_exit_2_one_line_nothing_written(tmp_path: Path, args, needle) -> None:
-    args = tuple(str(tmp_path / a) if a in ("x.json", "x.dot", "x.txt") else a for a in args)
+    args = tuple(str(tmp_path / a) if a in ("x.json", "x.dot", "x.txt", "nodir/x.json",
+                                            "nodir/x.dot") else a for a in args)
     code, _, err = run(*args)
     assert code == 2
     assert needle in err and "Traceback" not in err

@@ -630,12 +630,6 @@ def _output_params() -> Iterator[object]:
             yield pytest.param(c, where, id=f"{c.name}:{where}", marks=marks)
 
 
-KNOWN_BUGS[("states --certify --json -o", "output:missing_directory")] = (
-    "fmkernel/cli/states_cmd.py (states, write_atomic at line ~137): -o into a missing "
-    "directory is a FileNotFoundError traceback after the whole lattice was computed")
-KNOWN_BUGS[("lattice -o", "output:missing_directory")] = (
-    "fmkernel/cli/states_cmd.py (lattice, render at line ~175): -o into a missing directory "
-    "is a FileNotFoundError traceback after the whole lattice was computed")
 
 
 @pytest.mark.parametrize(("cmd", "where"), list(_output_params()))

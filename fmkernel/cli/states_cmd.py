@@ -42,6 +42,17 @@ def _ids(asm: Assembly, cp_id: str | None) -> list[str]:
     return [cp_id]
 
 
+def _check_output(path: str, what: str) -> None:
+    """An output path must be a file in an existing directory (checked before computing)."""
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{path} is a directory", field="-o",
+                         fix=f"give a file name for the {what}")
+    if not p.resolve().parent.is_dir():
+        raise InputError(f"the directory of {path} does not exist", field="-o",
+                         fix=f"create it or write the {what} elsewhere")
+
+
 def _lattices(plan: str, cp_id: str | None, mode: Mode, certify: bool
               ) -> tuple[Assembly, list[Lattice]]:
     asm = load_assembly(load_plan(plan))
@@ -132,6 +143,8 @@ def register(group: click.Group) -> None:
         if cert_out is not None and not cert:
             raise InputError("-o CERT writes certificates, which only --certify produces",
                              field="-o", fix="add --certify")
+        if cert_out is not None:
+            _check_output(cert_out, "certificate")
         asm, lattices = _lattices(plan, cp_id, mode, cert)
         if cert_out is not None:
             write_atomic(cert_out, dumps_json(_combined_certificate(lattices)))
@@ -166,6 +179,7 @@ def register(group: click.Group) -> None:
         if suffix not in _IMAGE:
             raise InputError(f"unknown output type {suffix or '(none)'!r}", field="-o",
                              fix="name the file .dot, .gv, .svg, .png or .pdf")
+        _check_output(out, "drawing")
         asm = load_assembly(load_plan(plan))
         ids = _ids(asm, cp_id)
         if len(ids) != 1:
