@@ -14,7 +14,8 @@ Usage in a MyST page::
 The command runs in the repository root through click's test runner (no subprocess, no
 shell).  ``{tmp}`` is one temporary directory shared by all commands of a build (so a
 certificate written by one command can be checked by the next) and is left out of the text
-shown.  ``:input: NAME`` writes the directive's content to ``{tmp}/NAME`` first and shows it.
+shown.  ``:input: NAME`` writes the directive's content to ``{tmp}/NAME`` first and shows it;
+``:head: N`` / ``:tail: N`` show only the first / last N lines of a long output.
 An exit code other than ``:exit:`` (default 0) is a build warning, hence an error under ``-W``:
 the tutorial can never show output that the current code does not produce.
 """
@@ -51,7 +52,8 @@ class FmkernelRun(SphinxDirective):
     required_arguments = 1
     final_argument_whitespace = True
     has_content = True
-    option_spec: ClassVar[dict[str, Any]] = {"exit": int, "input": directives.unchanged}
+    option_spec: ClassVar[dict[str, Any]] = {"exit": int, "input": directives.unchanged,
+                                              "head": int, "tail": int}
 
     def run(self) -> list[nodes.Node]:
         from click.testing import CliRunner
@@ -81,6 +83,12 @@ class FmkernelRun(SphinxDirective):
                 f"{result.exception!r} {result.output[-500:]}", line=self.lineno)]
         body = result.stdout + result.stderr
         body = body.replace(str(tmp) + os.sep, "")
+        lines = body.rstrip().splitlines()
+        if "head" in self.options and len(lines) > self.options["head"]:
+            lines = [*lines[:self.options["head"]], "..."]
+        if "tail" in self.options and len(lines) > self.options["tail"]:
+            lines = ["...", *lines[-self.options["tail"]:]]
+        body = "\n".join(lines)
         text = f"{shown}\n{body.rstrip()}" + (f"\n$ echo $?\n{want}" if want else "")
         out.append(nodes.literal_block(text, text, language="text"))
         return out
