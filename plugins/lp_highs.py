@@ -476,11 +476,25 @@ class HighsBackend:
             self.timings["read"] += time.perf_counter() - t0
 
     def _resolve_unbounded_or_infeasible(self, p: LPProblem, native: str) -> LPResult:
-        """Decide HiGHS' "unbounded or infeasible" by a pure feasibility solve."""
+        """Decide HiGHS' "unbounded or infeasible" by a pure feasibility solve.
+
+        The costs of the loaded model are set to zero in place for that solve and restored
+        afterwards, so the model (rows, bounds, objective) is the same before and after —
+        :meth:`solve_with_extra_rows` keeps solving the same base problem for its later
+        blocks (it used to be reloaded without its objective here).
+        """
         feas = LPProblem(p.variables, p.A_eq, p.b_eq, p.A_ub, p.b_ub, p.lower, p.upper,
                          Mode.FLOAT, None, p.labels_eq, p.labels_ub)
-        self._load(feas)
-        r = self._solve_loaded(feas)
+        h = self._highs
+        cols = np.arange(p.n, dtype=np.int32)
+        cost = np.zeros(p.n) if p.c is None else np.ascontiguousarray(p.c, dtype=float)
+        h.changeColsCost(p.n, cols, np.zeros(p.n))
+        self._set_perturbation(0.0)
+        try:
+            r = self._solve_loaded(feas)
+        finally:
+            h.changeColsCost(p.n, cols, cost)
+            self._set_perturbation(None if p.c is not None else 0.0)
         if r.status is LPStatus.FEASIBLE:
             return LPResult(LPStatus.UNBOUNDED, witness=r.witness, backend=self.name,
                             native_status=native, message="feasible, so unbounded")
