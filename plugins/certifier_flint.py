@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import math
 import operator
-import weakref
 from fractions import Fraction
 from typing import Any
 
@@ -47,14 +46,13 @@ import numpy as np
 from scipy.linalg import lapack
 
 from fmkernel.errors import FmkernelError
-from fmkernel.exactcheck import (
-    ExactSystem,
-    check_farkas,
-    check_integer_farkas,
-    check_integer_point,
-    check_witness,
-    dyadic_integers,
-    exact_system,
+from fmkernel.exactcheck import check_farkas, check_witness, dyadic_integers
+from fmkernel.fastcheck import (
+    bound_integers,
+    exact_rows,
+    farkas_from_rows,
+    float_system,
+    prove_point,
 )
 from fmkernel.hookspecs import hookimpl
 from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus
@@ -72,6 +70,7 @@ __all__ = [
     "certify",
     "farkas_from_basis",
     "farkas_from_float",
+    "farkas_from_float_basis",
     "fmkernel_register_certifiers",
     "witness_from_basis",
     "witness_moved_inside",
@@ -86,36 +85,51 @@ PATH_FARKAS_BASIS = "Farkas from basis"
 PATH_CDD = "fallback cdd-gmp"
 
 
-def _rows(s: ExactSystem, rows: Any = None) -> list[list[int]]:
-    """Rows of ``s.G`` as lists of Python ints (all rows, or the given row indices)."""
-    w = s.n + 1
-    e = s.entries
-    idx = range(s.m_eq + s.m_ub) if rows is None else rows
-    return [e[i * w:(i + 1) * w] for i in idx]
-
-
-_FLOAT: weakref.WeakKeyDictionary[LPProblem, tuple[np.ndarray, ...]] = (
-    weakref.WeakKeyDictionary())
-
 Point = tuple[list[int], int]
 """An exact point ``x = num / den`` as ``(num, den)``: n integers and a positive integer."""
 
-
-def _float_arrays(p: LPProblem) -> tuple[np.ndarray, ...]:
-    """``(A, b, lo, hi)`` of the float view (cached): A_eq over A_ub, bounds ±inf if absent."""
-    got = _FLOAT.get(p)
-    if got is None:
-        f = p.float_view
-        got = (np.vstack([f.A_eq, f.A_ub]), np.concatenate([f.b_eq, f.b_ub]),
-               np.array([-np.inf if v is None else v for v in f.lower], dtype=float),
-               np.array([np.inf if v is None else v for v in f.upper], dtype=float))
-        _FLOAT[p] = got
-    return got
+IntFarkas = tuple[list[int], int]
+"""An exact Farkas vector as integer numerators ``[eq, ub, lower, upper]`` over one ``t > 0``."""
 
 
 def _fractions(pt: Point) -> list[Fraction]:
     num, den = pt
-    return [Fraction(v, den) for v in num]
+    return [Fraction(v, den) if v else _ZERO for v in num]
+
+
+_ZERO = Fraction(0)
+
+
+def _active(p: LPProblem, result: LPResult) -> tuple[list[int], list[int]]:
+    """Basic columns ``B`` and active rows ``R`` (all equality rows, then the nonbasic
+    ``A_ub`` rows, as stacked row indices) of a float basis."""
+    assert result.basis is not None
+    col = result.basis["col_status"]
+    row = result.basis["row_status"]
+    B = [j for j, c in enumerate(col) if c == "basic"]
+    R = [*range(p.m_eq), *(i for i in range(p.m_eq, p.m_eq + p.m_ub) if row[i] != "basic")]
+    return B, R
+
+
+def _scaled_columns(G: list[list[int]], B: list[int]) -> tuple[list[list[int]], list[int]]:
+    """The ``B`` columns of the integer rows ``G``, each row divided by its gcd ``g_i``
+    (smaller integers make the exact solve faster); returns the rows and the ``g_i``."""
+    out = []
+    gs = []
+    for r in G:
+        sub = [r[j] for j in B]
+        g = math.gcd(*sub) or 1
+        gs.append(g)
+        out.append(sub if g == 1 else [v // g for v in sub])
+    return out, gs
+
+
+def _qvector(z: Any) -> tuple[list[int], int]:
+    """Numerators over one common denominator of a column ``fmpq_mat``."""
+    zs = z.entries()
+    qs = [int(c.q) for c in zs]
+    q = math.lcm(*qs)
+    return [int(c.p) * (q // qc) for c, qc in zip(zs, qs, strict=True)], q
 
 
 # --------------------------------------------------------------------------------------------
@@ -125,10 +139,10 @@ def _float_point(p: LPProblem, x: np.ndarray) -> Point | None:
     """Candidate 1: the float point itself, if it has no equalities and looks feasible."""
     if p.m_eq:
         return None
-    A, b, lo, hi = _float_arrays(p)
-    if p.m_ub and not np.all(A @ x <= b):
+    fs = float_system(p)
+    if p.m_ub and not np.all(fs.A_ub @ x <= fs.b_ub):
         return None
-    if not (np.all(x >= lo) and np.all(x <= hi)):
+    if not (np.all(x >= fs.lo) and np.all(x <= fs.hi)):
         return None
     return dyadic_integers(x)
 
@@ -150,21 +164,32 @@ def _pivot_columns(A_eq: np.ndarray) -> list[int] | None:
     return [int(j) - 1 for j in jpvt[:k]]
 
 
-def _solve_eq_exactly(s: ExactSystem, p: LPProblem, x: np.ndarray) -> Point | None:
-    """Keep ``x`` (float) but re-solve the equality rows exactly for ``m_eq`` coordinates.
+def _grid_point(x: np.ndarray) -> Point:
+    """``x`` rounded to the grid ``2^-K`` with ``max |x| · 2^K < 2^48`` (a relative move of at
+    most ``2^-49``; small integers keep the exact work cheap), as ``(num, 2^K)``."""
+    top = float(np.abs(x).max(initial=0.0))
+    K = 48 - math.frexp(top)[1] if top > 0.0 else 0
+    if not 0 <= K <= 1000:
+        return dyadic_integers(x)
+    return np.rint(x * 2.0**K).astype(np.int64).tolist(), 1 << K
 
-    The coordinates ``J`` are pivot columns of ``A_eq``; the others stay at their binary values
+
+def _solve_eq_exactly(p: LPProblem, x: np.ndarray) -> Point | None:
+    """Keep ``x`` (float, rounded by :func:`_grid_point`) but re-solve the equality rows
+    exactly for ``m_eq`` coordinates.
+
+    The coordinates ``J`` are pivot columns of ``A_eq``; the others stay at their grid values
     and ``G_eq[:, J] x_J = −(G_eq[:, ~J] x_~J + G_eq[:, n])`` is solved exactly
-    (``m_eq × m_eq``).
+    (``m_eq × m_eq``; ``G_eq`` the exact integer equality rows).
     """
-    num, den = dyadic_integers(x)
+    num, den = _grid_point(x)
     k = p.m_eq
     if not k:
         return num, den
-    J = _pivot_columns(p.float_view.A_eq)
+    J = _pivot_columns(float_system(p).A_eq)
     if J is None:
         return None
-    rows = _rows(s, range(k))
+    rows, _ = exact_rows(p, range(k))
     v = [*num, den]
     for j in J:
         v[j] = 0
@@ -174,15 +199,15 @@ def _solve_eq_exactly(s: ExactSystem, p: LPProblem, x: np.ndarray) -> Point | No
             flint.fmpz_mat(k, 1, rhs))                                # = den · x_J
     except ZeroDivisionError:
         return None
-    zs = [z[t, 0] for t in range(k)]
-    q = math.lcm(*(int(c.q) for c in zs))
+    zn, q = _qvector(z)
     out = [v_ * q for v_ in num]
     for t, j in enumerate(J):
-        out[j] = int(zs[t].p) * (q // int(zs[t].q))
+        out[j] = zn[t]
     return out, den * q
 
 
-def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
+def witness_moved_inside(p: LPProblem, result: LPResult,
+                         s_ub: np.ndarray | None = None) -> Point | None:
     """Candidate 2: step from the float vertex into the interior, then fix the equalities.
 
     Parameters
@@ -191,6 +216,8 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
     result : LPResult
         A float FEASIBLE result with ``witness`` (n,) and ``basis``
         (``{"col_status": n strings, "row_status": m_eq + m_ub strings}``).
+    s_ub : ndarray, shape (m_ub,), optional
+        The float slacks ``b_ub − A_ub x`` at the float point, if already computed.
 
     Returns
     -------
@@ -201,38 +228,33 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
     if result.basis is None or result.witness is None:
         return None
     x = np.asarray(result.witness, dtype=float)
-    A, b, lo, hi = _float_arrays(p)
+    xl = x.tolist()
+    fs = float_system(p)
+    lo_l, hi_l = fs.lo_list, fs.hi_list
+    m_eq = p.m_eq
     col = result.basis["col_status"]
     row = result.basis["row_status"]
-    m_eq = p.m_eq
-    xl, lol, hil = x.tolist(), lo.tolist(), hi.tolist()
-    dl = [0.0] * p.n
     B: list[int] = []
-    n_fixed = 0
+    dl = [0.0] * p.n
     for j, c in enumerate(col):                 # off the active bounds, into the box
-        if not hil[j] > lol[j]:
-            n_fixed += 1
-            if c == "basic":
-                B.append(j)
-        elif c == "basic":
+        if c == "basic":
             B.append(j)
-        else:
-            dl[j] = 1.0 if xl[j] - lol[j] <= hil[j] - xl[j] else -1.0
+        elif hi_l[j] > lo_l[j]:
+            dl[j] = 1.0 if xl[j] - lo_l[j] <= hi_l[j] - xl[j] else -1.0
+    R_ub = [i for i in range(p.m_ub) if row[m_eq + i] != "basic"]
+    tol = 1e-9 * (1.0 + max(map(abs, xl)))
+    if p.m_ub:
+        if s_ub is None:
+            s_ub = fs.b_ub - fs.A_ub @ x
+        if int(np.count_nonzero(s_ub <= tol * (1.0 + fs.abs_b_ub))) > len(R_ub):
+            return None                         # degenerate vertex: leave it to the basis path
     d = np.array(dl)
-    Rr = [*range(m_eq), *(i for i in range(m_eq, len(row)) if row[i] != "basic")]
-    # slacks at x: inequality rows, then the bounds (a fixed column gives two zeros)
-    Aub = A[m_eq:]
-    slack = np.concatenate([b[m_eq:] - Aub @ x, x - lo, hi - x])
-    tol = 1e-9 * (1.0 + max(map(abs, xl), default=0.0) + max(map(abs, b.tolist()), default=0.0))
-    tight = int(np.count_nonzero(slack <= tol)) - 2 * n_fixed
-    if tight > len(Rr) - m_eq + sum(1 for v in dl if v):
-        return None                             # degenerate vertex: leave it to the basis path
     if B:
-        AR = A[Rr]
-        t = -np.abs(AR).sum(axis=1)             # slope −|a_i|₁ for active rows, 0 for eqs
-        t[:m_eq] = 0.0
+        AR = fs.A_ub[R_ub] if not m_eq else np.concatenate((fs.A_eq, fs.A_ub[R_ub]))
+        l1 = fs.l1_ub
+        t = [0.0] * m_eq + [-l1[i] for i in R_ub]   # slope −|a_i|₁ for active rows, 0 for eqs
         M = AR[:, B]
-        rhs = t - AR @ d
+        rhs = np.array(t) - AR @ d
         if M.shape[0] == M.shape[1]:
             _, _, dB, info = _GESV(M, rhs)
             if info != 0:
@@ -240,30 +262,44 @@ def witness_moved_inside(p: LPProblem, result: LPResult) -> Point | None:
         else:
             dB = np.linalg.lstsq(M, rhs, rcond=None)[0]
         d[B] = dB
-    rate = np.concatenate([Aub @ d, -d, d])     # rates of change of the slacks along d
-    block = rate > 0
-    sb = slack[block]
     eps = 1.0
-    if sb.size:
-        if not sb.min() > 0:
-            return None                         # a degenerate active row would be crossed
-        eps = min(1.0, 0.5 * float((sb / rate[block]).min()))  # half-way to the first block
-    if not (eps > 0 and slack.min() >= -tol):
-        return None
-    return _solve_eq_exactly(exact_system(p), p, x + eps * d)
+    if s_ub is not None and p.m_ub:             # rows: slack s_i, rate of change −(a_i·d)
+        rate = fs.A_ub @ d
+        grow = rate > 0
+        if grow.any():
+            eps = min(eps, float((s_ub[grow] / rate[grow]).min()))
+        if not float(s_ub.min()) >= -tol * (1.0 + float(fs.abs_b_ub.max())):
+            return None
+    for xj, dj, lj, hj in zip(xl, d.tolist(), lo_l, hi_l, strict=True):   # bounds
+        if dj > 0:
+            eps = min(eps, (hj - xj) / dj)
+        elif dj < 0:
+            eps = min(eps, (lj - xj) / dj)
+    if not eps > 1e-4 * tol:
+        return None                             # a degenerate active row would be crossed
+    return _solve_eq_exactly(p, x + (0.5 * eps) * d)   # half-way to the first block
 
 
-def _nonbasic_value(status: str, j: int, x: float, s: ExactSystem) -> int:
-    """``D·x_j`` for a nonbasic column (an integer: the bounds are ``L_j / D``, ``H_j / D``)."""
-    lo, hi = s.L[j], s.H[j]
-    if status == "lower" and lo is not None:
-        return lo
-    if status == "upper" and hi is not None:
-        return hi
-    if status == "zero":
-        return 0
-    near = [v for v in (lo, hi) if v is not None]
-    return min(near, key=lambda v: abs(v / s.D - x)) if near else 0
+def _nonbasic_values(p: LPProblem, result: LPResult) -> tuple[list[int], int]:
+    """Exact values ``v / Db`` of the nonbasic columns (0 on the basic ones): at their bound
+    ("lower"/"upper"; "zero" → 0; "nonbasic" → the finite bound nearest the float value)."""
+    assert result.basis is not None
+    L, H, Db = bound_integers(p)
+    x = None if result.witness is None else np.asarray(result.witness, dtype=float)
+    out = [0] * p.n
+    for j, c in enumerate(result.basis["col_status"]):
+        if c == "basic" or c == "zero":
+            continue
+        lo, hi = L[j], H[j]
+        if c == "lower" and lo is not None:
+            out[j] = lo
+        elif c == "upper" and hi is not None:
+            out[j] = hi
+        else:
+            near = [v for v in (lo, hi) if v is not None]
+            xj = 0.0 if x is None else float(x[j])
+            out[j] = min(near, key=lambda v: abs(v / Db - xj)) if near else 0
+    return out, Db
 
 
 def _particular_solution(M: Any, rhs: Any) -> list[Fraction] | None:
@@ -290,43 +326,46 @@ def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
     Nonbasic columns sit at their bound ("lower"/"upper"; "zero" → 0; "nonbasic" → the
     finite bound nearest the float value), nonbasic rows hold with equality (all equality rows
     do), and the square system ``G_R[:, B] x_B = −(G_R[:, N] x_N + G_R[:, n])`` over the basic
-    columns ``B`` is solved exactly (``fmpz_mat.solve``; ``rref`` when it is singular or not
-    square).
+    columns ``B`` is solved exactly (``fmpz_mat.solve`` on the rows divided by their gcds;
+    ``rref`` when it is singular or not square).  Only the active rows are made exact.
     """
     if result.basis is None:
         return None
-    s = exact_system(p)
-    col = result.basis["col_status"]
-    row = result.basis["row_status"]
-    x = [0.0] * p.n if result.witness is None else [float(v) for v in result.witness]
-    B = [j for j in range(p.n) if col[j] == "basic"]
-    v = [0 if col[j] == "basic" else _nonbasic_value(col[j], j, x[j], s)
-         for j in range(p.n)] + [s.D]                    # [D·x_N (0 on B); D]
+    B, R = _active(p, result)
+    xN, Db = _nonbasic_values(p, result)
     if not B:
-        return v[:-1], s.D
-    R = [*range(p.m_eq), *(i for i in range(p.m_eq, p.m_eq + p.m_ub) if row[i] != "basic")]
+        return xN, Db
     if not R:
         return None
-    rows = _rows(s, R)
-    rhs = flint.fmpz_mat(len(R), 1, [-sum(map(operator.mul, r, v)) for r in rows])
-    MB = flint.fmpz_mat(len(R), len(B), [r[j] for r in rows for j in B])
-    zs: list[Any] | None = None
-    if len(R) == len(B):
+    G, _ = exact_rows(p, R)
+    n = p.n
+    v = [*xN, Db]
+    rhs_raw = [-sum(map(operator.mul, r, v)) for r in G]      # = G_R[:, B] (Db·x_B)
+    M, gs = _scaled_columns(G, B)
+    Lg = math.lcm(*gs)
+    rhs = [r * (Lg // g) for r, g in zip(rhs_raw, gs, strict=True)]  # M z = rhs, z = Lg·Db·x_B
+    k = len(B)
+    MB = flint.fmpz_mat(len(R), k, [a for row in M for a in row])
+    RH = flint.fmpz_mat(len(R), 1, rhs)
+    zn: list[int] | None = None
+    q = 1
+    if len(R) == k:
         try:
-            z = MB.solve(rhs)                            # = D · x_B  (fmpq_mat)
-            zs = [z[t, 0] for t in range(len(B))]
+            zn, q = _qvector(MB.solve(RH))
         except ZeroDivisionError:
-            zs = None
-    if zs is None:
-        fr = _particular_solution(MB, rhs)
+            zn = None
+    if zn is None:
+        fr = _particular_solution(MB, RH)
         if fr is None:
             return None
-        zs = [flint.fmpq(f.numerator, f.denominator) for f in fr]
-    q = math.lcm(*(int(c.q) for c in zs))
-    num = [u * q for u in v[:-1]]
+        q = math.lcm(*(f.denominator for f in fr))
+        zn = [f.numerator * (q // f.denominator) for f in fr]
+    scale = q * Lg
+    num = [u * scale for u in xN]
     for t, j in enumerate(B):
-        num[j] = int(zs[t].p) * (q // int(zs[t].q))
-    return num, s.D * q
+        num[j] = zn[t]
+    del n
+    return num, Db * scale
 
 
 # --------------------------------------------------------------------------------------------
@@ -334,16 +373,17 @@ def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
 # --------------------------------------------------------------------------------------------
 def farkas_from_float(p: LPProblem, farkas: Farkas, *,
                       snap: int | None = None) -> IntFarkas | None:
-    """Round a float Farkas vector to an exact candidate ``(num, t)`` (not yet checked).
+    """Round a float Farkas vector to an exact one ``(num, t)``, proved, or None.
 
     ``y_eq`` and ``max(y_ub, 0)`` are taken at their exact binary values (or, with ``snap``,
     scaled to ``max |y| = 1`` and rounded to the nearest fractions with denominators at most
     ``snap``, which removes float noise when the true multipliers are simple rationals); the
-    column combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly and absorbed into
-    ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``.  Returns None when some ``r_j ≠ 0``
-    has no finite bound on the side that would absorb it.
+    column combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly over the support rows
+    and absorbed into ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``
+    (:func:`fmkernel.fastcheck.farkas_from_rows`, which also checks ``y·b < 0`` exactly).
+    Returns None when some ``r_j ≠ 0`` has no finite bound on the side that would absorb it,
+    or when ``y·b < 0`` fails.
     """
-    s = exact_system(p)
     y = np.concatenate([np.asarray(farkas.eq, dtype=float).reshape(p.m_eq),
                         np.maximum(np.asarray(farkas.ub, dtype=float).reshape(p.m_ub), 0.0)])
     if y.size == 0 or not np.all(np.isfinite(y)) or not np.any(y):
@@ -352,12 +392,13 @@ def farkas_from_float(p: LPProblem, farkas: Farkas, *,
         top = float(np.abs(y).max())
         fr = [Fraction(v / top).limit_denominator(snap) for v in y.tolist()]
         num, scale = _fraction_ints(fr)
-        return _absorbed(s, num, scale)
-    ex = np.frexp(y)[1]
-    top_ex = int(ex[y != 0].max())
-    y = np.where(ex < top_ex - 900, 0.0, y)            # keep the exponent range bounded
-    num, scale = dyadic_integers(y)
-    return _absorbed(s, num, scale)
+    else:
+        ex = np.frexp(y)[1]
+        top_ex = int(ex[y != 0].max())
+        y = np.where(ex < top_ex - 900, 0.0, y)            # keep the exponent range bounded
+        num, scale = dyadic_integers(y)
+    got, t, _ = farkas_from_rows(p, num, scale)
+    return None if got is None else (got, t)
 
 
 def _fraction_ints(values: list[Fraction]) -> tuple[list[int], int]:
@@ -365,44 +406,17 @@ def _fraction_ints(values: list[Fraction]) -> tuple[list[int], int]:
     return [v.numerator * (den // v.denominator) for v in values], den
 
 
-IntFarkas = tuple[list[int], int]
-"""An exact Farkas candidate as integer numerators ``[eq, ub, lower, upper]`` over one ``t > 0``."""
-
-
-def _absorbed(s: ExactSystem, num: list[int], scale: int) -> IntFarkas | None:
-    """Farkas candidate from row multipliers ``y = num / scale`` (eq rows, then ub rows):
-    the column combination ``r = y·A`` is computed exactly and absorbed into the bound
-    multipliers ``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``; None if a needed bound is
-    absent.  Everything is returned over the denominator ``t = D·scale``."""
-    if not any(num):
-        return None
-    w = (flint.fmpz_mat(1, len(num), num) * s.G).entries()   # D·scale·[r | −y·b]
-    lower = [0] * s.n
-    upper = [0] * s.n
-    for j in range(s.n):
-        r = int(w[j])
-        if r > 0:
-            if s.L[j] is None:
-                return None
-            lower[j] = r
-        elif r < 0:
-            if s.H[j] is None:
-                return None
-            upper[j] = -r
-    return [v * s.D for v in num] + lower + upper, s.D * scale
-
-
-def _farkas(s: ExactSystem, cand: IntFarkas) -> Farkas:
+def _farkas(p: LPProblem, cand: IntFarkas) -> Farkas:
     """The :class:`~fmkernel.lp.Farkas` (Fraction arrays) of an integer candidate."""
     num, t = cand
-    q = [Fraction(v, t) for v in num]
-    k = s.m_eq + s.m_ub
-    return Farkas(eq=_vec(q[:s.m_eq]), ub=_vec(q[s.m_eq:k]), lower=_vec(q[k:k + s.n]),
-                  upper=_vec(q[k + s.n:]), exact=True)
+    q = [Fraction(v, t) if v else _ZERO for v in num]
+    k = p.m_eq + p.m_ub
+    return Farkas(eq=_vec(q[:p.m_eq]), ub=_vec(q[p.m_eq:k]), lower=_vec(q[k:k + p.n]),
+                  upper=_vec(q[k + p.n:]), exact=True)
 
 
 def farkas_from_basis(p: LPProblem, result: LPResult, failed: str) -> IntFarkas | None:
-    """Farkas candidate when the exact basic solution violates the row ``failed``.
+    """Farkas vector (proved) when the exact basic solution violates the row ``failed``.
 
     The float solver accepted a point that is infeasible by less than its tolerance.  At the
     basis (active rows ``R``, basic columns ``B``) write the violated row ``a_r`` as a
@@ -414,42 +428,104 @@ def farkas_from_basis(p: LPProblem, result: LPResult, failed: str) -> IntFarkas 
     Parameters
     ----------
     failed : str
-        ``"ub[i]"``, ``"lower[j]"`` or ``"upper[j]"`` from :func:`exactcheck.check_integer_point`.
+        ``"ub[i]"``, ``"lower[j]"`` or ``"upper[j]"`` from
+        :func:`fmkernel.fastcheck.prove_point`.
     """
     if result.basis is None or not failed.endswith("]"):
         return None
-    s = exact_system(p)
-    col = result.basis["col_status"]
-    row = result.basis["row_status"]
-    B = [j for j in range(p.n) if col[j] == "basic"]
-    R = [*range(p.m_eq), *(i for i in range(p.m_eq, p.m_eq + p.m_ub) if row[i] != "basic")]
+    B, R = _active(p, result)
     if not B or len(R) != len(B):
         return None
     kind, idx = failed[:-1].split("[")
     k = int(idx)
-    start = [0] * (p.m_eq + p.m_ub)
+    m = p.m_eq + p.m_ub
     if kind == "ub":
-        a = _rows(s, [p.m_eq + k])[0]
-        start[p.m_eq + k] = 1
+        G, D = exact_rows(p, [*R, p.m_eq + k])
+        a = G.pop()
+        start_row = p.m_eq + k
     elif kind in ("lower", "upper"):
+        G, D = exact_rows(p, R)
         a = [0] * (p.n + 1)
-        a[k] = -s.D if kind == "lower" else s.D
+        a[k] = -D if kind == "lower" else D
+        start_row = -1
     else:
         return None
-    rows = _rows(s, R)
-    MT = flint.fmpz_mat([[r[j] for r in rows] for j in B])      # G_R[:, B]ᵀ
+    M, gs = _scaled_columns(G, B)                               # M_i = G_R,i[B] / g_i
+    MT = flint.fmpz_mat(len(B), len(R), [M[i][t] for t in range(len(B)) for i in range(len(R))])
     try:
-        lam = MT.solve(flint.fmpz_mat(len(B), 1, [a[j] for j in B]))
+        lam, q = _qvector(MT.solve(flint.fmpz_mat(len(B), 1, [a[j] for j in B])))
     except ZeroDivisionError:
         return None
-    lams = [lam[t, 0] for t in range(len(R))]
-    q = math.lcm(*(int(v.q) for v in lams))
-    num = [v * q for v in start]
+    # Σ λ'_i M_i = a[B]  ⇒  multipliers λ'_i / g_i on the rows G_R,i; bring to one denominator
+    Lg = math.lcm(*gs)
+    num = [0] * m
+    if start_row >= 0:
+        num[start_row] = q * Lg
     for t, i in enumerate(R):
-        num[i] -= int(lams[t].p) * (q // int(lams[t].q))
-    for i in range(p.m_eq, len(num)):
+        num[i] -= lam[t] * (Lg // gs[t])
+    for i in range(p.m_eq, m):
         num[i] = max(num[i], 0)
-    return _absorbed(s, num, q)
+    got, tt, _ = farkas_from_rows(p, num, q * Lg)
+    return None if got is None else (got, tt)
+
+
+def _violated_row(p: LPProblem, x: np.ndarray, s_ub: np.ndarray) -> str | None:
+    """The row or bound most violated by the float point (a cue, not a proof), or None.
+
+    HiGHS accepts points that violate rows by up to its feasibility tolerance (1e-7); a row
+    violated by more than rounding suggests that the problem is infeasible by a hair, so a
+    Farkas vector from the basis is tried first (and proved exactly)."""
+    fs = float_system(p)
+    for j, (xj, lj, hj) in enumerate(zip(x.tolist(), fs.lo_list, fs.hi_list, strict=True)):
+        if xj < lj:
+            return f"lower[{j}]"
+        if xj > hj:
+            return f"upper[{j}]"
+    if not p.m_ub:
+        return None
+    i = int(np.argmin(s_ub))
+    if s_ub[i] < -1e-13 * (1.0 + fs.abs_b_ub[i]):
+        return f"ub[{i}]"
+    return None
+
+
+def farkas_from_float_basis(p: LPProblem, result: LPResult, failed: str) -> IntFarkas | None:
+    """:func:`farkas_from_basis` with ``λ`` from a float solve (LAPACK ``gesv``).
+
+    ``y = e_r − λ`` is rounded to its binary values and completed and proved exactly by
+    :func:`fmkernel.fastcheck.farkas_from_rows`; the float noise in ``λ`` only leaves tiny
+    column residuals, which the bound multipliers absorb.  Returns None when that proof
+    fails (then the exact :func:`farkas_from_basis` is the next try)."""
+    if result.basis is None or not failed.endswith("]"):
+        return None
+    B, R = _active(p, result)
+    if not B or len(R) != len(B):
+        return None
+    kind, idx = failed[:-1].split("[")
+    k = int(idx)
+    fs = float_system(p)
+    m_eq = p.m_eq
+    AR = np.concatenate((fs.A_eq, fs.A_ub[[i - m_eq for i in R[m_eq:]]]))
+    MT = np.array(AR[:, B].T, order="C")
+    if kind == "ub":
+        a = fs.A_ub[k, B]
+    else:
+        a = np.zeros(len(B))
+        if k in B:
+            a[B.index(k)] = -1.0 if kind == "lower" else 1.0
+    _, _, lam, info = _GESV(MT, np.array(a, dtype=float))
+    if info != 0 or not np.all(np.isfinite(lam)):
+        return None
+    y = np.zeros(m_eq + p.m_ub)
+    y[R] = -lam
+    if kind == "ub":
+        y[m_eq + k] += 1.0
+    np.maximum(y[m_eq:], 0.0, out=y[m_eq:])
+    if not np.any(y):
+        return None
+    num, den = dyadic_integers(y)
+    got, t, _ = farkas_from_rows(p, num, den)
+    return None if got is None else (got, t)
 
 
 # --------------------------------------------------------------------------------------------
@@ -542,7 +618,6 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
 
     name = backend or "highs"
     be = get_registry().lp_backend(name)
-    s = exact_system(problem)
     if problem.c is not None:
         return _fallback(problem, name, "", "objective given: optimum from the exact solver")
     r = be.solve(problem)
@@ -550,40 +625,48 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
     if r.status.has_point and r.witness is not None:
         if be.exact:
             x = [parse_exact(v) for v in r.witness]
-            if check_witness(s, x).ok:
+            if check_witness(problem, x).ok:
                 return _certified(LPStatus.FEASIBLE, name, native,
                                   f"witness from exact backend {name}", witness=x)
         else:
             x_f = np.asarray(r.witness, dtype=float)
+            fs = float_system(problem)
+            s_ub = fs.b_ub - fs.A_ub @ x_f
+            cue = _violated_row(problem, x_f, s_ub)
+            if cue is not None:
+                fc = farkas_from_float_basis(problem, r, cue)
+                if fc is not None:
+                    return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS_BASIS,
+                                      farkas=_farkas(problem, fc))
             for path, make in ((PATH_FLOAT, lambda: _float_point(problem, x_f)),
-                               (PATH_INSIDE, lambda: witness_moved_inside(problem, r)),
+                               (PATH_INSIDE, lambda: witness_moved_inside(problem, r, s_ub)),
                                (PATH_BASIS, lambda: witness_from_basis(problem, r))):
                 cand = make()
                 if cand is None:
                     continue
-                chk = check_integer_point(s, *cand)
+                chk = prove_point(problem, *cand, x_f if path == PATH_FLOAT else None)
                 if chk.ok:
                     return _certified(LPStatus.FEASIBLE, name, native, path,
                                       witness=_fractions(cand))
                 if path == PATH_BASIS and chk.failed:
                     # the float solver accepted a point infeasible by less than its tolerance
                     fc = farkas_from_basis(problem, r, chk.failed)
-                    if fc is not None and check_integer_farkas(s, *fc).ok:
+                    if fc is not None:
                         return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS_BASIS,
-                                          farkas=_farkas(s, fc))
+                                          farkas=_farkas(problem, fc))
         return _fallback(problem, name, native, "float point not certified")
     if r.status is LPStatus.INFEASIBLE and r.farkas is not None:
         if r.farkas.exact:
             f = _exact_farkas(r.farkas)
-            if check_farkas(s, f).ok:
+            if check_farkas(problem, f).ok:
                 return _certified(LPStatus.INFEASIBLE, name, native,
                                   f"Farkas vector from exact backend {name}", farkas=f)
         else:
             for snap in (None, 10**6):
                 fc = farkas_from_float(problem, r.farkas, snap=snap)
-                if fc is not None and check_integer_farkas(s, *fc).ok:
+                if fc is not None:
                     return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS,
-                                      farkas=_farkas(s, fc))
+                                      farkas=_farkas(problem, fc))
         return _fallback(problem, name, native, "dual ray not certified")
     return _fallback(problem, name, native, f"float verdict {r.status.value} without proof")
 

@@ -299,3 +299,77 @@ def test_noisy_dual_ray_on_free_columns_is_snapped():
     assert y[0] == y[1] > 0 and y[2:] == [0, 0, 0, 0]        # ub rows, then lower, upper
     assert _farkas_ok(p, Farkas(np.zeros(0, dtype=object), np.array(y[:2], dtype=object),
                                 np.array(y[2:4], dtype=object), np.array(y[4:], dtype=object)))
+
+
+# --------------------------------------------------------------------------------------------
+# regressions
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_free_variables_are_certified(mode):
+    # reported: NaN, then OverflowError, on unbounded (free) columns in an earlier edit
+    cases = [
+        # x + y = 1, x − y <= 3, all free: feasible (a vertex needs free columns to move)
+        (dict(A_eq=[[1, 1]], b_eq=[1], A_ub=[[1, -1]], b_ub=[3]), None, True),
+        # x + y <= 1, −x − y <= −2, x free, y >= 0: infeasible, y_ub = (1, 1)
+        (dict(A_ub=[[1, 1], [-1, -1]], b_ub=[1, -2]), [None, [0, None]], False),
+        # x − 2y = 0, x + y <= 3/2 (not binary), x >= 1/3, y free: feasible
+        (dict(A_eq=[[1, -2]], b_eq=[0], A_ub=[[1, 1]], b_ub=["3/2"]), [["1/3", None], None],
+         True),
+        # a single point with a free column: x + y = 1, x − y = 1/3, y <= 1/3, −y <= −1/3
+        (dict(A_eq=[[1, 1], [1, -1]], b_eq=[1, "1/3"], A_ub=[[0, 1], [0, -1]],
+              b_ub=["1/3", "-1/3"]), None, True),
+    ]
+    for kw, bounds, feasible in cases:
+        if mode is Mode.FLOAT:
+            kw = {k: (np.array([[float(Fr(v)) for v in r] for r in val]) if k.startswith("A")
+                      else [float(Fr(v)) for v in val]) for k, val in kw.items()}
+            bounds = None if bounds is None else [
+                None if b is None else [None if v is None else float(Fr(v)) for v in b]
+                for b in bounds]
+        p = LPProblem.build(["x", "y"], bounds=bounds, mode=mode, **kw)
+        truth = get_registry().lp_backend("cdd-gmp").solve(p)
+        assert truth.status.has_point is feasible or mode is Mode.FLOAT
+        r = certify(p)
+        _assert_certified(p, r, truth.status.has_point)
+
+
+def test_hair_infeasible_is_certified_from_the_float_basis():
+    # HiGHS accepts a point violating the cut by less than its tolerance; the float basis
+    # gives λ, and the rounded y = e_r − λ is completed and proved exactly
+    rng = np.random.default_rng(11)
+    paths = set()
+    for _ in range(6):
+        p, _ = single_point(rng, 10, gap=Fr(1, 10**10), mode=Mode.FLOAT)
+        r = certify(p)
+        _assert_certified(p, r, feasible=False)
+        paths.add(r.message)
+    assert certifier_flint.PATH_FARKAS_BASIS in paths
+
+
+def test_unbounded_or_infeasible_inside_extra_rows_keeps_the_objective(monkeypatch):
+    # reported: after "infeasible or unbounded" the backend reloaded the model without its
+    # objective, which silently changed the shared model for the rest of the batch
+    import highspy
+    from fmkernel_plugins import lp_highs
+
+    be = lp_highs.HighsBackend()
+    h = be._get_highs()
+    real = h.getModelStatus
+    calls = {"n": 0}
+
+    def first_ambiguous():
+        calls["n"] += 1
+        return highspy.HighsModelStatus.kUnboundedOrInfeasible if calls["n"] == 1 else real()
+
+    monkeypatch.setattr(h, "getModelStatus", first_ambiguous)
+    # minimize −x − z over 0 <= x <= 5, z >= 0 (a row) and each block's rows
+    base = LPProblem.build(["x", "z"], A_ub=[[0, -1]], b_ub=[0], bounds=[[0, 5], None],
+                           c=[-1, -1])
+    res = be.solve_with_extra_rows(base, [([[1, 0]], [-1]),          # x <= −1: infeasible
+                                          ([[0, 1]], [4]),           # by hand: (5, 4), −9
+                                          ([[0, 1], [1, 1]], [4, 6])])  # by hand: −6
+    assert res[0].status is LPStatus.INFEASIBLE
+    assert res[1].status is LPStatus.OPTIMAL and res[1].objective == -9
+    assert list(res[1].witness) == [5, 4]
+    assert res[2].status is LPStatus.OPTIMAL and res[2].objective == -6
+    assert be.solve(base.with_objective([-1, 0])).objective == -5   # the model is intact
