@@ -57,6 +57,8 @@ __all__ = [
     "build_legal",
     "contact_groups",
     "contact_states",
+    "legal_at",
+    "legal_to_json",
     "neighbourhood",
 ]
 
@@ -548,6 +550,22 @@ def contact_states(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
     -------
     Lattice
     """
+    legal = legal_at(plan, critical_point_id, mode, certify)
+    return contact_lattice(list(legal.contacts), list(legal.cells), mode=mode, certify=certify,
+                           dimensions=dimensions, critical_point=critical_point_id)
+
+
+def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
+             certify: bool = False) -> Legal:
+    """LEGAL at one critical point of a plan (what :func:`contact_states` builds on).
+
+    Contacts in rationals (and pruning LPs exact) in exact and certified mode.
+
+    Raises
+    ------
+    InputError
+        If LEGAL is empty (the contacts cannot all be cleared within the tolerances).
+    """
     from .plan import Assembly, contacts_at, load_assembly
 
     asm = plan if isinstance(plan, Assembly) else load_assembly(plan)
@@ -560,5 +578,14 @@ def contact_states(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
                          "contacts cannot all be cleared", source=str(asm.plan.source),
                          field=f"critical_points.{critical_point_id}",
                          fix="check the clearances and tolerance bounds of the plan")
-    return contact_lattice(list(legal.contacts), list(legal.cells), mode=mode, certify=certify,
-                           dimensions=dimensions, critical_point=critical_point_id)
+    return legal
+
+
+def legal_to_json(legal: Legal) -> dict[str, Any]:
+    """JSON-ready summary of the construction: neighbourhood, groups, cell and LP counts."""
+    ids = [c.id for c in legal.contacts]
+    return {"neighbourhood": {"translation": legal.radius,
+                              "rotation": legal.radius / legal.arm, "arm": legal.arm},
+            "groups": [{"axes": [[ids[i] for i in ax] for ax in g.axes], "reason": g.reason}
+                       for g in legal.groups],
+            "cells": len(legal.cells), "lps": legal.lps, "pruned": legal.pruned}

@@ -48,6 +48,12 @@ def test_states_json_every_critical_point() -> None:
     assert s["exact"] and s["dimension"] == 2 and s["rank_dimension"] == 2
     assert set(s["witness"]) == {"dx", "dz", "dtheta", "tau_w"}
     assert s["witness_cell"] == "L1"
+    # neighbourhood at the rim, by hand: the tightest extent rows (-0.5 dx - 0.5 tau <= 0.245,
+    # the corners' distances to the rim edges' ends) keep slack 0.245 - 0.5*0.005 = 0.2425
+    # up to |dx| = 0.2425/0.5 = 0.485; half of it, rounded down to 1/2/5*10^k: 0.2
+    legal = rep["critical_points"][0]["legal"]
+    assert legal["neighbourhood"] == {"translation": 0.2, "rotation": 0.2, "arm": 1.0}
+    assert legal["cells"] == 1 and [g["axes"] for g in legal["groups"]] == [[["P1"]], [["P2"]]]
 
 
 def test_states_certify_slot_invalid_sets_have_farkas_items(tmp_path: Path) -> None:

@@ -13,8 +13,15 @@ import click
 
 from ..errors import InputError
 from ..io import dumps_json, write_atomic
-from ..lattice import Lattice, lattice_certificate, lattice_to_dot, lattice_to_json, render
-from ..legal import contact_states
+from ..lattice import (
+    Lattice,
+    contact_lattice,
+    lattice_certificate,
+    lattice_to_dot,
+    lattice_to_json,
+    render,
+)
+from ..legal import Legal, legal_at, legal_to_json
 from ..numbers import Mode, format_number
 from ..plan import Assembly, load_assembly, load_plan
 
@@ -53,18 +60,26 @@ def _check_output(path: str, what: str) -> None:
                          fix=f"create it or write the {what} elsewhere")
 
 
+def _lattice(asm: Assembly, cid: str, mode: Mode, certify: bool) -> tuple[Legal, Lattice]:
+    legal = legal_at(asm, cid, mode, certify)
+    return legal, contact_lattice(list(legal.contacts), list(legal.cells), mode=mode,
+                                  certify=certify, critical_point=cid)
+
+
 def _lattices(plan: str, cp_id: str | None, mode: Mode, certify: bool
-              ) -> tuple[Assembly, list[Lattice]]:
+              ) -> tuple[Assembly, list[tuple[Legal, Lattice]]]:
     asm = load_assembly(load_plan(plan))
-    return asm, [contact_states(asm, cid, mode, certify) for cid in _ids(asm, cp_id)]
+    return asm, [_lattice(asm, cid, mode, certify) for cid in _ids(asm, cp_id)]
 
 
-def states_report(asm: Assembly, lattices: list[Lattice], mode: Mode, certify: bool
-                  ) -> dict[str, Any]:
-    """The JSON report: per critical point :func:`fmkernel.lattice.lattice_to_json`."""
+def states_report(asm: Assembly, lattices: list[tuple[Legal, Lattice]], mode: Mode,
+                  certify: bool) -> dict[str, Any]:
+    """The JSON report: per critical point :func:`fmkernel.lattice.lattice_to_json` plus
+    ``legal`` (:func:`fmkernel.legal.legal_to_json`)."""
     return {"plan": str(asm.plan.source), "mode": mode.value, "certified": certify,
             "planar": asm.plan.planar,
-            "critical_points": [lattice_to_json(lat) for lat in lattices]}
+            "critical_points": [{**lattice_to_json(lat), "legal": legal_to_json(legal)}
+                                for legal, lat in lattices]}
 
 
 def _combined_certificate(lattices: list[Lattice]) -> dict[str, Any]:
@@ -91,12 +106,15 @@ def _num(x: Any) -> str:
     return format_number(x)
 
 
-def _print_human(lat: Lattice) -> None:
+def _print_human(legal: Legal, lat: Lattice) -> None:
     names = lat.space.names
     valid = [s for s in lat.states if s.valid]
     click.echo(f"\ncritical point {lat.critical_point}: {len(lat.contacts)} contacts, "
                f"{len(lat.cells)} LEGAL cells, {len(valid)} valid sets, "
                f"{len(lat.contact_states)} contact states, {lat.stats.total} LPs")
+    click.echo(f"  LEGAL within |translation| <= {legal.radius:.6g}, |rotation| <= "
+               f"{legal.radius / legal.arm:.6g} rad; {len(legal.groups)} contact groups, "
+               f"{legal.lps} LPs to build the cells")
     for c in lat.contacts:
         click.echo(f"  {c.id}: {' '.join(f for f in c.features if f)}")
     index = {s.key: k for k, s in enumerate(lat.states)}
@@ -147,15 +165,15 @@ def register(group: click.Group) -> None:
             _check_output(cert_out, "certificate")
         asm, lattices = _lattices(plan, cp_id, mode, cert)
         if cert_out is not None:
-            write_atomic(cert_out, dumps_json(_combined_certificate(lattices)))
+            write_atomic(cert_out, dumps_json(_combined_certificate([lat for _, lat in lattices])))
         if as_json:
             click.echo(dumps_json(states_report(asm, lattices, mode, cert)), nl=False)
             return
         click.echo(f"plan {asm.plan.source} ({'certified' if cert else mode.value} mode, "
                    f"{'planar' if asm.plan.planar else '3-D'}); variables: "
                    f"{' '.join(asm.plan.space().names)}")
-        for lat in lattices:
-            _print_human(lat)
+        for legal, lat in lattices:
+            _print_human(legal, lat)
         if cert_out is not None:
             click.echo(f"\ncertificate written to {cert_out}")
 
@@ -185,7 +203,7 @@ def register(group: click.Group) -> None:
         if len(ids) != 1:
             raise InputError(f"the plan has {len(ids)} critical points ({', '.join(ids)})",
                              field="--critical-point", fix="choose one with --critical-point ID")
-        lat = contact_states(asm, ids[0], mode, cert)
+        _, lat = _lattice(asm, ids[0], mode, cert)
         render(lattice_to_dot(lat), out)
         click.echo(f"{out}: lattice of {ids[0]} ({len([s for s in lat.states if s.valid])} "
                    f"valid sets, {len(lat.contact_states)} contact states)")
