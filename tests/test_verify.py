@@ -1,0 +1,248 @@
+"""Verification stage (fmkernel.verify): plan → PNT → sound / paper projection → verdicts.
+
+Every expected value is derived by hand from the geometry of the planar rim example
+(examples/planar_peg_rim_verify.toml), written out below, or replayed on the linearized model.
+
+Geometry (planar, x–z, reference point = middle of the peg's bottom edge, at (0.5, 0) at the
+critical point "rim"):
+
+* P1 = peg.V2 ~ slot.E6: the peg's bottom-right corner (r = (1, 0)) on the rim top, C-surface
+  ``dz + dθ = 0``; its extent on the rim edge (which ends at the right wall, moved by the
+  clearance 0.01 and by τ_w) is ``dx >= −0.49 − τ_w`` and ``dx <= 1.5``.
+* P2 = peg.E1 ~ slot.V5: the slot's mouth corner (r = (0.5, 0)) on the peg's bottom edge,
+  C-surface ``dz + dθ/2 = 0``.
+
+The PNT starts in {P2} at dX_0 = (−0.45, −0.05, 0.1) and rotates about the corner with
+v = (0, 0.05, −0.1) until dθ = 0 (P1).  R_0: |dx + 0.45| <= 0.005, |dz + 0.05| <= 0.01,
+|dθ − 0.1| <= 0.01, |τ_w| <= 0.005, on the P2 surface.  In {P2} the tangent space is spanned by
+v and b = (1, 0, 0) (the lateral direction).  A trajectory from dθ_s travels λ = dθ_s / 0.1 in
+units of v, so its dx drifts by at most λ |v| tan ε = dθ_s sqrt(1.25) tan ε.  Worst case: dx_s =
+−0.455, dθ_s = 0.11, τ_w = −0.005 (rim end at −0.485): the landing stays on the rim iff
+0.03 >= 0.11 sqrt(1.25) tan ε, i.e. tan² ε* = 0.03² / (1.25 · 0.11²) = 36/605.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from fractions import Fraction as F
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmkernel.designer import velocity_threshold, velocity_threshold_exact
+from fmkernel.errors import InputError
+from fmkernel.numbers import Mode
+from fmkernel.plan import load_plan, loads_plan
+from fmkernel.sound_proj import ContactVerdict, contains_point
+from fmkernel.verify import Method, resolve_contact, verify_plan
+
+ROOT = Path(__file__).resolve().parent.parent
+EX = ROOT / "examples"
+TAN2_STAR = F(36, 605)
+EXTENT_ROW = "peg.V2 on slot.E6 before its end p1"
+
+
+def with_eps(plan, rad):
+    u = dataclasses.replace(plan.uncertainty, velocity_half_angle=F(rad))
+    return dataclasses.replace(plan, uncertainty=u)
+
+
+@pytest.fixture(scope="module")
+def rim_plan():
+    return load_plan(EX / "planar_peg_rim_verify.toml")
+
+
+def test_pnt_targets_from_virtual_constraints(rim_plan) -> None:
+    rep = verify_plan(rim_plan, mode=Mode.EXACT)
+    cp = rep.critical_points[0]
+    assert cp.pnt.states == (("P2",), ("P2", "P1"))
+    # by hand: in {P2} dx = -0.45, dθ = 0.1 and dz = -dθ/2; in {P2, P1} dθ = dz = 0
+    assert list(cp.pnt.targets[0]) == [F(-45, 100), F(-5, 100), F(1, 10)]
+    assert list(cp.pnt.targets[1]) == [F(-45, 100), 0, 0]
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_small_eps_verifies_large_eps_fails(rim_plan, mode) -> None:
+    eps_star = math.atan(math.sqrt(36 / 605))
+    ok = verify_plan(with_eps(rim_plan, F(eps_star * 0.9)), mode=mode)
+    assert ok.ok
+    bad = verify_plan(with_eps(rim_plan, F(eps_star * 1.1)), mode=mode)
+    assert not bad.ok
+    step = bad.critical_points[0].sound[0]
+    failing = [e for e in step.extent if not e.ok]
+    assert [e.label for e in failing] == [EXTENT_ROW]
+    # replay the landing witness on the linearized model: on both C-surfaces, off the rim
+    dx, dz, dth, tau = (float(q) for q in failing[0].witness)
+    assert abs(dz + dth) < 1e-9 and abs(dz + dth / 2) < 1e-9
+    assert dx < -0.49 - tau - 1e-9
+
+
+def test_threshold_angle_matches_hand_value(rim_plan) -> None:
+    eps_hand = math.atan(math.sqrt(36 / 605))
+    rep = verify_plan(with_eps(rim_plan, F(1, 10)), mode=Mode.EXACT)
+    cp = rep.critical_points[0]
+    # exact: tan² ε* as a rational, from the kernel's one-LP linear-fractional program
+    assert velocity_threshold_exact(cp, f"extent {EXTENT_ROW}") == TAN2_STAR
+    # bisection of exact LPs: a passes, b fails, both within 1e-9 of the hand angle
+    a, b = velocity_threshold(cp, 0, lo="0.2", hi="0.3", tol="1e-11")
+    assert a < b and b - a <= F(1, 10**11)
+    assert abs(float(a) - eps_hand) < 1e-9 and abs(float(b) - eps_hand) < 1e-9
+    # float mode agrees away from the boundary
+    repf = verify_plan(with_eps(rim_plan, F(1, 10)), mode=Mode.FLOAT)
+    t2 = velocity_threshold_exact(repf.critical_points[0], f"extent {EXTENT_ROW}")
+    assert abs(t2 - 36 / 605) < 1e-12
+
+
+def test_chained_pnts_and_both_methods() -> None:
+    plan = load_plan(EX / "planar_peg_rim_chain.toml")
+    rep = verify_plan(plan, method=Method.BOTH)
+    assert rep.ok
+    first, second = rep.critical_points
+    assert first.pnt.states[-1] == second.pnt.states[0] == ("P2",)
+    # the free-space step: both methods exclude P1 (and so agree)
+    s, p = first.sound[0], first.paper[0]
+    assert [c.verdict for c in s.contacts] == [ContactVerdict.EXCLUDED]
+    assert p.possible == {"P1": False}
+    # the paper's F_0 leaves out reachable poses here (3 pose dofs: facets not orthogonal to
+    # v); each one it misses is kept by the sound F_0
+    assert p.misses
+    for m in p.misses:
+        assert contains_point(s.step.F, list(m.hit))
+    # the second PNT starts in contact: the paper's R_0 does not apply, and says so
+    assert second.paper is None and "free space" in second.paper_error
+
+
+def test_chain_must_start_in_the_last_state(tmp_path) -> None:
+    text = (EX / "planar_peg_rim_chain.toml").read_text()
+    # the first PNT now ends in {P1}; the second still starts in {P2}
+    text = text.replace('states = [[], ["peg.E1 ~ slot.V5"]]', 'states = [[], ["P1"]]')
+    with pytest.raises(InputError) as exc:
+        verify_plan(loads_plan(text, source="c.toml"))
+    assert exc.value.field == "pnt[1].states[0]" and "chain" in exc.value.message
+
+
+def test_wrench_constraints_of_traversed_states() -> None:
+    rep = verify_plan(load_plan(EX / "planar_peg_rim_chain.toml"))
+    w = rep.critical_points[0].wrench
+    assert w[0].state == () and w[0].constraints is None
+    # {P2} while sliding: the slot corner (1, 0) on the peg's bottom edge, normal +z on the
+    # peg, the peg sliding left (v_x < 0 at the contact), μ = 1/4.  By hand (eq. (5), planar,
+    # moments about the reference point (0.5, 0)): A = −n + μ v = (−1/4, −1), r = (1/2, 0),
+    # B = r_x A_z − r_z A_x = −1/2; the jamming hyperplane H contains S = span{[A; B]}; the
+    # maintenance halfspace keeps f > 0.  Check that [A; B] lies on H.
+    cons = w[1].constraints
+    assert cons is not None
+    A_B = np.array([-0.25, -1.0, -0.5])
+    assert abs(float(np.dot(np.asarray(cons.jamming.normal, float), A_B))) < 1e-9
+    # the rotation about the corner is a pivot: no sliding analysis
+    piv = rep.critical_points[1].wrench[0]
+    assert piv.constraints is None and "pivot" in piv.reason
+
+
+def test_resolve_contact_forms(rim_plan) -> None:
+    from fmkernel.plan import contacts_at
+
+    cs = contacts_at(rim_plan, "rim")
+    assert resolve_contact("P1", cs).id == "P1"
+    assert resolve_contact("slot.E6 ~ peg.V2", cs).id == "P1"
+    with pytest.raises(InputError, match="no contact between"):
+        resolve_contact("peg.V0 ~ slot.E6", cs)
+    with pytest.raises(InputError, match="no contact 'Q9'"):
+        resolve_contact("Q9", cs)
+
+
+# ---------------------------------------------------------------------------------------------
+# Monte-Carlo on the linearized model
+# ---------------------------------------------------------------------------------------------
+def _simulate(rng, n, eps, h, c0, v, tau_bound, contacts, state):
+    """Straight trajectories on the linearized model: start uniform in R_0 (on the state's
+    C-surfaces), velocity uniform in the ε-cone of the tangent space, τ uniform.  Returns the
+    first contact made by each trajectory and its landing point."""
+    rows = {c.id: (np.asarray(c.row, float), float(c.rhs)) for c in contacts}
+    N_act = [rows[c][0][:3] for c in state]
+    # tangent space and its lateral directions (pose only)
+    vt = np.linalg.svd(np.array(N_act))[2] if N_act else np.eye(3)
+    T = vt[len(N_act):] if N_act else np.eye(3)
+    vv = T.T @ (T @ v)
+    lat = [t - (t @ vv) / (vv @ vv) * vv for t in T]
+    lat = [q / np.linalg.norm(q) for q in lat if np.linalg.norm(q) > 1e-12]
+    out = []
+    for _ in range(n):
+        tau = rng.uniform(-tau_bound, tau_bound)
+        while True:                       # start in the box, projected onto the state
+            x = c0 + rng.uniform(-1, 1, 3) * h
+            if N_act:
+                A = np.array(N_act)
+                b = np.array([rows[c][1] - rows[c][0][3] * tau for c in state])
+                x = x - A.T @ np.linalg.solve(A @ A.T, A @ x - b)
+            if np.all(np.abs(x - c0) <= h + 1e-12):
+                break
+        d = rng.normal(size=len(lat))
+        d = d / np.linalg.norm(d) if len(lat) > 1 else np.sign(d)
+        w = vv + math.tan(eps) * rng.uniform(0, 1) ** (1 / len(lat)) * np.linalg.norm(vv) * (
+            sum(di * li for di, li in zip(d, lat, strict=True)))
+        best, lab = math.inf, None
+        for cid, (N, D) in rows.items():
+            if cid in state:
+                continue
+            gap0 = N[:3] @ x + N[3] * tau - D
+            rate = N[:3] @ w
+            if gap0 >= -1e-12 and rate < 0:
+                t = -gap0 / rate
+                if t < best:
+                    best, lab = t, cid
+        out.append((lab, np.array([*(x + best * w), tau]) if lab else None))
+    return out
+
+
+@pytest.mark.parametrize("eps", [0.1, 0.4])
+def test_monte_carlo_first_contacts(rim_plan, eps) -> None:
+    """10,000 trajectories of the rim example: every first contact is the target P1 (nothing
+    else exists in this lattice), and a landing off the rim happens only where verification
+    listed the extent row as violated; at ε = 0.1 it is never violated."""
+    from fmkernel.plan import contacts_at
+
+    cs = contacts_at(rim_plan, "rim")
+    rep = verify_plan(with_eps(rim_plan, F(eps)))
+    listed = {e.label for e in rep.critical_points[0].sound[0].extent if not e.ok}
+    rng = np.random.default_rng(5)
+    sims = _simulate(rng, 10_000, eps, np.array([0.005, 0.01, 0.01]),
+                     np.array([-0.45, -0.05, 0.1]), np.array([0, 0.05, -0.1]), 0.005, cs,
+                     ("P2",))
+    off = 0
+    for lab, y in sims:
+        assert lab == "P1"
+        if y[0] < -0.49 - y[3] - 1e-12:
+            off += 1
+    if eps == 0.1:
+        assert off == 0 and not listed
+    else:
+        assert off > 0 and listed == {EXTENT_ROW}
+
+
+def test_monte_carlo_free_space_descent() -> None:
+    """10,000 free-space trajectories of the chain's first PNT at a large ε: each first contact
+    is P2 (allowed) or P1, and P1 only when verification listed it as possible."""
+    from fmkernel.plan import contacts_at
+
+    plan = load_plan(EX / "planar_peg_rim_chain.toml")
+    cs = contacts_at(plan, "rim")
+    for eps in (0.05, 1.2):
+        p = dataclasses.replace(plan, pnt=plan.pnt[:1])
+        rep = verify_plan(with_eps(p, F(eps)))
+        possible = {c.label for c in rep.critical_points[0].sound[0].contacts
+                    if c.verdict is ContactVerdict.POSSIBLE}
+        sims = _simulate(np.random.default_rng(7), 10_000 if eps > 1 else 2_000, eps,
+                         np.array([0.005, 0.01, 0.01]), np.array([-0.40, 0.05, 0.1]),
+                         np.array([-0.05, -0.1, 0.0]), 0.005, cs, ())
+        firsts = {lab for lab, _ in sims}
+        if None in firsts:            # a velocity that never reaches a contact: reported too
+            assert not rep.critical_points[0].sound[0].step.all_generators_approach
+            firsts.discard(None)
+        assert firsts <= {"P2"} | possible
+        if eps > 1:
+            assert "P1" in firsts and "P1" in possible
+        else:
+            assert firsts == {"P2"} and not possible
