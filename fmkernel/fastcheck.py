@@ -192,6 +192,26 @@ def _integer_rows(problem: LPProblem) -> tuple[object, int]:
     return got
 
 
+def _few_rows(problem: LPProblem, idx: list[int]) -> tuple[list[list[int]], int]:
+    """:func:`exact_rows` for a few rows of a float problem, without the per-problem cache."""
+    n, m_eq = problem.n, problem.m_eq
+    if not idx:
+        return [], 1
+    F = np.empty((len(idx), n + 1))
+    for t, i in enumerate(idx):
+        if i < m_eq:
+            F[t, :n] = problem.A_eq[i]
+            F[t, n] = -problem.b_eq[i]
+        else:
+            F[t, :n] = problem.A_ub[i - m_eq]
+            F[t, n] = -problem.b_ub[i - m_eq]
+    S, D = scaled_integers(F)
+    if S is not None:
+        return S.tolist(), D
+    ints, D = dyadic_integers(F)
+    return [ints[t * (n + 1):(t + 1) * (n + 1)] for t in range(len(idx))], D
+
+
 def exact_rows(problem: LPProblem, rows: Sequence[int]) -> tuple[list[list[int]], int]:
     """Exact integer rows ``D·[a_i | −b_i]`` (length n + 1) with one denominator ``D > 0``.
 
@@ -205,8 +225,10 @@ def exact_rows(problem: LPProblem, rows: Sequence[int]) -> tuple[list[list[int]]
     rows : sequence of int
         Indices in the stacked order: equality rows ``0 … m_eq−1``, then the ``A_ub`` rows.
     """
-    G, D = _integer_rows(problem)
     idx = list(rows)
+    if not problem.is_exact and len(idx) <= 8 and problem not in _ROWS:
+        return _few_rows(problem, idx)               # cheaper than converting every row
+    G, D = _integer_rows(problem)
     if isinstance(G, np.ndarray):
         return (G[idx].tolist() if idx else []), D
     assert isinstance(G, list)

@@ -365,7 +365,9 @@ def witness_from_basis(p: LPProblem, result: LPResult) -> Point | None:
     for t, j in enumerate(B):
         num[j] = zn[t]
     del n
-    return num, Db * scale
+    den = Db * scale
+    g = math.gcd(den, *num)                   # smaller integers for the checks that follow
+    return ([v // g for v in num], den // g) if g > 1 else (num, den)
 
 
 # --------------------------------------------------------------------------------------------
@@ -375,7 +377,8 @@ def farkas_from_float(p: LPProblem, farkas: Farkas, *,
                       snap: int | None = None) -> IntFarkas | None:
     """Round a float Farkas vector to an exact one ``(num, t)``, proved, or None.
 
-    ``y_eq`` and ``max(y_ub, 0)`` are taken at their exact binary values (or, with ``snap``,
+    ``y_eq`` and ``max(y_ub, 0)`` are rounded to the grid ``2^-K`` with ``max |y| · 2^K <
+    2^48`` (a relative change of at most ``2^-49`` of the largest multiplier; or, with ``snap``,
     scaled to ``max |y| = 1`` and rounded to the nearest fractions with denominators at most
     ``snap``, which removes float noise when the true multipliers are simple rationals); the
     column combination ``r = y_eq A_eq + y_ub A_ub`` is computed exactly over the support rows
@@ -393,10 +396,7 @@ def farkas_from_float(p: LPProblem, farkas: Farkas, *,
         fr = [Fraction(v / top).limit_denominator(snap) for v in y.tolist()]
         num, scale = _fraction_ints(fr)
     else:
-        ex = np.frexp(y)[1]
-        top_ex = int(ex[y != 0].max())
-        y = np.where(ex < top_ex - 900, 0.0, y)            # keep the exponent range bounded
-        num, scale = dyadic_integers(y)
+        num, scale = _grid_point(y)                        # y rounded to 2^-49 of max |y|
     got, t, _ = farkas_from_rows(p, num, scale)
     return None if got is None else (got, t)
 
@@ -523,7 +523,7 @@ def farkas_from_float_basis(p: LPProblem, result: LPResult, failed: str) -> IntF
     np.maximum(y[m_eq:], 0.0, out=y[m_eq:])
     if not np.any(y):
         return None
-    num, den = dyadic_integers(y)
+    num, den = _grid_point(y)
     got, t, _ = farkas_from_rows(p, num, den)
     return None if got is None else (got, t)
 
