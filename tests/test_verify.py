@@ -246,3 +246,60 @@ def test_monte_carlo_free_space_descent() -> None:
             assert "P1" in firsts and "P1" in possible
         else:
             assert firsts == {"P2"} and not possible
+
+
+# ---------------------------------------------------------------------------------------------
+# 3-D: box peg descending onto the rim of the square hole (examples/box_peg_rim_verify.toml)
+# ---------------------------------------------------------------------------------------------
+BOX = EX / "box_peg_rim_verify.toml"
+
+
+def _widened(bound: str):
+    text = BOX.read_text().replace("bound = 0.02", f"bound = {bound}")
+    return loads_plan(text, source="wide.toml")
+
+
+def test_box_peg_rim_verifies_with_the_nominal_hole_tolerance() -> None:
+    rep = verify_plan(load_plan(BOX))
+    assert rep.ok
+    st = rep.critical_points[0].sound[0]
+    assert {c.label: c.verdict for c in st.contacts} == {
+        lab: ContactVerdict.EXCLUDED for lab in ("P1", "P3", "P4", "P5")}
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_box_peg_rim_wider_tolerance_makes_the_edge_contact_possible(mode) -> None:
+    """With |τ| <= 0.05 the base edge peg.E4 can meet the rim edge block.E18 (P5) before the
+    vertex peg.V4 reaches the rim (P2).  The witness is replayed on the linearized model: the
+    rows are read from the contacts, the angle is computed here."""
+    from fmkernel.plan import contacts_at
+
+    plan = _widened("0.05")
+    rep = verify_plan(plan, mode=mode)
+    assert not rep.ok
+    st = rep.critical_points[0].sound[0]
+    possible = [c for c in st.contacts if c.verdict is ContactVerdict.POSSIBLE]
+    assert [c.label for c in possible] == ["P5"]
+    w = possible[0].witness
+    cs = {c.id: c for c in contacts_at(plan, "rim", Mode.EXACT)}
+    start = np.array([float(q) for q in w.start])
+    vel = np.array([float(q) for q in w.velocity])
+    hit = np.array([float(q) for q in w.hit])
+    # the start lies in R_0: the pose box about dX_0 and the (widened) tolerance bounds
+    x0 = np.array([0, -3.10, 0.155, 0.01, 0.001, 0])
+    h = np.array([0.005, 0.005, 0.01, 0.002, 0.002, 0.0001])
+    assert np.all(np.abs(start[:6] - x0) <= h + 1e-12)
+    assert np.all(np.abs(start[6:]) <= 0.05 + 1e-12)
+    assert np.allclose(start + vel, hit, atol=1e-12) and np.all(vel[6:] == 0)
+    # on P5's C-surface, inside its extent; P2 not yet reached (gap >= 0)
+    row = lambda c: np.array([float(q) for q in cs[c].row])      # noqa: E731
+    assert abs(row("P5") @ hit - float(cs["P5"].rhs)) < 1e-9
+    for a, b in zip(cs["P5"].extent_A, cs["P5"].extent_b, strict=True):
+        assert np.array([float(q) for q in a]) @ hit <= float(b) + 1e-9
+    assert row("P2") @ hit - float(cs["P2"].rhs) >= -1e-9
+    # an admissible velocity: within ε = 0.5° of the command velocity (straight down)
+    v = np.array([0, 0, -1.0, 0, 0, 0])
+    ang = math.degrees(math.acos(float(vel[:6] @ v) / np.linalg.norm(vel[:6])))
+    assert ang <= 0.5 + 1e-9 and w.in_velocity_cone
+    # and the hole was indeed widened there (the rim edge longer than with τ_y >= -0.02)
+    assert float(w.tolerances["tau_y"]) < -0.02

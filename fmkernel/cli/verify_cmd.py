@@ -155,7 +155,9 @@ def _text(js: dict[str, Any]) -> str:
                              f"{len(w.get('maintenance', []))} maintenance halfspace(s)")
     for a in js["designer"]:
         lines.append(f"  designer: {a['critical_point']} step {a['step']} knob {a['knob']}: "
-                     + ("no scale limits it" if a["threshold"] is None else
+                     + ("no scale of it limits the step" if a["threshold"] is None else
+                        f"no scale of it alone makes the step pass ({a['limiting']} stays "
+                        "possible)" if float(a["threshold"]) == 0 else
                         f"passes for scale < {a['threshold']} (limited by {a['limiting']})"))
     return "\n".join(lines) + "\n"
 
