@@ -89,10 +89,15 @@ class AxisGroup:
         Contact indices per axis: LEGAL within this group is ``∪_axes ∩_{i ∈ axis} {g_i >= 0}``.
     reason : str
         Why these contacts form a group (shared vertex, or a single contact).
+    idle : tuple of int
+        Contacts of the group whose plane cannot separate the pieces (the vertex's own part
+        crosses it: a peg corner at a rim corner with the peg's side running down the wall
+        cannot be cleared by being "above the rim"); they only get separation rows.
     """
 
     axes: tuple[tuple[int, ...], ...]
     reason: str
+    idle: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,7 +163,20 @@ def _behind(f1: Mapping[str, Any], f2: Mapping[str, Any], tol: float) -> bool:
     return bool(np.any((_feature_points(f2) - p1) @ n1 < -tol))
 
 
-def contact_groups(primitive: Sequence[Any], tol: float = 1e-9) -> list[AxisGroup]:
+def _cone_on_free_side(part: Any, vertex: str, normal: np.ndarray, tol: float) -> bool:
+    """True if every edge of ``part`` at ``vertex`` leaves it on the closed side ``n·e >= 0``."""
+    v = part.feature(vertex)
+    for name in v.edges:
+        e = part.feature(name)
+        other = e.p1 if np.allclose(e.p0, v.position) else e.p0
+        d = np.asarray(other, float) - np.asarray(v.position, float)
+        if float(d @ normal) < -tol * (1.0 + float(np.linalg.norm(d))):
+            return False
+    return True
+
+
+def contact_groups(primitive: Sequence[Any], tol: float = 1e-9,
+                   parts: tuple[Any, Any] | None = None) -> list[AxisGroup]:
     """Group the primitive contacts by pair of locally convex pieces (module docstring).
 
     Parameters
@@ -167,6 +185,10 @@ def contact_groups(primitive: Sequence[Any], tol: float = 1e-9) -> list[AxisGrou
         With ``type``, ``moving``, ``stationary``, ``features`` (world geometry) and ``row``.
     tol : float
         Length tolerance of the convexity test.
+    parts : (moving part, stationary part), optional
+        Posed as at the critical point (``fmkernel.parts.Part``).  With them a plane is a
+        candidate of a vertex group only if the vertex's own part stays on its free side
+        (every edge at the vertex); without them every plane is a candidate.
 
     Returns
     -------
@@ -209,8 +231,14 @@ def contact_groups(primitive: Sequence[Any], tol: float = 1e-9) -> list[AxisGrou
                     convex = False
         if not convex:
             continue
-        groups.append(AxisGroup(tuple(tuple(ax) for ax in axes),
-                                f"{side} vertex {vertex} at a convex edge"))
+        valid = list(axes)
+        if parts is not None:
+            owner = parts[0] if side == "moving" else parts[1]
+            valid = [ax for ax, n in zip(axes, normals, strict=True)
+                     if _cone_on_free_side(owner, vertex, n, tol)] or list(axes)
+        idle = tuple(i for ax in axes if ax not in valid for i in ax)
+        groups.append(AxisGroup(tuple(tuple(ax) for ax in valid),
+                                f"{side} vertex {vertex} at a convex edge", idle))
         grouped.update(members)
     groups = _merge_groups(groups, primitive)
     for i, pc in enumerate(primitive):
@@ -253,13 +281,20 @@ def _merge_groups(groups: list[AxisGroup], primitive: Sequence[Any]) -> list[Axi
     for root in sorted({find(g) for g in range(len(groups))}):
         members = [g for g in range(len(groups)) if find(g) == root]
         by_key: dict[tuple[Any, ...], list[int]] = {}
+        usable: dict[tuple[Any, ...], bool] = {}
         for g in members:
-            for ax in groups[g].axes:
+            tagged = [(ax, True) for ax in groups[g].axes]
+            tagged += [((i,), False) for i in groups[g].idle]
+            for ax, ok in tagged:
                 for i in ax:
                     by_key.setdefault(keys[i], []).append(i)
-        axes = tuple(tuple(sorted(v)) for v in by_key.values())
+                    usable[keys[i]] = usable.get(keys[i], True) and ok
+        axes = tuple(tuple(sorted(v)) for k, v in by_key.items() if usable[k])
+        idle = tuple(sorted(i for k, v in by_key.items() if not usable[k] for i in v))
+        if not axes:
+            axes, idle = tuple(tuple(sorted(v)) for v in by_key.values()), ()
         why = " and ".join(groups[g].reason for g in members)
-        out.append(AxisGroup(axes, f"{why}: separated by any of {len(axes)} planes"))
+        out.append(AxisGroup(axes, f"{why}: separated by any of {len(axes)} planes", idle))
     return out
 
 
@@ -277,9 +312,9 @@ def _nice_floor(r: float) -> float:
     return float(f"{10.0 ** (k - 1):.12g}")
 
 
-def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9
-                  ) -> tuple[float, float, list[tuple[int, int]]]:
-    """Radius ``r``, moment arm ``ℓ`` and the extent rows that are tight at the critical point.
+def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9,
+                  radius: float | None = None) -> tuple[float, float, list[tuple[int, int]]]:
+    """Radius ``r``, moment arm ``ℓ`` and the extent rows that can be violated in the box.
 
     Parameters
     ----------
@@ -287,6 +322,9 @@ def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9
     space : Space
         Pose variables first (3 translations and 3 rotations, or ``dx dz dtheta`` planar).
     tol : float
+    radius : float, optional
+        Use this ``r`` instead of the automatic one (half the radius within which every extent
+        row slack at the critical point stays slack, rounded down to 1, 2 or 5 × 10^k).
 
     Returns
     -------
@@ -296,8 +334,8 @@ def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9
         ``ℓ``: the largest ratio ‖rotation part‖ / ‖translation part‖ of the C-surface rows
         (at least 1).
     tight : list of (contact index, extent row index)
-        Extent rows whose slack at pose 0 can vanish within the tolerance box: the candidates
-        for "past the extent" cells.
+        Extent rows whose slack can vanish somewhere in the box (pose within ``r``, ``r/ℓ``,
+        tolerances within their bounds): the candidates for "past the extent" cells.
     """
     planar = "dtheta" in space
     nt = 2 if planar else 3
@@ -310,7 +348,7 @@ def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9
         if t > 0:
             arm = max(arm, float(np.linalg.norm(row[nt:npose])) / t)
     radii: list[float] = []
-    tight: list[tuple[int, int]] = []
+    rows: list[tuple[int, int, float, float]] = []
     for i, c in enumerate(contacts):
         H = c.polytope.lift(space).to_mode(Mode.FLOAT)
         for k in range(H.A_ub.shape[0]):
@@ -324,11 +362,11 @@ def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9
                 worst += max(cand) if cand else 0.0
             slack = float(H.b_ub[k]) - worst
             w = float(np.abs(a[:nt]).sum() + np.abs(a[nt:npose]).sum() / arm)
-            if slack <= tol * (1.0 + abs(float(H.b_ub[k]))):
-                tight.append((i, k))
-            elif w > 0:
+            rows.append((i, k, slack, w))
+            if slack > tol * (1.0 + abs(float(H.b_ub[k]))) and w > 0:
                 radii.append(slack / w)
-    r = _nice_floor(min(radii) / 2) if radii else 1.0
+    r = radius if radius is not None else (_nice_floor(min(radii) / 2) if radii else 1.0)
+    tight = [(i, k) for i, k, slack, w in rows if slack - r * w <= tol * (1.0 + abs(slack))]
     return r, arm, tight
 
 
@@ -411,7 +449,8 @@ def _neighbourhood_rows(space: Space, r: float, arm: float, mode: Mode) -> list[
 
 def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
                 mode: Mode = Mode.FLOAT, exact_prune: bool = False,
-                radius: float | None = None, check: bool = True) -> Legal:
+                radius: float | None = None, check: bool = True,
+                parts: tuple[Any, Any] | None = None) -> Legal:
     """Build the convex cells of LEGAL at one critical point (paper §4, DESIGN §5).
 
     Parameters
@@ -428,6 +467,9 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
         Override the neighbourhood radius ``r``.
     check : bool
         Verify every separation row with :func:`fmkernel.lattice.check_cells`.
+    parts : (moving part, stationary part), optional
+        Posed at the critical point; lets :func:`contact_groups` drop the planes a vertex's own
+        part crosses (recommended; :func:`legal_at` passes them).
 
     Returns
     -------
@@ -440,10 +482,8 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
                              fix="pass the space of the plan")
         space = primitive[0].space
     assert space is not None
-    groups = contact_groups(primitive)
-    r, arm, tight = neighbourhood(contacts, space)
-    if radius is not None:
-        r = radius
+    groups = contact_groups(primitive, parts=parts)
+    r, arm, tight = neighbourhood(contacts, space, radius=radius)
     bld = _Builder(space, mode, exact_prune)
     base = _neighbourhood_rows(space, r, arm, mode)
     Hs = [c.polytope.lift(space) for c in contacts]
@@ -571,8 +611,10 @@ def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
     asm = plan if isinstance(plan, Assembly) else load_assembly(plan)
     geo_mode = Mode.EXACT if (mode is Mode.EXACT or certify) else Mode.FLOAT
     primitive = contacts_at(asm, critical_point_id, geo_mode)
+    cp = asm.critical_point(critical_point_id)
     legal = build_legal(primitive, asm.plan.space(), mode=geo_mode,
-                        exact_prune=geo_mode is Mode.EXACT)
+                        exact_prune=geo_mode is Mode.EXACT,
+                        parts=(asm.moving_at(cp.pose), asm.stationary))
     if not legal.cells:
         raise InputError(f"LEGAL is empty at critical point {critical_point_id!r}: the "
                          "contacts cannot all be cleared", source=str(asm.plan.source),
@@ -586,6 +628,7 @@ def legal_to_json(legal: Legal) -> dict[str, Any]:
     ids = [c.id for c in legal.contacts]
     return {"neighbourhood": {"translation": legal.radius,
                               "rotation": legal.radius / legal.arm, "arm": legal.arm},
-            "groups": [{"axes": [[ids[i] for i in ax] for ax in g.axes], "reason": g.reason}
+            "groups": [{"axes": [[ids[i] for i in ax] for ax in g.axes],
+                        "idle": [ids[i] for i in g.idle], "reason": g.reason}
                        for g in legal.groups],
             "cells": len(legal.cells), "lps": legal.lps, "pruned": legal.pruned}

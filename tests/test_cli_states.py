@@ -54,6 +54,7 @@ def test_states_json_every_critical_point() -> None:
     legal = rep["critical_points"][0]["legal"]
     assert legal["neighbourhood"] == {"translation": 0.2, "rotation": 0.2, "arm": 1.0}
     assert legal["cells"] == 1 and [g["axes"] for g in legal["groups"]] == [[["P1"]], [["P2"]]]
+    assert all(g["idle"] == [] for g in legal["groups"])
 
 
 def test_states_certify_slot_invalid_sets_have_farkas_items(tmp_path: Path) -> None:

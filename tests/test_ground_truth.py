@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 
 from fmkernel.lattice import contact_lattice
-from fmkernel.legal import build_legal
+from fmkernel.legal import build_legal, legal_at
 from fmkernel.numbers import Mode
 from fmkernel.overlap import (
     ConvexPiece,
@@ -42,7 +42,7 @@ from fmkernel.overlap import (
     signed_separation,
     union_separation,
 )
-from fmkernel.plan import Plan, contacts_at, load_plan, loads_plan
+from fmkernel.plan import Plan, contacts_at, load_assembly, load_plan, loads_plan
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 N_SAMPLES = 20_000
@@ -131,7 +131,7 @@ class Example:
         self.plan = plan
         self.cp = cp
         self.primitive = contacts_at(self.plan, cp)
-        self.legal = build_legal(self.primitive, self.plan.space())
+        self.legal = legal_at(self.plan, cp)
         self.space = self.plan.space()
         H = [c.polytope.lift(self.space) for c in self.legal.contacts]
         self.A = np.array([np.asarray(h.A_eq[0], float) for h in H])
@@ -228,20 +228,31 @@ class BoxRim(Example):
     pose_cols = slice(0, 6)
 
 
-CENTRES = {"rim": (0.5, 0.0), "inside": (0.0, -0.75), "mouth": (0.0, 0.0)}
+CENTRES = {"rim": (0.5, 0.0), "inside": (0.0, -0.75), "mouth": (0.0, 0.0), "bottom": (0.0, -2.0)}
+EXTRA = {"mouth": "at = 2", "bottom": "pose = {translation = [0, -2]}"}
 
 
 class PlanarSlot(Example):
     """examples/planar_peg_slot.toml: peg 2×2, slot walls at ±(1.01 − τ_w), x–z plane.
 
     ``mouth`` is an extra critical point (trajectory parameter 2: the peg on the slot axis with
-    its bottom corners on the rim corners, the paper's fig. 3b): LEGAL is a union there."""
+    its bottom corners on the rim corners, the paper's fig. 3b): LEGAL is a union there.
+    ``bottom``: the peg on the slot bottom (concave corners: intersected) with its top corners
+    on the rim corners, where "above the rim" cannot clear a top corner (the peg's side runs
+    down the wall): that plane is idle."""
 
     def __init__(self, cp: str) -> None:
-        if cp == "mouth":
+        if cp in EXTRA:
             text = (EXAMPLES / "planar_peg_slot.toml").read_text().replace(
-                'id = "inside"\nat = 2.5', 'id = "mouth"\nat = 2')
-            self.init_plan(loads_plan(text, source="mouth", base_dir=EXAMPLES), cp)
+                'id = "inside"\nat = 2.5', f'id = "{cp}"\n{EXTRA[cp]}')
+            self.init_plan(loads_plan(text, source=cp, base_dir=EXAMPLES), cp)
+            if cp == "bottom":
+                # the automatic neighbourhood is 0.002 here (an extent row has only the
+                # clearance as slack); sample a 10× larger box, its extent rows handled
+                asm = load_assembly(self.plan)
+                pose = asm.critical_point(cp).pose
+                self.legal = build_legal(self.primitive, self.space, radius=0.02,
+                                         parts=(asm.moving_at(pose), asm.stationary))
         else:
             super().__init__("planar_peg_slot.toml", cp)
         self.c = np.array(CENTRES[cp])
@@ -276,8 +287,9 @@ class PlanarSlot(Example):
                 v = np.asarray(pc.features["moving"]["position"], float)[[0, 2]]
                 p = self.move(v, X)
                 nrm = np.asarray(pc.features["stationary"]["normal"], float)[[0, 2]]
-                if abs(nrm[1]) > 0.5:
-                    out[pc.id] = p[:, 1]                        # rim edge z = 0, normal +z
+                if abs(nrm[1]) > 0.5:     # rim (z = 0) or slot bottom (z = -2), normal +z
+                    z0 = float(np.asarray(pc.features["stationary"]["p0"], float)[2])
+                    out[pc.id] = p[:, 1] - z0
                 else:                                           # wall x = ∓w, normal ±x
                     out[pc.id] = nrm[0] * p[:, 0] + w
             else:                             # a slot mouth corner against a peg edge
@@ -303,17 +315,17 @@ class PlanarSlot(Example):
     pose_cols = slice(0, 3)
 
 
-_CACHE: dict[str, Example] = {}
+_CACHE: dict[str, BoxRim | PlanarSlot] = {}
 
 
-def example(name: str) -> Example:
+def example(name: str) -> BoxRim | PlanarSlot:
     if name not in _CACHE:
         _CACHE[name] = BoxRim() if name == "box-rim" else PlanarSlot(name.split("-")[1])
     return _CACHE[name]
 
 
 NAMES = ["box-rim", "slot-rim", "slot-inside"]
-ALL = [*NAMES, "slot-mouth"]
+ALL = [*NAMES, "slot-mouth", "slot-bottom"]
 
 
 def test_mouth_legal_is_a_union_of_the_four_rim_assignments() -> None:
@@ -362,6 +374,20 @@ def test_sampled_poses_against_legal(name: str) -> None:
     assert bad_overlap.sum() == 0, X[bad_overlap][:3]
     assert decided.sum() >= 0.85 * N_SAMPLES
     assert (decided & free).sum() >= 500 and (decided & ~free).sum() >= 500
+
+
+def test_bottom_groups_by_hand() -> None:
+    """At the slot bottom the bottom corners sit in concave corners (each contact alone) and
+    each top corner V1 at the mouth corner V3 has one usable plane, the wall (V1 beside it, V3
+    beside the peg's side); "V1 above the rim" and "V3 above the peg's top" are idle."""
+    ex = example("slot-bottom")
+    ids = [c.id for c in ex.legal.contacts]
+    by = {tuple(tuple(ids[i] for i in ax) for ax in g.axes): tuple(ids[i] for i in g.idle)
+          for g in ex.legal.groups}
+    assert by[(("P4", "P9"),)] == ("P3", "P10")
+    assert by[(("P7", "P12"),)] == ("P8", "P11")
+    for alone in ("P1", "P2", "P5", "P6"):
+        assert by[((alone,),)] == ()
 
 
 def test_the_comparison_catches_a_wrong_legal() -> None:
