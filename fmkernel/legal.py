@@ -19,7 +19,10 @@ stationary vertex (face–vertex, edge–vertex) form one group when every two o
 convex to each other (some point of one face lies strictly behind the other's plane); with a
 concave pair, or for any other contact, each contact is a group of its own (its halfspace is
 intersected: a vertex in a concave corner must clear both faces).  Contacts with the same
-outward normal in a group form one axis.
+outward normal in a group form one axis.  Given the posed parts, a plane is a candidate only if
+the vertex's own part stays on its free side (every edge at the vertex); the other planes are
+*idle*: their contacts only get separation rows.  Groups sharing a separating halfspace (a
+corner on a corner, seen from both parts) are merged.
 
 Cells then get a separation row for every contact (:class:`fmkernel.lattice.Cell` contract):
 the contact's own C-surface row when the cell's axis contains it; else the cell is split into
@@ -30,7 +33,8 @@ separates by the negated extent row.  Each split is pruned by LP.
 The cells are local: every pose variable is bounded by a *neighbourhood* box ``|dx_j| <= r``,
 ``|δ_j| <= r/ℓ`` (``ℓ`` the largest moment arm of the C-surfaces), with ``r`` half the largest
 radius at which every extent row that is slack at the critical point (over the whole tolerance
-box) stays slack, rounded down to 1, 2 or 5 × 10^k so float and exact mode share it.
+box) stays slack, rounded down to 1, 2 or 5 × 10^k so float and exact mode share it.  Extent
+rows that can be violated inside the box get "past the extent" cells.
 """
 
 from __future__ import annotations
