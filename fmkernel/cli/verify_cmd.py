@@ -7,6 +7,7 @@ fails (an undesired contact possible, a landing outside the extent, ...), 2 on b
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import click
@@ -184,6 +185,14 @@ def register(group: click.Group) -> None:
         if cert_path is not None and not certify:
             raise InputError("--certificate needs --certify", field="--certificate",
                              fix="add --certify")
+        if cert_path is not None:
+            cp = Path(cert_path)
+            if cp.is_dir():
+                raise InputError(f"{cert_path} is a directory", field="--certificate",
+                                 fix="give a file name for the certificate")
+            if not cp.resolve().parent.is_dir():
+                raise InputError(f"the directory of {cert_path} does not exist",
+                                 field="--certificate", fix="create it or choose another path")
         mode = Mode.EXACT if (exact or certify) else Mode.FLOAT
         rep = verify_plan(load_plan(plan), mode=mode, method=Method(method), certify=certify)
         design = design_report(rep) if not rep.ok and rep.method is not Method.PAPER else ()
@@ -196,7 +205,11 @@ def register(group: click.Group) -> None:
             cert_text = dumps_certificate(build_certificate(certificate_items(rep)))
         out = dumps_json(js) if as_json else _text(js)
         if cert_path is not None and cert_text is not None:
-            write_atomic(cert_path, cert_text)
+            try:
+                write_atomic(cert_path, cert_text)
+            except OSError as exc:
+                raise InputError(f"cannot write {cert_path}: {exc.strerror}",
+                                 field="--certificate", fix="choose a writable path") from None
         click.echo(out, nl=False)
         if not rep.ok:
             raise click.exceptions.Exit(1)
