@@ -600,10 +600,11 @@ def contact_states(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
 
 
 def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
-             certify: bool = False) -> Legal:
+             certify: bool = False, radius: float | None = None) -> Legal:
     """LEGAL at one critical point of a plan (what :func:`contact_states` builds on).
 
-    Contacts in rationals (and pruning LPs exact) in exact and certified mode.
+    Contacts in rationals (and pruning LPs exact) in exact and certified mode; ``radius``
+    overrides the neighbourhood radius (:func:`neighbourhood`).
 
     Raises
     ------
@@ -617,7 +618,7 @@ def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
     primitive = contacts_at(asm, critical_point_id, geo_mode)
     cp = asm.critical_point(critical_point_id)
     legal = build_legal(primitive, asm.plan.space(), mode=geo_mode,
-                        exact_prune=geo_mode is Mode.EXACT,
+                        exact_prune=geo_mode is Mode.EXACT, radius=radius,
                         parts=(asm.moving_at(cp.pose), asm.stationary))
     if not legal.cells:
         raise InputError(f"LEGAL is empty at critical point {critical_point_id!r}: the "

@@ -84,6 +84,18 @@ def test_states_certify_writes_a_certificate_that_checks(tmp_path: Path) -> None
     assert "valid certificate" in out
 
 
+def test_states_radius_option() -> None:
+    """--radius replaces the automatic neighbourhood (0.2 at the slot rim); the rim states do
+    not depend on it (they all occur arbitrarily close to the critical point)."""
+    code, out, _ = run("states", SLOT, "--critical-point", "rim", "--radius", "0.05", "--json")
+    assert code == 0
+    cp = _json(out)["critical_points"][0]
+    assert cp["legal"]["neighbourhood"]["translation"] == 0.05
+    assert len([s for s in cp["states"] if s["exact"]]) == 4
+    assert all(abs(float(v)) <= 0.05 + 1e-12 for s in cp["states"] for v in s["witness"].values()
+               if v is not None)
+
+
 def test_lattice_dot_and_svg(tmp_path: Path) -> None:
     dot = tmp_path / "rim.dot"
     code, _, _ = run("lattice", SLOT, "-o", str(dot), "--critical-point", "rim")
@@ -107,6 +119,9 @@ def test_lattice_dot_and_svg(tmp_path: Path) -> None:
     (("lattice", SLOT, "-o", "x.dot"), "choose one with --critical-point"),
     (("lattice", SLOT, "-o", "x.txt", "--critical-point", "rim"), "unknown output type"),
     (("states", "/no/such/plan.toml"), "plan"),
+    (("states", SLOT, "--radius", "-1"), "--radius must be a positive number"),
+    (("lattice", SLOT, "--critical-point", "rim", "-o", "x.dot", "--radius", "inf"),
+     "--radius must be a positive number"),
     (("states", SLOT, "--certify", "-o", "nodir/x.json"), "does not exist"),
     (("lattice", SLOT, "--critical-point", "rim", "-o", "nodir/x.dot"), "does not exist"),
 ])

@@ -6,6 +6,7 @@ The logic is :func:`fmkernel.legal.contact_states` (LEGAL from the primitive con
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -60,16 +61,31 @@ def _check_output(path: str, what: str) -> None:
                          fix=f"create it or write the {what} elsewhere")
 
 
-def _lattice(asm: Assembly, cid: str, mode: Mode, certify: bool) -> tuple[Legal, Lattice]:
-    legal = legal_at(asm, cid, mode, certify)
+def _radius(value: str | None) -> float | None:
+    if value is None:
+        return None
+    try:
+        r = float(value)
+    except ValueError:
+        r = math.nan
+    if not (math.isfinite(r) and r > 0):
+        raise InputError(f"--radius must be a positive number, not {value!r}", field="--radius",
+                         fix="give the neighbourhood's translation radius in plan units, "
+                         "e.g. --radius 0.05")
+    return r
+
+
+def _lattice(asm: Assembly, cid: str, mode: Mode, certify: bool,
+             radius: float | None = None) -> tuple[Legal, Lattice]:
+    legal = legal_at(asm, cid, mode, certify, radius)
     return legal, contact_lattice(list(legal.contacts), list(legal.cells), mode=mode,
                                   certify=certify, critical_point=cid)
 
 
-def _lattices(plan: str, cp_id: str | None, mode: Mode, certify: bool
-              ) -> tuple[Assembly, list[tuple[Legal, Lattice]]]:
+def _lattices(plan: str, cp_id: str | None, mode: Mode, certify: bool,
+              radius: float | None) -> tuple[Assembly, list[tuple[Legal, Lattice]]]:
     asm = load_assembly(load_plan(plan))
-    return asm, [_lattice(asm, cid, mode, certify) for cid in _ids(asm, cp_id)]
+    return asm, [_lattice(asm, cid, mode, certify, radius) for cid in _ids(asm, cp_id)]
 
 
 def states_report(asm: Assembly, lattices: list[tuple[Legal, Lattice]], mode: Mode,
@@ -148,8 +164,11 @@ def register(group: click.Group) -> None:
                   type=click.Path(dir_okay=False),
                   help="With --certify: write every verdict's certificate to CERT "
                   "(check it with fmkernel check-certificate).")
+    @click.option("--radius", "radius", default=None, metavar="R",
+                  help="Neighbourhood radius (plan units; rotations R/arm) instead of the "
+                  "automatic one.")
     def states(plan: str, cp_id: str | None, exact: bool, certify: bool, as_json: bool,
-               cert_out: str | None) -> None:
+               cert_out: str | None, radius: str | None) -> None:
         """Contact states and their lattice at the critical points of PLAN (paper §5).
 
         LEGAL is built from the primitive contacts (separating planes, convex cells); a set
@@ -158,12 +177,13 @@ def register(group: click.Group) -> None:
         true and rank-based dimension, a witness pose, its cell and its adjacent states.
         """
         mode, cert = _mode(exact, certify)
+        r = _radius(radius)
         if cert_out is not None and not cert:
             raise InputError("-o CERT writes certificates, which only --certify produces",
                              field="-o", fix="add --certify")
         if cert_out is not None:
             _check_output(cert_out, "certificate")
-        asm, lattices = _lattices(plan, cp_id, mode, cert)
+        asm, lattices = _lattices(plan, cp_id, mode, cert, r)
         if cert_out is not None:
             write_atomic(cert_out, dumps_json(_combined_certificate([lat for _, lat in lattices])))
         if as_json:
@@ -186,13 +206,18 @@ def register(group: click.Group) -> None:
                   help="The critical point to draw (required when the plan has several).")
     @click.option("--exact", is_flag=True, help="Every LP in exact rational arithmetic.")
     @click.option("--certify", is_flag=True, help="Float solves, every verdict proved exactly.")
-    def lattice(plan: str, out: str, cp_id: str | None, exact: bool, certify: bool) -> None:
+    @click.option("--radius", "radius", default=None, metavar="R",
+                  help="Neighbourhood radius (plan units; rotations R/arm) instead of the "
+                  "automatic one.")
+    def lattice(plan: str, out: str, cp_id: str | None, exact: bool, certify: bool,
+                radius: str | None) -> None:
         """Draw the contact-state lattice of one critical point of PLAN.
 
         States are labeled by their contacts and dimension; contact states solid, valid sets
         that never occur exactly dashed, an invalid top element dotted.
         """
         mode, cert = _mode(exact, certify)
+        r = _radius(radius)
         suffix = Path(out).suffix.lower()
         if suffix not in _IMAGE:
             raise InputError(f"unknown output type {suffix or '(none)'!r}", field="-o",
@@ -203,7 +228,7 @@ def register(group: click.Group) -> None:
         if len(ids) != 1:
             raise InputError(f"the plan has {len(ids)} critical points ({', '.join(ids)})",
                              field="--critical-point", fix="choose one with --critical-point ID")
-        _, lat = _lattice(asm, ids[0], mode, cert)
+        _, lat = _lattice(asm, ids[0], mode, cert, r)
         render(lattice_to_dot(lat), out)
         click.echo(f"{out}: lattice of {ids[0]} ({len([s for s in lat.states if s.valid])} "
                    f"valid sets, {len(lat.contact_states)} contact states)")
