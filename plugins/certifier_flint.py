@@ -1,34 +1,44 @@
 """Certifier ``"flint"``: certified mode (DESIGN §9, issue 2 deliverable 6).
 
-Solve in float, then prove the verdict in exact arithmetic with :mod:`fmkernel.exactcheck`;
-the verdict returned is never a float verdict.
+Solve in float, then prove the verdict in exact arithmetic; the verdict returned is never a
+float verdict.  A candidate point is proved by :func:`fmkernel.fastcheck.prove_point`: rows
+whose float slack exceeds a rigorous bound on its rounding error (Higham, *Accuracy and
+Stability of Numerical Algorithms*, §3.1) are proved by that float computation, every other
+row, every equality and every bound tie exactly in integers.  A Farkas candidate is completed
+and proved in integers over its support rows by :func:`fmkernel.fastcheck.farkas_from_rows`.
 
-Feasible (float), tried in order, each candidate checked exactly on every row:
+Feasible (float), tried in order:
 
+0. **Farkas from basis (float λ)**: when the float point violates a row or bound by more than
+   rounding, the float solver accepted a point infeasible by less than its tolerance; ``a_r``
+   written in the active rows by a float solve gives ``y = e_r − λ``, rounded, completed and
+   proved exactly;
 1. **witness from float point**: the float point at its exact binary value (only tried when
    its float slacks are all >= 0 and it has no equality rows to break);
 2. **witness from float point (moved inside)**: the float solution is a vertex, so rounding
    breaks its active rows half of the time.  From the basis we take the direction ``d`` that
    keeps the equalities and leaves every active row ``i`` with slope ``−|a_i|₁`` and every
    active bound with slope −1 (one small float solve), step ``x + ε d`` half-way to the
-   nearest blocking row (skipped at degenerate vertices), and, if there are equality
-   rows, re-solve them exactly for ``m_eq`` well-chosen coordinates (pivot columns of
-   ``A_eq``) with the others fixed at their binary values (an ``m_eq × m_eq`` exact solve);
+   nearest blocking row or bound (skipped at degenerate vertices), round to a binary grid,
+   and, if there are equality rows, re-solve them exactly for ``m_eq`` well-chosen
+   coordinates (pivot columns of ``A_eq``) with the others fixed (an ``m_eq × m_eq`` exact
+   solve);
 3. **witness from basis**: fix the active set (nonbasic columns at their bound, nonbasic rows
    at their right-hand side, all equalities), solve that square system for the basic columns
    exactly with python-flint (``fmpz_mat.solve``; ``rref`` when it is rank deficient);
-4. **Farkas from basis**: when the exact basic solution violates a row ``r``, the float
-   solver accepted a point infeasible by less than its tolerance; ``a_r`` written in the active
-   rows (an exact transposed solve) gives row multipliers that are turned into a Farkas vector
-   as below;
-5. **fallback cdd-gmp**: the exact cddlib solver, its answer checked exactly as well.
+4. **Farkas from basis**: when the exact basic solution violates a row ``r``, ``a_r`` written
+   in the active rows (an exact transposed solve) gives row multipliers that are turned into a
+   Farkas vector as below;
+5. **fallback cdd-gmp**: the exact cddlib solver, its answer checked by
+   :mod:`fmkernel.exactcheck`.
 
 Infeasible (float): **Farkas from dual ray**.  ``y_eq``, ``y_ub`` (negatives clipped to 0) of
-the float Farkas vector are taken at their exact binary values, ``r = y_eq A_eq + y_ub A_ub``
-is computed exactly and absorbed into the bound multipliers (``y_lower = max(r, 0)``,
-``y_upper = max(−r, 0)``, which needs a finite bound wherever ``r_j ≠ 0``), so the column
-identity holds by construction and only ``y·b < 0`` can fail; a second try snaps the scaled ray
-to simple fractions (float noise on columns without bounds); if both fail: fallback cdd-gmp.
+the float Farkas vector are rounded to a binary grid, ``r = y_eq A_eq + y_ub A_ub`` is
+computed exactly over the support rows and absorbed into the bound multipliers
+(``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``, which needs a finite bound wherever
+``r_j ≠ 0``), so the column identity holds by construction and only ``y·b < 0`` can fail; a
+second try snaps the scaled ray to simple fractions (float noise on columns without bounds);
+if both fail: fallback cdd-gmp.
 
 Problems with an objective are solved by cdd-gmp directly (optimality is not certified from a
 float basis here) and its point is checked exactly.
@@ -186,6 +196,19 @@ def _solve_eq_exactly(p: LPProblem, x: np.ndarray) -> Point | None:
     k = p.m_eq
     if not k:
         return num, den
+    if k == 1:                                  # one row: solve for its largest coefficient
+        row, _ = exact_rows(p, [0])
+        r = row[0]
+        j = max(range(p.n), key=lambda c: abs(r[c]))
+        g = r[j]
+        if g == 0:
+            return None
+        v = [*num, den]
+        v[j] = 0
+        rhs = -sum(map(operator.mul, r, v))     # = g · den · x_j
+        out = [u * abs(g) for u in num]
+        out[j] = rhs if g > 0 else -rhs
+        return out, den * abs(g)
     J = _pivot_columns(float_system(p).A_eq)
     if J is None:
         return None
@@ -604,8 +627,9 @@ def certify(problem: LPProblem, backend: str | None = None) -> LPResult:
     -------
     LPResult
         FEASIBLE with an exact witness (object array of Fractions, shape (n,)) or INFEASIBLE
-        with an exact :class:`~fmkernel.lp.Farkas` vector, both checked by
-        :mod:`fmkernel.exactcheck`; ``exact = certified = True``, ``backend =
+        with an exact :class:`~fmkernel.lp.Farkas` vector, both proved exactly
+        (:mod:`fmkernel.fastcheck`; the fallback's by :mod:`fmkernel.exactcheck`);
+        ``exact = certified = True``, ``backend =
         "certified(<float backend>)"`` and ``message`` names the path that certified it.
         ERROR (``certified = False``) only if even the exact fallback could not decide.
 
