@@ -61,6 +61,7 @@ class Cmd:
     ok: frozenset[int] = frozenset({0})         # exit codes a well-formed input may give
     out: str | None = None                      # file name that {out} stands for
     fuzz: bool = True                           # also in the (many-example) property tests
+    seed: str | None = None                     # a valid input in examples/ (else the kind's)
 
     @property
     def name(self) -> str:
@@ -82,6 +83,10 @@ COMMANDS: list[Cmd] = [
     Cmd(("states", "--certify", "--json", "-o", "{out}", "{in}"), "plan", out="cert.json",
         fuzz=False),
     Cmd(("lattice", "-o", "{out}", "{in}"), "plan", out="lattice.dot", fuzz=False),
+    Cmd(("verify", "{in}"), "plan", ok=frozenset({0, 1}), fuzz=False,
+        seed="box_peg_rim_verify.toml"),
+    Cmd(("verify", "--certify", "--certificate", "{out}", "{in}"), "plan", ok=frozenset({0, 1}),
+        out="cert.json", fuzz=False, seed="box_peg_rim_verify.toml"),
     # Commands being built (issue 7) land here, one line each, e.g.
     # Cmd(("plan", "--json", "-o", "{out}", "{in}"), "plan", ok=frozenset({0, 1}), out="r.json"),
     # Cmd(("certify", "{in}", "-o", "{out}"), "plan", ok=frozenset({0, 1}), out="cert.json"),
@@ -314,6 +319,8 @@ def test_bad_meshes(cmd: Cmd, case: str, tmp_path: Path) -> None:
     run = run_on(cmd, plan, tmp_path)
     check_invariants(cmd, run, expect={2})
     err = run.result.stderr
+    if cmd.seed:
+        return      # needs sections the template lacks (verify: [[pnt]]), rejected first
     assert mesh in err, err                                    # names the mesh file
     if mesh in MESH_MESSAGES:
         assert MESH_MESSAGES[mesh] in err, err
@@ -338,7 +345,7 @@ def test_bad_plans_through_the_cli(cmd: Cmd, case: str, tmp_path: Path) -> None:
     check_invariants(cmd, run, expect={2})
     text = src.read_text(encoding="utf-8")
     m = re.search(r"^# expect-message: (.+)$", text, re.MULTILINE)
-    if m:
+    if m and not cmd.seed:          # (verify first asks for the [[pnt]] these plans lack)
         assert m.group(1).strip() in run.result.stderr, run.result.stderr
 
 
@@ -637,7 +644,8 @@ def test_output_path_problems(cmd: Cmd, where: str, tmp_path: Path) -> None:
     """Every output option: a missing directory or a directory as the file is a clean exit 2
     (found: ``wrench --plot nodir/x.png`` was a FileNotFoundError traceback)."""
     inp = tmp_path / f"input{SUFFIX[cmd.kind]}"
-    inp.write_text(SEEDS[cmd.kind], encoding="utf-8")
+    seed = (EXAMPLES / cmd.seed).read_text(encoding="utf-8") if cmd.seed else SEEDS[cmd.kind]
+    inp.write_text(seed, encoding="utf-8")
     out = tmp_path / "nodir" / cmd.out if where == "missing_directory" else tmp_path / "adir"
     if where == "is_a_directory":
         out.mkdir()
