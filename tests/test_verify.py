@@ -303,3 +303,56 @@ def test_box_peg_rim_wider_tolerance_makes_the_edge_contact_possible(mode) -> No
     assert ang <= 0.5 + 1e-9 and w.in_velocity_cone
     # and the hole was indeed widened there (the rim edge longer than with τ_y >= -0.02)
     assert float(w.tolerances["tau_y"]) < -0.02
+
+
+def _first_contacts_3d(plan, n, seed):
+    """Straight trajectories on the linearized model of the 3-D rim example: start uniform in
+    R_0, τ uniform within the plan's bounds, velocity uniform in the 0.5° cone about straight
+    down.  The first contact is the first C-surface crossing that lies within its extent."""
+    from fmkernel.plan import contacts_at
+
+    cs = contacts_at(plan, "rim")
+    rows = [(c.id, np.asarray(c.row, float), float(c.rhs), np.asarray(c.extent_A, float),
+             np.asarray(c.extent_b, float)) for c in cs]
+    bound = float(plan.tolerances[0].bound)
+    rng = np.random.default_rng(seed)
+    x0 = np.array([0, -3.10, 0.155, 0.01, 0.001, 0])
+    h = np.array([0.005, 0.005, 0.01, 0.002, 0.002, 0.0001])
+    v = np.array([0, 0, -1.0, 0, 0, 0])
+    lat = np.eye(6)[[0, 1, 3, 4, 5]]
+    tan_e = math.tan(math.radians(0.5))
+    out = []
+    for _ in range(n):
+        x = np.concatenate([x0 + rng.uniform(-1, 1, 6) * h, rng.uniform(-bound, bound, 2)])
+        d = rng.normal(size=5)
+        d /= np.linalg.norm(d)
+        w6 = v + tan_e * rng.uniform() ** (1 / 5) * (d @ lat)
+        w = np.concatenate([w6, [0, 0]])
+        events = []
+        for cid, N, D, A, b in rows:
+            gap0, rate = N @ x - D, N @ w
+            if gap0 >= 0 and rate < 0:
+                t = -gap0 / rate
+                y = x + t * w
+                if np.all(A @ y <= b + 1e-12):
+                    events.append((t, cid))
+        out.append(min(events)[1] if events else None)
+    return out
+
+
+@pytest.mark.parametrize("bound", ["0.02", "0.05"])
+def test_monte_carlo_box_peg_rim(bound) -> None:
+    """10,000 trajectories of the 3-D example: every first contact is the target P2 or one that
+    verification listed as possible; with |τ| <= 0.05 the listed P5 is really hit."""
+    plan = _widened(bound)
+    rep = verify_plan(plan)
+    listed = {c.label for c in rep.critical_points[0].sound[0].contacts
+              if c.verdict is ContactVerdict.POSSIBLE}
+    firsts = _first_contacts_3d(plan, 10_000, 11)
+    seen = set(firsts)
+    assert None not in seen
+    assert seen <= {"P2"} | listed
+    if bound == "0.02":
+        assert not listed and seen == {"P2"}
+    else:
+        assert listed == {"P5"} and "P5" in seen
