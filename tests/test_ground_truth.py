@@ -215,6 +215,12 @@ class BoxRim(Example):
                 out[pc.id] = np.einsum("ni,ni->n", q1 - q2, m)
         return out
 
+    def extent_margin(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Distance (length units) of each contact point inside its features' extent: the rim
+        vertices are >= 3 mm inside the rim face and the crossings >= 2.95 mm inside both
+        edges, while the samples move points by < 0.1 mm."""
+        return {pc.id: np.full(X.shape[0], 2.8) for pc in self.primitive}
+
     def bound(self, X: np.ndarray) -> np.ndarray:
         th = np.linalg.norm(X[:, 3:6], axis=1)
         dq = 0.05 + np.abs(X[:, 6:8]).max(axis=1)       # clearance + tolerance
@@ -301,6 +307,33 @@ class PlanarSlot(Example):
                 nrm = np.asarray(e["normal"], float)[[0, 2]]   # outward normal of the peg edge
                 out[pc.id] = np.einsum("ni,ni->n", q - self.move(p0, X),
                                        np.einsum("nij,j->ni", R, nrm))
+        return out
+
+    def extent_margin(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        """Signed distance (length units) of each contact point inside its segment: the vertex
+        projected on the (displaced or moved) edge, positive between its ends."""
+        w = 1.01 - X[:, 3]
+        out: dict[str, np.ndarray] = {}
+
+        def moved_x(p: np.ndarray) -> np.ndarray:      # slot points at |x| = 1 move to ±w
+            x = np.where(abs(abs(p[0]) - 1) < 1e-12, np.sign(p[0]) * w, p[0] + 0 * w)
+            return np.c_[x, p[1] + 0 * w]
+
+        for pc in self.primitive:
+            if pc.type == "vertex_edge":
+                st = pc.features["stationary"]
+                a = moved_x(np.asarray(st["p0"], float)[[0, 2]])
+                b = moved_x(np.asarray(st["p1"], float)[[0, 2]])
+                v = self.move(np.asarray(pc.features["moving"]["position"], float)[[0, 2]], X)
+            else:
+                mv = pc.features["moving"]
+                a = self.move(np.asarray(mv["p0"], float)[[0, 2]], X)
+                b = self.move(np.asarray(mv["p1"], float)[[0, 2]], X)
+                v = moved_x(np.asarray(pc.features["stationary"]["position"], float)[[0, 2]])
+            d = b - a
+            length = np.linalg.norm(d, axis=1)
+            t = np.einsum("ni,ni->n", v - a, d) / length
+            out[pc.id] = np.minimum(t, length - t)
         return out
 
     def bound(self, X: np.ndarray) -> np.ndarray:
@@ -408,7 +441,7 @@ def test_the_comparison_catches_a_wrong_legal() -> None:
     assert bad.sum() > 50
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", ALL)
 def test_observed_touching_sets_are_lattice_states(name: str) -> None:
     """Samples snapped onto random sets S of linearized C-surfaces (pose columns only): the
     contacts whose TRUE gap is within the band are observed touching; a non-overlapping
@@ -432,20 +465,29 @@ def test_observed_touching_sets_are_lattice_states(name: str) -> None:
     s = ex.separation(X)
     e = ex.bound(X)
     true = ex.true_gaps(X)
+    margin = ex.extent_margin(X)
     G = np.stack([true[i] for i in ids], axis=1)
+    M = np.stack([margin[i] for i in ids], axis=1)
     observed: set[frozenset[str]] = set()
     observed_exact: set[frozenset[str]] = set()
+    ambiguous = 0
     for k in range(N_SNAPPED):
         w = e[k] + 1e-12
-        if s[k] < -2 * w or np.any(G[k] < -w):
+        if s[k] < -2 * w or np.any((G[k] < -w) & (M[k] > 0)):
             continue                                  # overlapping: not a touching pose
-        T = frozenset(ids[i] for i in np.flatnonzero(np.abs(G[k]) <= w))
+        on = np.abs(G[k]) <= w                        # on the C-surface, up to the band
+        if np.any(on & (np.abs(M[k]) <= 2 * w)):      # at an end of a feature: undecided
+            ambiguous += 1
+            continue
+        made = on & (M[k] > 0)
+        T = frozenset(ids[i] for i in np.flatnonzero(made))
         observed.add(T)
         snapped = frozenset(ids[i] for i in np.flatnonzero(masks[k]))
-        if T == snapped and np.all(G[k][~np.isin(ids, list(T))] > w):
+        if T == snapped and np.all((np.abs(G[k]) > w) | made):
             observed_exact.add(T)
     print(f"\n{name}: observed touching sets {len(observed)} (exactly: {len(observed_exact)}),"
-          f" lattice valid {len(valid)}, exact {len(exact)}")
+          f" lattice valid {len(valid)}, exact {len(exact)}; {ambiguous} samples at a feature "
+          "end (undecided)")
     assert observed <= valid, observed - valid
     assert observed_exact <= exact, observed_exact - exact
     assert len(observed) >= min(4, len(valid))
