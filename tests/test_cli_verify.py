@@ -129,3 +129,18 @@ def test_bad_input_exit_2_one_line(tmp_path: Path, edit, field) -> None:
 def test_certificate_needs_certify(tmp_path: Path) -> None:
     r = run(RIM, "--certificate", tmp_path / "x.json")
     assert r.exit_code == 2 and not (tmp_path / "x.json").exists()
+
+
+def test_method_paper(tmp_path: Path) -> None:
+    # the chain's second PNT starts in contact: the paper's R_0 does not apply → exit 2
+    r = run(EX / "planar_peg_rim_chain.toml", "--method", "paper")
+    assert r.exit_code == 2 and "free space" in r.stderr and "--method sound" in r.stderr
+    # only the free-space PNT: the paper's method decides, and verifies it
+    text = (EX / "planar_peg_rim_chain.toml").read_text()
+    p = tmp_path / "free.toml"
+    p.write_text(text[:text.rindex("[[pnt]]")])
+    r = run(p, "--method", "paper", "--json")
+    assert r.exit_code == 0, r.output
+    st = json.loads(r.stdout)["critical_points"][0]["steps"][0]
+    assert "sound" not in st and st["paper"]["contacts"] == [{"contact": "P1",
+                                                             "verdict": "excluded"}]

@@ -356,3 +356,86 @@ def test_monte_carlo_box_peg_rim(bound) -> None:
         assert not listed and seen == {"P2"}
     else:
         assert listed == {"P5"} and "P5" in seen
+
+
+# ---------------------------------------------------------------------------------------------
+# plan-file forms
+# ---------------------------------------------------------------------------------------------
+def test_ray_form_gives_the_same_pnt_and_verdict(rim_plan) -> None:
+    text = (EX / "planar_peg_rim_verify.toml").read_text()
+    head, _ = text.split("[[pnt]]", 1)
+    ray = head + '''[[pnt]]
+critical_point = "rim"
+states = [["P2"]]
+start = [-0.45, -0.05, 0.1]
+velocities = [{dz = 0.05, dtheta = -0.1}]
+'''
+    plan = loads_plan(ray, source="ray.toml")
+    rep = verify_plan(plan, mode=Mode.EXACT)
+    cp = rep.critical_points[0]
+    # ray shooting from dX_0 along v: P1 (dz + dθ = 0) at s = 1, by hand
+    assert cp.pnt.states == (("P2",), ("P2", "P1"))
+    assert list(cp.pnt.targets[1]) == [F(-45, 100), 0, 0]
+    assert rep.ok
+    assert velocity_threshold_exact(cp, f"extent {EXTENT_ROW}") == TAN2_STAR
+
+
+def test_velocity_error_direction_table() -> None:
+    text = (EX / "planar_peg_rim_verify.toml").read_text()
+    table = ('velocity_error = [{direction = {dx = 1}, angle_deg = 5}, '
+             '{direction = {dz = 1, dtheta = -2}, angle_deg = %s}]')
+    plans = {a: loads_plan(text.replace("velocity_error_deg = 5", table % a), source="t.toml")
+             for a in ("5", "30")}
+    from fmkernel.plan import contacts_at
+    from fmkernel.verify import velocity_error
+
+    space = contacts_at(plans["30"], "rim")[0].space
+    err = velocity_error(plans["30"], space)
+    # ε_v(u) is the angle of the entry closest to ±u; the sound method uses the largest
+    assert abs(err.epsilon(np.array([-1.0, 0, 0])) - math.radians(5)) < 1e-12
+    assert abs(err.epsilon(np.array([0, 0.45, -0.9])) - math.radians(30)) < 1e-12
+    assert abs(float(err.bound()) - math.radians(30)) < 1e-12
+    assert verify_plan(plans["5"]).ok                 # same as the constant 5°
+    assert not verify_plan(plans["30"]).ok            # the bound 30° > ε* = 13.7°
+
+
+def test_new_sections_round_trip() -> None:
+    from fmkernel.plan import dumps_plan
+
+    for name in ("planar_peg_rim_verify.toml", "planar_peg_rim_chain.toml",
+                 "box_peg_rim_verify.toml"):
+        plan = load_plan(EX / name)
+        again = loads_plan(dumps_plan(plan), source=plan.source)
+        assert again.pnt == plan.pnt and again.uncertainty == plan.uncertainty
+        assert again == plan
+
+
+@pytest.mark.parametrize("snippet, field, words", [
+    ('[[pnt]]\ncritical_point = "nope"\nstates = [[], ["P1"]]\nvirtual = [[], []]\n',
+     "pnt[0].critical_point", "no critical point"),
+    ('[[pnt]]\ncritical_point = "rim"\nstates = [[], ["P1"]]\n', "pnt[0]", "virtual"),
+    ('[[pnt]]\ncritical_point = "rim"\nstart = [0, 0, 1]\nvelocities = [{dz = -1}]\n'
+     'virtual = [[]]\n', "pnt[0]", "not both"),
+    ('[[pnt]]\ncritical_point = "rim"\nstart = [0, 0, 1]\nvelocities = [{dq = -1}]\n',
+     "pnt[0].velocities[0].dq", "unknown pose variable"),
+])
+def test_pnt_section_errors(snippet, field, words) -> None:
+    text = (EX / "planar_peg_rim_verify.toml").read_text().split("# C_0 = {P2}")[0] + snippet
+    with pytest.raises(InputError) as exc:
+        loads_plan(text, source="bad.toml")
+    assert exc.value.field == field and words in exc.value.message
+    assert exc.value.source.startswith("bad.toml:")
+
+
+def test_uncertainty_section_errors() -> None:
+    base = (EX / "planar_peg_rim_verify.toml").read_text()
+    cases = [("pose_error = {dx = 0.005, dz = 0.01, dtheta = 0.01}",
+              "pose_error = {dx = -0.005}", "uncertainty.pose_error.dx"),
+             ("velocity_error_deg = 5", "velocity_error_deg = 5\nvelocity_error_rad = 0.1",
+              "uncertainty"),
+             ("velocity_error_deg = 5", "velocity_error = [{direction = {dx = 0}, angle_deg = 1}]",
+              "uncertainty.velocity_error[0].direction")]
+    for old, new, field in cases:
+        with pytest.raises(InputError) as exc:
+            loads_plan(base.replace(old, new), source="u.toml")
+        assert exc.value.field == field, (new, exc.value)
