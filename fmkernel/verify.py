@@ -75,6 +75,7 @@ __all__ = [
     "certificate_items",
     "contact_polytopes",
     "inner_cone",
+    "legal_cells_met",
     "resolve_contact",
     "uncertainty_region",
     "velocity_error",
@@ -137,6 +138,7 @@ class CriticalPointReport:
     paper: tuple[PaperStepReport, ...] | None
     paper_error: str
     wrench: tuple[StateWrench, ...]
+    legal: Mapping[tuple[int, str], tuple[str, ...]] | None = None
 
     def undesired(self, i: int) -> dict[str, HPolytope]:
         """The undesired contact polytopes of step i (every contact not in C_{i+1})."""
@@ -353,10 +355,44 @@ def _state_wrench(plan: Plan, space: Space, contacts: Mapping[str, Any],
     return StateWrench(state, cons, "")
 
 
+def legal_cells_met(asm: Assembly, cp_id: str, sound: Sequence[StepReport],
+                    polys: Mapping[str, HPolytope], undesired: Sequence[Sequence[str]], *,
+                    mode: Mode, backend: str | None = None
+                    ) -> dict[tuple[int, str], tuple[str, ...]]:
+    """For every possible undesired contact (step i, label): the LEGAL cells
+    (:func:`fmkernel.legal.legal_at`) that ``F_i ∩ H_j`` meets, one LP per cell.
+
+    Empty means every reachable hit pose lies outside LEGAL — inside an overlap of the parts
+    (another contact would be made first) or outside LEGAL's neighbourhood box, where the cells
+    say nothing.  The verdict is not changed (reported only).
+    """
+    from .legal import legal_at
+    from .lp import solve
+
+    cells = legal_at(asm, cp_id, mode).cells
+    out: dict[tuple[int, str], tuple[str, ...]] = {}
+    for i, rep in enumerate(sound):
+        F = rep.step.F.lifted
+        for c in rep.contacts:
+            if c.verdict is not ContactVerdict.POSSIBLE or c.label not in undesired[i]:
+                continue
+            met = []
+            for cell in cells:
+                P = F.intersect(polys[c.label].to_mode(mode), cell.polytope.to_mode(mode))
+                if solve(P.to_lp(), backend=backend).feasible:
+                    met.append(cell.id)
+            out[(i, c.label)] = tuple(met)
+    return out
+
+
 def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mode.FLOAT,
                           method: Method = Method.SOUND, certify: bool = False,
-                          backend: str | None = None) -> CriticalPointReport:
-    """Verify ``plan.pnt[index]`` (paper §6) — see the module docstring for the steps."""
+                          backend: str | None = None, legal: bool = False
+                          ) -> CriticalPointReport:
+    """Verify ``plan.pnt[index]`` (paper §6) — see the module docstring for the steps.
+
+    ``legal``: also report, for each possible undesired contact, the LEGAL cells its hit poses
+    meet (:func:`legal_cells_met`)."""
     asm = plan if isinstance(plan, Assembly) else load_assembly(plan)
     pl = asm.plan
     spec = pl.pnt[index]
@@ -404,8 +440,14 @@ def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mod
     for j, st in enumerate(pnt.states):
         v = pnt.velocities[j] if j < len(pnt.velocities) else pnt.velocities[-1]
         wr.append(_state_wrench(pl, space, by_id, st, v))
+    cells = None
+    if legal and sound is not None:
+        und_ids = [[lab for lab in polys if lab not in pnt.states[i + 1]]
+                   for i in range(len(pnt.velocities))]
+        cells = legal_cells_met(asm, spec.critical_point, sound, polys, und_ids, mode=mode,
+                                backend=backend)
     return CriticalPointReport(spec.critical_point, by_id, pnt, R0, err, sound, paper,
-                               paper_error, tuple(wr))
+                               paper_error, tuple(wr), cells)
 
 
 def inner_cone(K: VelocityCone) -> VelocityCone:
@@ -457,7 +499,8 @@ def _pairs(cp: CriticalPointReport, state: Sequence[str]) -> set[frozenset[str]]
 
 
 def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.SOUND,
-                certify: bool = False, backend: str | None = None) -> VerifyReport:
+                certify: bool = False, backend: str | None = None,
+                legal: bool = False) -> VerifyReport:
     """Verify every ``[[pnt]]`` of a plan, chained over the critical points.
 
     Raises
@@ -481,7 +524,7 @@ def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.
     reps: list[CriticalPointReport] = []
     for i in range(len(plan.pnt)):
         rep = verify_critical_point(asm, i, mode=mode, method=method, certify=certify,
-                                    backend=backend)
+                                    backend=backend, legal=legal)
         if reps:
             last, first = _pairs(reps[-1], reps[-1].pnt.states[-1]), _pairs(rep,
                                                                            rep.pnt.states[0])

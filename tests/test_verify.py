@@ -439,3 +439,20 @@ def test_uncertainty_section_errors() -> None:
         with pytest.raises(InputError) as exc:
             loads_plan(base.replace(old, new), source="u.toml")
         assert exc.value.field == field, (new, exc.value)
+
+
+def test_legal_cells_met_by_possible_contacts() -> None:
+    """LEGAL at the rim has one cell inside the neighbourhood box |dx|, |dz| <= 0.2 (rotations
+    <= 0.2 / 1).  Near the critical pose the possible P1 hits lie in it; the chain example's
+    hits (dx ≈ -0.4) lie outside the box, where the cell says nothing."""
+    text = (EX / "planar_peg_rim_chain.toml").read_text()
+    text = text[:text.rindex("[[pnt]]")].replace("velocity_error_deg = 5",
+                                                 "velocity_error_deg = 60")
+    far = loads_plan(text, source="far.toml")
+    near = loads_plan(text.replace("d = -0.40}", "d = 0}").replace("d = -0.45}", "d = 0}")
+                      .replace("d = 0.1}", "d = 0.02}"), source="near.toml")
+    for plan, expect in ((far, False), (near, True)):
+        rep = verify_plan(plan, legal=True)
+        cp = rep.critical_points[0]
+        assert cp.sound[0].contacts[0].verdict is ContactVerdict.POSSIBLE
+        assert bool(cp.legal[(0, "P1")]) is expect

@@ -55,6 +55,8 @@ def report_json(rep: VerifyReport, design: Any = ()) -> dict[str, Any]:
                 contacts = []
                 for c in s.contacts:
                     item: dict[str, Any] = {"contact": c.label, "verdict": verdict_of(c)}
+                    if cp.legal is not None and (i, c.label) in cp.legal:
+                        item["legal_cells"] = list(cp.legal[(i, c.label)])
                     if c.witness is not None:
                         w = c.witness
                         item["witness"] = {"start": _named(space, w.start, mode),
@@ -137,6 +139,9 @@ def _text(js: dict[str, Any]) -> str:
                         lines.append(f"      {c['contact']}: POSSIBLE  start {w['start']} "
                                      f"velocity {w['velocity']} hit {w['hit']} "
                                      f"tolerances {w['tolerances']}")
+                        if "legal_cells" in c:
+                            lines.append("        LEGAL cells met: "
+                                         + (", ".join(c["legal_cells"]) or "none"))
                     else:
                         lines.append(f"      {c['contact']}: excluded ({c['proof']})")
                 for e in s["extent"]:
@@ -174,10 +179,12 @@ def register(group: click.Group) -> None:
     @click.option("--method", type=click.Choice(["paper", "sound", "both"]), default="sound",
                   show_default=True, help="Forward projection deciding the verdict.")
     @click.option("--json", "as_json", is_flag=True, help="JSON report on stdout.")
+    @click.option("--legal", is_flag=True,
+                  help="Also report the LEGAL cells each possible contact's hit poses meet.")
     @click.option("--certificate", "cert_path", type=click.Path(dir_okay=False), default=None,
                   help="With --certify: write the LP certificates (fmkernel check-certificate).")
     def verify_cmd(plan: str, exact: bool, certify: bool, method: str, as_json: bool,
-                   cert_path: str | None) -> None:
+                   legal: bool, cert_path: str | None) -> None:
         """Verify the PNTs of PLAN: exit 0 verified, 1 fails, 2 bad input."""
         from ..designer import design_report
         from ..errors import InputError
@@ -194,7 +201,8 @@ def register(group: click.Group) -> None:
                 raise InputError(f"the directory of {cert_path} does not exist",
                                  field="--certificate", fix="create it or choose another path")
         mode = Mode.EXACT if (exact or certify) else Mode.FLOAT
-        rep = verify_plan(load_plan(plan), mode=mode, method=Method(method), certify=certify)
+        rep = verify_plan(load_plan(plan), mode=mode, method=Method(method), certify=certify,
+                          legal=legal)
         design = design_report(rep) if not rep.ok and rep.method is not Method.PAPER else ()
         js = report_json(rep, design)
         cert_text = None
