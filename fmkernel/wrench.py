@@ -421,7 +421,8 @@ def _unit(x: np.ndarray, mode: Mode, what: str, field: str) -> np.ndarray:
     q = Fraction(sq)
     pn, pd = math.isqrt(q.numerator), math.isqrt(q.denominator)
     if pn * pn != q.numerator or pd * pd != q.denominator:
-        near = _nearby_rational_unit(np.array([float(t) for t in x.tolist()]))
+        scale = max(abs(t) for t in x.tolist())          # exact; keeps float() in range
+        near = _nearby_rational_unit(np.array([float(t / scale) for t in x.tolist()]))
         raise InputError(
             f"the {what} has irrational length sqrt({q}); exact mode needs a {what} whose "
             f"length is rational (it is normalized to a unit vector)", field=field,
@@ -457,8 +458,13 @@ def _vec(values: Any, length: int, mode: Mode, field: str, form: str) -> np.ndar
     return out
 
 
+#: Largest magnitude accepted in float mode: products of two inputs (moments r × F, dot
+#: products) and their sums must stay far from float64 overflow.
+FLOAT_MAX_INPUT = 1e100
+
+
 def _parser(mode: Mode) -> Callable[..., Any]:
-    """``parse_exact`` or ``parse_float``; a number too large for float64 is an InputError."""
+    """``parse_exact`` or ``parse_float``; a number too large for float mode is an InputError."""
     if mode is Mode.EXACT:
         return parse_exact
 
@@ -470,6 +476,10 @@ def _parser(mode: Mode) -> Callable[..., Any]:
         if not math.isfinite(x):
             raise InputError(f"not a finite float64 number: {value!r}", field=field,
                              fix="give a finite number (|x| < 1.8e308)")
+        if abs(x) > FLOAT_MAX_INPUT:
+            raise InputError(f"{value!r} is too large for float mode (|x| > 1e100: moments "
+                             "and dot products would overflow)", field=field,
+                             fix="rescale the input, or run with --exact")
         return x
 
     return parse
@@ -778,11 +788,23 @@ def _parse_text(path: Path, text: str, source: str) -> Any:
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"malformed TOML: {exc}", source=source,
                              fix="fix the TOML syntax") from None
+        except RecursionError:
+            raise InputError("the TOML nests too deeply to read", source=source,
+                             fix="flatten the file (see docs/wrench.md for the format)") from None
+        except (decimal.InvalidOperation, ArithmeticError) as exc:
+            raise InputError(f"a number cannot be read: {type(exc).__name__}", source=source,
+                             fix="give numbers of ordinary size") from None
     try:
         return load_json_exact(text)
     except (json.JSONDecodeError, ValueError) as exc:
         raise InputError(f"malformed JSON: {exc}", source=source,
                          fix="fix the JSON syntax (NaN and Infinity are not allowed)") from None
+    except RecursionError:
+        raise InputError("the JSON nests too deeply to read", source=source,
+                         fix="flatten the file (see docs/wrench.md for the format)") from None
+    except (decimal.InvalidOperation, ArithmeticError) as exc:
+        raise InputError(f"a number cannot be read: {type(exc).__name__}", source=source,
+                         fix="give numbers of ordinary size") from None
 
 
 def load_wrench_file(path: str | Path, *, mode: Mode = Mode.FLOAT) -> WrenchProblem:

@@ -35,7 +35,7 @@ from pathlib import Path
 import click
 import pytest
 from click.testing import CliRunner, Result
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fmkernel.cli import main
@@ -98,14 +98,6 @@ NO_FILE_COMMANDS = {"plugins"}
 #: Known bugs in files this test does not own, as (command name, case) -> reason.  Each is an
 #: xfail(strict=True): when the bug is fixed the test says so and the entry must go.
 KNOWN_BUGS: dict[tuple[str, str], str] = {}
-for _c in ("wrench", "wrench --exact --json --plot"):
-    KNOWN_BUGS[(_c, "bad_json/deep_nesting.json")] = (
-        "fmkernel/wrench.py _parse_text: RecursionError from json is not caught (traceback)")
-    KNOWN_BUGS[(_c, "bad_wrench/deep_nesting.toml")] = (
-        "fmkernel/wrench.py _parse_text: RecursionError from tomllib is not caught (traceback)")
-    KNOWN_BUGS[(_c, "bad_wrench/mu_beyond_decimal.toml")] = (
-        "fmkernel/wrench.py _parse_text: decimal.InvalidOperation from tomllib's parse_float "
-        "is not caught (traceback)")
 
 
 def by_kind(kind: str) -> list[Cmd]:
@@ -479,8 +471,6 @@ def _extreme_number_case(cmd: Cmd, data: st.DataObject) -> None:
     value = data.draw(st.sampled_from(EXTREMES), label="value")
     if cmd.kind == "plan" and value == "null":
         value = "{}"                                  # TOML has no null
-    if cmd.kind == "wrench" and "--exact" not in cmd.argv:
-        assume(value != "1e308")     # known bug, see test_wrench_near_float_max
     text = seed[:m.start()] + value + seed[m.end():]
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
@@ -505,24 +495,16 @@ def test_damaged_bytes(cmd: Cmd, data: st.DataObject) -> None:
     check_invariants(cmd, run)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "fmkernel/wrench.py (float mode): a coordinate of 1e308 overflows in numpy (RuntimeWarning "
-    "'overflow encountered in add' at wrench.py:562, then a misleading 'linearly dependent' "
-    "error); it should be a clean error naming the field, or be computed"))
 def test_wrench_near_float_max(tmp_path: Path) -> None:
     data = json.loads(WRENCH_SEED)
     data["origin"] = ["1e308", 0]
     cmd = by_kind("wrench")[0]
     run = run_in_dir(cmd, json.dumps(data), ".json", tmp_path)
     check_invariants(cmd, run)
-    if run.result.exit_code == 2:
-        assert "origin" in run.result.stderr, run.result.stderr
+    assert run.result.exit_code == 2
+    assert "origin" in run.result.stderr, run.result.stderr
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "fmkernel/wrench.py _unit (line ~424, exact mode): a normal of irrational length with a "
-    "1e400 component builds its 'nearby rational unit' hint with float(), which raises "
-    "OverflowError (a real traceback, also outside pytest)"))
 def test_wrench_exact_normal_beyond_float(tmp_path: Path) -> None:
     data = json.loads(WRENCH_SEED)
     data["contacts"][1]["normal"] = [1, "1e400"]
