@@ -144,3 +144,16 @@ def test_method_paper(tmp_path: Path) -> None:
     st = json.loads(r.stdout)["critical_points"][0]["steps"][0]
     assert "sound" not in st and st["paper"]["contacts"] == [{"contact": "P1",
                                                              "verdict": "excluded"}]
+
+
+def test_certified_failure_certifies_the_witness_too(tmp_path: Path) -> None:
+    plan = tmp_path / "wide.toml"
+    plan.write_text((EX / "box_peg_rim_verify.toml").read_text().replace("bound = 0.02",
+                                                                          "bound = 0.05"))
+    cert = tmp_path / "c.json"
+    r = run(plan, "--certify", "--certificate", cert)
+    assert r.exit_code == 1, r.output
+    items = json.loads(cert.read_text())["items"]
+    assert sorted(i["verdict"] for i in items) == ["feasible"] + ["infeasible"] * 3
+    chk = CliRunner().invoke(main, ["check-certificate", str(cert)])
+    assert chk.exit_code == 0, chk.output

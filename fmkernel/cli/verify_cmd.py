@@ -7,6 +7,7 @@ fails (an undesired contact possible, a landing outside the extent, ...), 2 on b
 
 from __future__ import annotations
 
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -163,7 +164,7 @@ def _text(js: dict[str, Any]) -> str:
         lines.append(f"  designer: {a['critical_point']} step {a['step']} knob {a['knob']}: "
                      + ("no scale of it limits the step" if a["threshold"] is None else
                         f"no scale of it alone makes the step pass ({a['limiting']} stays "
-                        "possible)" if float(a["threshold"]) == 0 else
+                        "possible)" if Fraction(a["threshold"]) == 0 else
                         f"passes for scale < {a['threshold']} (limited by {a['limiting']})"))
     return "\n".join(lines) + "\n"
 
