@@ -38,6 +38,7 @@ from .parts import (
     DEFAULT_TOL,
     Edge,
     Part,
+    check_coordinates,
     part_from_trimesh,
     planar_part,
     points_in_face,
@@ -127,7 +128,9 @@ def _solid(
         base = len(verts)
         verts.extend(P)
         tris.extend([base, base + i, base + i + 1] for i in range(1, len(P) - 1))
-    mesh = trimesh.Trimesh(vertices=np.array(verts), faces=np.array(tris), process=True)
+    vertices = np.array(verts)
+    check_coordinates(vertices, source)     # before trimesh merges vertices
+    mesh = trimesh.Trimesh(vertices=vertices, faces=np.array(tris), process=True)
     part = part_from_trimesh(mesh, name, source=source)
     return _attach(part, face_aliases, groups, edge_aliases)
 

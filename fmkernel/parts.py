@@ -51,6 +51,7 @@ __all__ = [
     "Feature",
     "Part",
     "Vertex",
+    "check_coordinates",
     "face_offset_displacements",
     "load_part",
     "part_from_trimesh",
@@ -527,6 +528,27 @@ def _key(p: np.ndarray, scale: float) -> tuple[int, ...]:
     return tuple(int(x) for x in np.round(np.asarray(p) / scale * _ROUND))
 
 
+#: Smallest ratio of a part's size to its distance from the origin: below it float64 keeps
+#: fewer than ~7 significant digits of the geometry and the merged faces become noise.
+MIN_SIZE_TO_OFFSET = 1e-9
+
+
+def check_coordinates(vertices: np.ndarray, src: str) -> None:
+    """Reject non-finite coordinates and parts whose size is lost in their offset."""
+    if vertices.size == 0:
+        return
+    if not np.all(np.isfinite(vertices)):
+        raise InputError("the mesh has a NaN or infinite vertex coordinate", source=src,
+                         fix="check the file (every coordinate must be a finite number)")
+    size = float(np.max(vertices.max(axis=0) - vertices.min(axis=0)))
+    offset = float(np.max(np.abs(vertices)))
+    if offset > 0 and size < MIN_SIZE_TO_OFFSET * offset:
+        raise InputError(
+            f"the part is {offset:.3g} from the origin but only {size:.3g} in size: float64 "
+            "coordinates cannot resolve its geometry", source=src,
+            fix="place the part near the origin (move the plan's frame), or change the units")
+
+
 def part_from_trimesh(
     mesh: trimesh.Trimesh,
     name: str,
@@ -565,6 +587,7 @@ def part_from_trimesh(
     """
     src = source or f"mesh of part {name!r}"
     _check_name(name, src)
+    check_coordinates(np.asarray(mesh.vertices, dtype=np.float64), src)
     mesh = trimesh.Trimesh(vertices=np.asarray(mesh.vertices, dtype=np.float64),
                            faces=np.asarray(mesh.faces), process=True)
     if len(mesh.vertices) == 0:

@@ -514,15 +514,12 @@ def test_wrench_exact_normal_beyond_float(tmp_path: Path) -> None:
     assert "contacts[1].normal" in run.result.stderr
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "plan/parts (box generator with center 1e15): trimesh grouping.py emits 'RuntimeWarning: "
-    "invalid value encountered in cast' (an extra stderr line; an exception under pytest), and "
-    "the message then blames zero-length edges instead of the magnitude of the coordinates"))
 def test_plan_far_from_the_origin(tmp_path: Path) -> None:
     cmd = by_kind("plan")[0]
     text = PLAN_SEED.replace("center = [0, 0, 10]", "center = [0, 0, 1e15]")
     run = run_in_dir(cmd, text, ".toml", tmp_path)
-    check_invariants(cmd, run)
+    check_invariants(cmd, run, expect={2})
+    assert "from the origin" in run.result.stderr, run.result.stderr
 
 
 # ------------------------------------------------------------------------------------------
