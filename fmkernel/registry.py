@@ -49,9 +49,17 @@ def make_plugin_manager(
     if load_entry_points:
         if env:
             wanted = {n.strip() for n in env.split(",") if n.strip()}
-            for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-                if ep.name in wanted and pm.get_plugin(ep.name) is None:
-                    pm.register(ep.load(), name=ep.name)
+            eps = {ep.name: ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP)}
+            missing = sorted(wanted - set(eps))
+            if missing:
+                raise InputError(
+                    f"{ENV_LOAD} names plugins that are not installed: {', '.join(missing)}",
+                    field=ENV_LOAD,
+                    fix=f"use names among: {', '.join(sorted(eps)) or 'none'}, "
+                        "or unset the variable to load every plugin")
+            for name in sorted(wanted):
+                if pm.get_plugin(name) is None:
+                    pm.register(eps[name].load(), name=name)
         else:
             pm.load_setuptools_entrypoints(ENTRY_POINT_GROUP)
     for obj in extra:

@@ -135,3 +135,19 @@ def test_env_var_disables_or_selects_autoload(monkeypatch):
     monkeypatch.setenv("FMKERNEL_LOAD_PLUGINS", "lp_cdd")
     pm = make_plugin_manager()
     assert {pm.get_name(p) for p in pm.get_plugins()} == {"lp_cdd"}
+    monkeypatch.setenv("FMKERNEL_LOAD_PLUGINS", "lp_cdd,no_such_plugin")
+    with pytest.raises(InputError, match="not installed: no_such_plugin"):
+        make_plugin_manager()
+
+
+def test_cli_reports_an_unknown_plugin_name(fresh_registry, monkeypatch):
+    from click.testing import CliRunner
+
+    from fmkernel.cli import main
+
+    monkeypatch.setenv("FMKERNEL_LOAD_PLUGINS", "no_such_plugin")
+    reset = fresh_registry
+    reset._REGISTRY = None
+    res = CliRunner().invoke(main, ["plugins"])
+    assert res.exit_code == 2
+    assert "FMKERNEL_LOAD_PLUGINS" in res.output and "Traceback" not in res.output
