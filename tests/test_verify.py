@@ -108,8 +108,17 @@ def test_chained_pnts_and_both_methods() -> None:
     # the paper's F_0 leaves out reachable poses here (3 pose dofs: facets not orthogonal to
     # v); each one it misses is kept by the sound F_0
     assert p.misses
+    from fmkernel.forward_proj import forward_polytope
+    paperF = forward_polytope(p.step)
     for m in p.misses:
         assert contains_point(s.step.F, list(m.hit))
+        assert not paperF.contains(list(m.hit), tol=1e-12)
+        # reachable: the velocity is at angle <= ε to v (computed here) from a start in R_0
+        v = np.array([-0.05, -0.1, 0.0])
+        ang = math.acos(float(m.velocity[:3] @ v) / (np.linalg.norm(m.velocity[:3])
+                                                     * np.linalg.norm(v)))
+        assert ang <= math.radians(5) + 1e-9
+        assert np.all(np.abs(m.start[:3] - [-0.40, 0.05, 0.1]) <= [0.005, 0.01, 0.01 + 1e-12])
     # the second PNT starts in contact: the paper's R_0 does not apply, and says so
     assert second.paper is None and "free space" in second.paper_error
 
