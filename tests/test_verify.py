@@ -118,7 +118,8 @@ def test_chained_pnts_and_both_methods() -> None:
         ang = math.acos(float(m.velocity[:3] @ v) / (np.linalg.norm(m.velocity[:3])
                                                      * np.linalg.norm(v)))
         assert ang <= math.radians(5) + 1e-9
-        assert np.all(np.abs(m.start[:3] - [-0.40, 0.05, 0.1]) <= [0.005, 0.01, 0.01 + 1e-12])
+        off = np.abs(m.start[:3] - [-0.40, 0.05, 0.1])
+        assert np.all(off <= np.array([0.005, 0.01, 0.01]) + 1e-12)
     # the second PNT starts in contact: the paper's R_0 does not apply, and says so
     assert second.paper is None and "free space" in second.paper_error
 
