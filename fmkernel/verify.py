@@ -387,9 +387,12 @@ def legal_cells_met(asm: Assembly, cp_id: str, sound: Sequence[StepReport],
 
 def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mode.FLOAT,
                           method: Method = Method.SOUND, certify: bool = False,
-                          backend: str | None = None, legal: bool = False
-                          ) -> CriticalPointReport:
+                          backend: str | None = None, legal: bool = False,
+                          error: VelocityError | None = None) -> CriticalPointReport:
     """Verify ``plan.pnt[index]`` (paper §6) — see the module docstring for the steps.
+
+    ``error``: a velocity error ε_v to use instead of the plan's (the Python form: any
+    ``VelocityError``, e.g. ``VelocityError(func=…, max_half_angle=…)``).
 
     ``legal``: also report, for each possible undesired contact, the LEGAL cells its hit poses
     meet (:func:`legal_cells_met`)."""
@@ -405,7 +408,7 @@ def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mod
     polys = contact_polytopes(contacts)
     try:
         pnt = _build_pnt(spec, index, space, contacts, polys, mode)
-        err = velocity_error(pl, space)
+        err = error if error is not None else velocity_error(pl, space)
         R0 = uncertainty_region(pl, space, pnt, polys, mode)
     except InputError as e:
         raise e if e.source else InputError(e.message, source=pl.source, field=e.field,
@@ -500,7 +503,7 @@ def _pairs(cp: CriticalPointReport, state: Sequence[str]) -> set[frozenset[str]]
 
 def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.SOUND,
                 certify: bool = False, backend: str | None = None,
-                legal: bool = False) -> VerifyReport:
+                legal: bool = False, error: VelocityError | None = None) -> VerifyReport:
     """Verify every ``[[pnt]]`` of a plan, chained over the critical points.
 
     Raises
@@ -524,7 +527,7 @@ def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.
     reps: list[CriticalPointReport] = []
     for i in range(len(plan.pnt)):
         rep = verify_critical_point(asm, i, mode=mode, method=method, certify=certify,
-                                    backend=backend, legal=legal)
+                                    backend=backend, legal=legal, error=error)
         if reps:
             last, first = _pairs(reps[-1], reps[-1].pnt.states[-1]), _pairs(rep,
                                                                            rep.pnt.states[0])

@@ -466,3 +466,16 @@ def test_legal_cells_met_by_possible_contacts() -> None:
         cp = rep.critical_points[0]
         assert cp.sound[0].contacts[0].verdict is ContactVerdict.POSSIBLE
         assert bool(cp.legal[(0, "P1")]) is expect
+
+
+def test_velocity_error_as_a_python_function(rim_plan) -> None:
+    """ε_v(u) as a callable (below and above ε* = 0.2393 of the hand derivation); the sound
+    method uses the declared upper bound of the function."""
+    from fmkernel.uncertainty import VelocityError
+
+    small = VelocityError(func=lambda u: 0.1 if abs(u[0]) > 0.9 else 0.05, max_half_angle="0.1")
+    assert verify_plan(rim_plan, error=small).ok
+    big = VelocityError(func=lambda u: 0.4, max_half_angle="0.4")
+    assert not verify_plan(rim_plan, error=big).ok
+    with pytest.raises(InputError, match="upper bound"):
+        verify_plan(rim_plan, error=VelocityError(func=lambda u: 0.1))
