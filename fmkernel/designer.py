@@ -25,8 +25,11 @@ end).  The step passes for ``s < min s*``: :attr:`ScaleAnswer.threshold` is that
 sound chain up to the step); :func:`velocity_threshold_exact` gives tan² ε* exactly for a first
 step with a one-dimensional lateral space (:func:`fmkernel.sound_proj.critical_tan_squared`).
 
-Clearances are not a knob here: a clearance moves the C-surfaces themselves (their right-hand
-sides ``D_j`` through the contact construction), which this LP does not parametrize.
+**Clearances (bisection of verifications).**  A clearance moves the C-surfaces themselves
+(their right-hand sides ``D_j`` and the extents, through the contact construction), which the
+tolerance-scale LP does not parametrize: :func:`clearance_threshold` bisects the scale of one
+``[[clearances]]`` entry with exact rational endpoints, re-building the contacts and
+re-verifying the plan at each probe.
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from .verify import CriticalPointReport, VerifyReport
 
 __all__ = [
     "ScaleAnswer",
+    "clearance_threshold",
     "design_report",
     "knobs",
     "scale_threshold",
@@ -318,3 +322,46 @@ def velocity_threshold_exact(cp: CriticalPointReport, check: str, *,
                          fix="give 'contact <id>' or 'extent <label>'")
     return critical_tan_squared(cp.R0, pnt.velocities[0], target, H, normals=normals,
                                 backend=backend)
+
+
+def clearance_threshold(plan: Any, index: int, *, lo: Any = 0, hi: Any = 4,
+                        tol: Any = "1e-9", mode: Mode = Mode.FLOAT
+                        ) -> tuple[Fraction, Fraction, bool]:
+    """Bracket ``(a, b, ok_at_a)`` of the scale of ``plan.clearances[index].dc`` at which the
+    plan's verdict changes (``b − a <= tol``): the sound verification at ``dc · a`` gives
+    ``ok_at_a``, at ``dc · b`` the opposite.
+
+    Assumes the verdict changes once in ``[lo, hi]`` (checked at both ends).
+
+    Raises
+    ------
+    InputError
+        No such clearance entry, or the same verdict at ``lo`` and ``hi``.
+    """
+    import dataclasses
+
+    from .verify import verify_plan
+
+    if not 0 <= index < len(plan.clearances):
+        raise InputError(f"no clearance entry {index}", field="clearances",
+                         fix=f"give 0 .. {len(plan.clearances) - 1}")
+    base = plan.clearances[index]
+
+    def ok(scale: Fraction) -> bool:
+        cl = list(plan.clearances)
+        cl[index] = dataclasses.replace(base, dc=base.dc * scale)
+        return verify_plan(dataclasses.replace(plan, clearances=tuple(cl)), mode=mode).ok
+
+    a, b, t = parse_exact(lo), parse_exact(hi), parse_exact(tol)
+    at_a, at_b = ok(a), ok(b)
+    if at_a == at_b:
+        raise InputError(f"the plan {'verifies' if at_a else 'fails'} at both clearance "
+                         f"scales {float(a)} and {float(b)}", field=f"clearances[{index}]",
+                         fix="widen the bracket [lo, hi]")
+    while b - a > t:
+        mid = (a + b) / 2
+        if ok(mid) == at_a:
+            a = mid
+        else:
+            b = mid
+    return a, b, at_a

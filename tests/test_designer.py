@@ -79,3 +79,20 @@ def test_single_tolerance_knob_is_the_hand_value_and_tight(plan) -> None:
 def test_passing_plan_has_no_design_answers(plan) -> None:
     rep = verify_plan(variant(plan, F(1, 20)))
     assert rep.ok and design_report(rep) == ()
+
+
+def test_clearance_threshold_by_bisection(plan) -> None:
+    """The wall clearance dc shortens the rim edge (the rim runs from x = 1 + dc): the landing
+    stays on it iff 0.5 − dc − 0.005 − 0.455 − 0.11 k >= 0 (see tests/test_verify.py), so at
+    ε = 14° it verifies iff dc <= 0.04 − 0.11 k, i.e. for scales of dc = 0.01 below
+    (0.04 − 0.11 k) / 0.01."""
+    from fmkernel.designer import clearance_threshold
+
+    eps = F(math.radians(14))
+    bad = variant(plan, eps)
+    assert not verify_plan(bad).ok
+    k = math.tan(float(eps)) * math.sqrt(1.25)
+    hand = (0.04 - 0.11 * k) / 0.01
+    a, b, ok_at_a = clearance_threshold(bad, 0, lo=0, hi=1, tol="1e-7")
+    assert ok_at_a and a < b
+    assert abs(float(a) - hand) < 1e-6 and abs(float(b) - hand) < 1e-6
