@@ -16,7 +16,11 @@ one critical point's lattice is the first of the next) this module
    (:func:`fmkernel.forward_proj.forward_proj_pnt`, its LP test and the reachable poses it
    leaves out, :func:`fmkernel.forward_proj.paper_misses`);
 5. reports the applied-wrench constraints (paper §7, :func:`fmkernel.wrench.
-   wrench_constraints_for_state`) of every traversed contact state.
+   wrench_constraints_for_state`) of every traversed contact state;
+6. optionally (``legal=True``) the LEGAL cells each possible contact's hit poses meet.
+
+A possible contact's witness is taken, when one exists, from the same projection with an inner
+cone (:func:`inner_cone`), so that its velocity is admissible; see ``docs/verify.md``.
 
 Everything here is pure (no printing); :mod:`fmkernel.cli.verify_cmd` prints.
 """
@@ -76,9 +80,11 @@ __all__ = [
     "contact_polytopes",
     "inner_cone",
     "legal_cells_met",
+    "num",
     "resolve_contact",
     "uncertainty_region",
     "velocity_error",
+    "verdict_of",
     "verify_critical_point",
     "verify_plan",
 ]
@@ -561,10 +567,6 @@ def certificate_items(report: VerifyReport) -> list[dict[str, Any]]:
                 prob: LPProblem = P.to_lp()
                 items.append(lp_item(prob, chk.lp, f"{cp.critical_point}/step{i}/{chk.label}"))
     return items
-
-
-def _angle_deg(rad: Any) -> float:
-    return math.degrees(float(rad))
 
 
 def num(x: Any, mode: Mode) -> str:
