@@ -479,3 +479,18 @@ def test_velocity_error_as_a_python_function(rim_plan) -> None:
     assert not verify_plan(rim_plan, error=big).ok
     with pytest.raises(InputError, match="upper bound"):
         verify_plan(rim_plan, error=VelocityError(func=lambda u: 0.1))
+
+
+def test_box_peg_wrench_constraints_of_the_sliding_states() -> None:
+    """The second PNT slides V4 along +x on the rim (twist (0.5, 0, −0.05, −0.01, 0, 0)).  By
+    hand, at V4 (r = (5, −5, 0) from the reference point): velocity dx + δ × r = (0.5, 0, 0),
+    normal on the peg n = +z, μ = 0.2, so A = −n + μ v̂ = (0.2, 0, −1) and
+    B = r × A = (5, 5, 1) (eq. (5)); the jamming hyperplane contains [A; B]."""
+    rep = verify_plan(load_plan(BOX))
+    assert rep.ok
+    one, two = rep.critical_points[1].wrench
+    assert one.state == ("P2",) and two.state == ("P2", "P3")
+    AB = np.array([0.2, 0, -1, 5, 5, 1])
+    eta = np.asarray(one.constraints.jamming.normal, float)
+    assert abs(eta @ AB) < 1e-9 * np.linalg.norm(eta) * np.linalg.norm(AB)
+    assert len(one.constraints.maintenance) == 1 and len(two.constraints.maintenance) == 2
