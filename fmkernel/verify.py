@@ -557,7 +557,7 @@ def certificate_items(report: VerifyReport) -> list[dict[str, Any]]:
     if not report.certify:
         raise InputError("certificate items need certified mode", fix="run with --certify")
     items = []
-    for cp in report.critical_points:
+    for k, cp in enumerate(report.critical_points):
         if cp.sound is None:
             continue
         for i, st in enumerate(cp.sound):
@@ -565,7 +565,8 @@ def certificate_items(report: VerifyReport) -> list[dict[str, Any]]:
             for chk in st.contacts:
                 P = st.step.F.lifted.intersect(und[chk.label].to_mode(st.step.F.mode))
                 prob: LPProblem = P.to_lp()
-                items.append(lp_item(prob, chk.lp, f"{cp.critical_point}/step{i}/{chk.label}"))
+                items.append(lp_item(prob, chk.lp,
+                                     f"pnt{k}/{cp.critical_point}/step{i}/{chk.label}"))
     return items
 
 

@@ -154,6 +154,9 @@ def test_certified_failure_certifies_the_witness_too(tmp_path: Path) -> None:
     r = run(plan, "--certify", "--certificate", cert)
     assert r.exit_code == 1, r.output
     items = json.loads(cert.read_text())["items"]
-    assert sorted(i["verdict"] for i in items) == ["feasible"] + ["infeasible"] * 3
+    # PNT 0: P5 possible (its witness certified), P1, P3, P4 excluded; PNT 1 (sliding on
+    # the rim with the wide hole): P5 possible again, P1, P4 excluded
+    assert sorted(i["verdict"] for i in items) == ["feasible"] * 2 + ["infeasible"] * 5
+    assert len({i["id"] for i in items}) == len(items)
     chk = CliRunner().invoke(main, ["check-certificate", str(cert)])
     assert chk.exit_code == 0, chk.output
