@@ -211,7 +211,16 @@ def register(group: click.Group) -> None:
             from ..certificate import build_certificate, dumps_certificate
             from ..verify import certificate_items
 
-            cert_text = dumps_certificate(build_certificate(certificate_items(rep)))
+            from ..errors import FmkernelError
+
+            try:
+                cert_text = dumps_certificate(build_certificate(certificate_items(rep)))
+            except InputError:
+                raise
+            except FmkernelError as exc:
+                raise InputError(f"cannot write the certificate: {exc}",
+                                 field="--certificate", fix="run without --certificate and "
+                                 "report the plan") from None
         out = dumps_json(js) if as_json else _text(js)
         if cert_path is not None and cert_text is not None:
             try:
