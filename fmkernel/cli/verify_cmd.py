@@ -209,9 +209,8 @@ def register(group: click.Group) -> None:
         cert_text = None
         if cert_path is not None:
             from ..certificate import build_certificate, dumps_certificate
-            from ..verify import certificate_items
-
             from ..errors import FmkernelError
+            from ..verify import certificate_items
 
             try:
                 cert_text = dumps_certificate(build_certificate(certificate_items(rep)))
