@@ -400,6 +400,9 @@ class LPStats:
         LPs of :func:`fmkernel.dimension.affine_hull`.
     batch_certified : int
         Invalid verdicts certified straight from the batched solve's dual ray (no re-solve).
+    inferred : int
+        Float verdicts of the hot path decided without an LP, from earlier solves in the same
+        cell (a witness making the contacts, a Motzkin support, an exact witness).
     candidates : int
         Candidate sets formed by the apriori join (each tested in ≥ 1 cell, or pruned).
     pruned : int
@@ -414,6 +417,7 @@ class LPStats:
     exact_lps: int = 0
     dimension_lps: int = 0
     batch_certified: int = 0
+    inferred: int = 0
     candidates: int = 0
     pruned: int = 0
     batched: str = ""
@@ -607,7 +611,11 @@ class _Runner:
         if exact_solve and not getattr(self.backend, "exact", False):
             raise InputError(f"LP backend {self.name!r} is not exact", field="backend",
                              fix="use an exact backend such as cdd-gmp, or float/certified mode")
-        if hasattr(self.backend, "solve_with_extra_rows") and not exact_solve:
+        from .lpbatch import available
+
+        if self.name == "highs" and not exact_solve and available():
+            stats.batched = "hot"
+        elif hasattr(self.backend, "solve_with_extra_rows") and not exact_solve:
             stats.batched = "extra-rows"
         elif hasattr(self.backend, "solve_many"):
             stats.batched = "solve_many"
@@ -890,6 +898,25 @@ class _FloatRows:
             self.sep.append((np.concatenate([B, scale[:, None]], axis=1),
                              np.asarray(P.b_ub[idx], dtype=float).reshape(len(idx))))
 
+    def hot_model(self, contacts: Sequence[Contact], cell: Cell, j: int, space: Space) -> Any:
+        """The :class:`fmkernel.lpbatch.HotCellModel` of cell ``j`` (every contact's rows)."""
+        from .lpbatch import HotCellModel
+
+        P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
+        lo, hi = space.bounds(Mode.FLOAT)
+        lo_a = np.array([-np.inf if v is None else float(v) for v in lo])
+        hi_a = np.array([np.inf if v is None else float(v) for v in hi])
+        surf, ext = [], []
+        for c in contacts:
+            H = c.polytope.lift(space).to_mode(Mode.FLOAT)
+            surf.append((np.asarray(H.A_eq[0], float), float(H.b_eq[0])))
+            ext.append((np.asarray(H.A_ub, float).reshape(-1, self.n),
+                        np.asarray(H.b_ub, float)))
+        n = self.n
+        return HotCellModel(np.asarray(P.A_eq, float).reshape(-1, n), np.asarray(P.b_eq, float),
+                            np.asarray(P.A_ub, float).reshape(-1, n), np.asarray(P.b_ub, float),
+                            lo_a, hi_a, surf, ext, self.sep[j])
+
     def block(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
         """Extra rows over ``space + t`` for C in cell j: ``±`` C-surfaces, extents, slacks."""
         inside = sorted(C)
@@ -898,6 +925,130 @@ class _FloatRows:
         rows = [self.contact_rows[i][0] for i in inside] + [B[others]]
         rhs = [self.contact_rows[i][1] for i in inside] + [d[others]]
         return np.concatenate(rows, axis=0), np.concatenate(rhs)
+
+
+@dataclass(frozen=True, eq=False)
+class _Known:
+    """What the hot path knows about a valid (C, cell): a witness and a non-exactness support.
+
+    ``x`` is a point of the region, ``T`` the contacts made at ``x`` (``T ⊇ C``), and ``Z``
+    (None when C is exact or unknown) contacts whose separation rows are implicit equalities
+    of the region ``R(C)``: the slack rows with a positive dual at an optimum with ``t* = 0``
+    (complementary slackness: such a row is tight at every optimum, and the optima are all of
+    ``R(C) × {0}``).  A row tight on all of ``R(C)`` is tight on ``R(D) ⊆ R(C)`` for every
+    ``D ⊇ C``, so every valid ``D ⊇ C`` that leaves out some contact of ``Z`` is not exact.
+    """
+
+    T: frozenset[int]
+    x: np.ndarray
+    Z: frozenset[int] | None
+
+
+def _infer(C: frozenset[int], cell: Cell, know: dict[frozenset[int], _Known],
+           exact_known: Mapping[frozenset[int], tuple[np.ndarray, float]]) -> Verdict | None:
+    """A float verdict for (C, cell) without an LP, from earlier solves in the cell, or None.
+
+    * exact: an earlier optimum ``x`` made exactly the contacts C and kept every other one
+      strictly separated (``exact_known``);
+    * valid and not exact: the witness of some ``C − {k}`` makes every contact of C, and some
+      ``C − {k}`` has an implicitly tight separation row of a contact not in C (``Z ⊄ C``).
+    """
+    hit = exact_known.get(C)
+    if hit is not None:
+        know[C] = _Known(C, hit[0], None)
+        return Verdict(cell.id, True, True, hit[1], hit[0])
+    wit: _Known | None = None
+    Z: frozenset[int] | None = None
+    for k in C:
+        kn = know.get(C - {k})
+        if kn is None:
+            continue
+        if wit is None and C <= kn.T:
+            wit = kn
+        if Z is None and kn.Z is not None and not kn.Z <= C:
+            Z = kn.Z - C
+        if wit is not None and Z is not None:
+            know[C] = _Known(wit.T, wit.x, Z)
+            return Verdict(cell.id, True, False, 0.0, wit.x)
+    return None
+
+
+def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
+                  know: dict[frozenset[int], _Known],
+                  exact_known: dict[frozenset[int], tuple[np.ndarray, float]],
+                  stats: LPStats, n: int,
+                  fallback: Callable[[frozenset[int]], LPResult]) -> list[Verdict]:
+    """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
+
+    Every optimum ``x`` also records "exactly ``T(x)``" when every contact not made at ``x``
+    is strictly separated there (a verdict for a later level, with no LP).
+    """
+    out: list[Verdict] = []
+    for C in sets:
+        v = _infer(C, cell, know, exact_known)
+        if v is not None:
+            stats.inferred += 1
+            out.append(v)
+            continue
+        stats.lattice_lps += 1
+        r = model.solve(C)
+        if r.status is LPStatus.INFEASIBLE:
+            out.append(Verdict(cell.id, False, False))
+            continue
+        if r.status is not LPStatus.OPTIMAL:
+            # the hot model failed twice (near-degenerate data): one cold solve of the LP
+            fr = fallback(C)
+            _check(fr, f"cell {cell.id}, contacts {sorted(C)}")
+            if fr.status is LPStatus.INFEASIBLE:
+                out.append(Verdict(cell.id, False, False))
+                continue
+            assert fr.witness is not None
+            w = np.asarray(fr.witness, dtype=float)
+            r = replace(r, status=LPStatus.OPTIMAL, x=w[:n], t=float(w[n]), slack_duals=None)
+        x, t = r.x, r.t
+        T, slack = model.touching(x)
+        T = T | C
+        exact = t > FLOAT_SLACK_TOL
+        Z: frozenset[int] | None = None
+        if not exact and r.slack_duals is not None:
+            dz = np.abs(r.slack_duals)
+            sup = np.flatnonzero(dz > 1e-9 * max(float(dz.max(initial=0.0)), 1e-300))
+            Z = frozenset(sup.tolist()) - C or None
+        know[C] = _Known(T, x, Z)
+        if T not in exact_known:
+            rest = [k for k in range(len(slack)) if k not in T]
+            tw = float(slack[rest].min()) if rest else 1.0
+            if tw > FLOAT_SLACK_TOL:
+                exact_known[T] = (x, min(tw, 1.0))
+        out.append(Verdict(cell.id, True, exact, t, x))
+    return out
+
+
+def _hot_farkas(model: Any, C: frozenset[int], r: LPResult) -> LPResult:
+    """``r`` with the float Farkas vector of the hot model's dual ray, in the row order of
+    :func:`batch_region_problem` (slack rows dropped; the C-surface multiplier split into its
+    ``<=`` and ``>=`` halves), or ``r`` unchanged when HiGHS has no ray."""
+    ray = model.dual_ray()
+    if ray is None:
+        return r
+    y = -ray
+    q, m = model.q, model.m
+    ub = [np.maximum(y[q:q + m], 0.0)]
+    for i in sorted(C):
+        ys = y[model.i_surf + i]
+        ub.append(np.array([max(ys, 0.0), max(-ys, 0.0)]))
+        ub.append(np.maximum(y[model.ext_rows[i]], 0.0))
+    f = Farkas(y[:q].copy(), np.concatenate(ub), np.zeros(model.n), np.zeros(model.n))
+    return LPResult(LPStatus.INFEASIBLE, farkas=f, backend=r.backend,
+                    native_status=r.native_status, message=r.message)
+
+
+def _hot_result(r: Any) -> LPResult:
+    """A :class:`fmkernel.lpbatch.HotResult` as the LPResult of the max-slack LP."""
+    if r.status is LPStatus.OPTIMAL:
+        return LPResult(LPStatus.OPTIMAL, witness=np.append(r.x, r.t), objective=-r.t,
+                        backend="highs-hot", native_status=r.message)
+    return LPResult(r.status, backend="highs-hot", native_status=r.message, message=r.message)
 
 
 def _cell_base(cell: Cell, space: Space) -> LPProblem:
@@ -948,12 +1099,15 @@ def contact_lattice(
     stats = LPStats()
     run = _Runner(mode, certify, backend, stats)
     n = space.dim
-    bases = {cell.id: _cell_base(cell, space) for cell in cls_}
+    bases: dict[str, LPProblem] = {}
     rows = _FloatRows(cts, cls_, space)
     if certify:
         exact_cells = [_exact_cell(c, space) for c in cls_exact]
         exact_blocks = [_exact_block(c, space) for c in cts_exact]
 
+    hot: dict[int, Any] = {}
+    know: dict[int, dict[frozenset[int], _Known]] = {}
+    exact_known: dict[int, dict[frozenset[int], tuple[np.ndarray, float]]] = {}
     verdicts: dict[frozenset[int], list[Verdict]] = {}
     valid_cells: dict[frozenset[int], set[int]] = {}
     level: dict[frozenset[int], set[int]] = {frozenset(): set(range(len(cls_)))}
@@ -969,12 +1123,39 @@ def contact_lattice(
             cell = cls_[j]
             members = [([cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C])
                        for C in sets]
-            blocks = [rows.block(C, j) for C in sets]
+            blocks = [] if stats.batched == "hot" else [rows.block(C, j) for C in sets]
 
             def full(k: int, m: list[Any] = members, ce: Cell = cell) -> LPProblem:
                 return max_slack_problem(m[k][0], m[k][1], ce, space)
 
-            results = run.max_slack(bases[cell.id], blocks, full)
+            if stats.batched == "hot" and not certify:
+                if j not in hot:
+                    hot[j] = rows.hot_model(cts, cell, j, space)
+                def cold(C: frozenset[int], ce: Cell = cell) -> LPResult:
+                    return run.backend.solve(max_slack_problem(
+                        [cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C],
+                        ce, space))
+
+                hv = _hot_verdicts(hot[j], sets, cell, know.setdefault(j, {}),
+                                   exact_known.setdefault(j, {}), stats, space.dim, cold)
+                for C, v in zip(sets, hv, strict=True):
+                    got[C].append(v)
+                continue
+            if stats.batched == "hot":
+                if j not in hot:
+                    hot[j] = rows.hot_model(cts, cell, j, space)
+                stats.lattice_lps += len(sets)
+                results = []
+                for C in sets:
+                    hr = hot[j].solve(C)
+                    res = _hot_result(hr)
+                    if hr.status is LPStatus.INFEASIBLE:
+                        res = _hot_farkas(hot[j], C, res)
+                    results.append(res)
+            else:
+                if cell.id not in bases:
+                    bases[cell.id] = _cell_base(cell, space)
+                results = run.max_slack(bases[cell.id], blocks, full)
             for C, (a, _b), r in zip(sets, members, results, strict=True):
                 what = f"cell {cell.id}, contacts {{{', '.join(c.id for c in a)}}}"
                 if certify and r.status in (LPStatus.ERROR, LPStatus.UNBOUNDED):
@@ -986,7 +1167,7 @@ def contact_lattice(
                     ce = cls_exact[j]
                     in_q = [cts_exact[i] for i in sorted(C)]
                     quick = None
-                    if not v.valid and stats.batched == "extra-rows":
+                    if not v.valid and stats.batched in ("extra-rows", "hot"):
                         quick = _invalid_from_batch(r, _region_from_blocks(
                             exact_cells[j], [exact_blocks[i] for i in sorted(C)], space))
                     if quick is not None:

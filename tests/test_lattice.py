@@ -286,7 +286,7 @@ def test_slot_lattice_by_hand() -> None:
     # LPs by hand: ∅, 4 singletons, 6 pairs; {c1,c3,c4} and {c2,c3,c4} pruned ({c3,c4} invalid)
     assert lat.stats.lattice_lps == 11
     assert lat.stats.pruned == 2
-    assert lat.stats.batched == "extra-rows"
+    assert lat.stats.batched == "hot"
 
 
 def test_slot_witnesses_against_the_gap_functions() -> None:
@@ -893,3 +893,25 @@ def test_input_errors() -> None:
         Contact.build("k", one_eq, HPolytope.from_rows(space, ub=[({"dz": -1}, 0)]))
     assert Contact.build("k", one_eq, sep).key == ("k",)
     assert isinstance(np.asarray(cts[0].polytope.A_eq), np.ndarray)
+
+
+def test_hot_path_inferred_verdicts_against_brute_force() -> None:
+    """The hot path decides some verdicts with no LP (a subset's witness makes the contacts,
+    an implicitly tight separation row, an earlier exact witness); every lattice must still
+    equal the brute-force vertex enumeration, and the LP count plus the inferred verdicts must
+    be the number of verdicts."""
+    inferred = 0
+    for seed in range(30):
+        cts, cells = random_example(seed)
+        lat = contact_lattice(cts, cells, dimensions=False)
+        assert lat.stats.batched == "hot"
+        assert lattice_map(lat) == brute_force(cts, cells), seed
+        verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
+                    + sum(len(s.verdicts) for s in lat.invalid))
+        assert lat.stats.lattice_lps + lat.stats.inferred == verdicts
+        inferred += lat.stats.inferred
+        # the per-problem path (no inference, one cold solve each) gives the same lattice
+        exact = contact_lattice(cts, cells, mode=Mode.EXACT, dimensions=False)
+        assert {s.key: (s.valid, s.exact, s.cells, s.exact_cells) for s in lat.states} == {
+            s.key: (s.valid, s.exact, s.cells, s.exact_cells) for s in exact.states}
+    assert inferred > 0

@@ -1,0 +1,44 @@
+"""Smoke test of benchmarks/lattice.py (issue 4, deliverable 5): the quick examples run, the
+naive baseline (one cold scipy linprog per candidate, its own apriori loop) and the batched
+float and certified lattices agree, and the counts add up."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+
+import lattice as bench
+
+from fmkernel.lattice import contact_lattice
+
+
+def test_box_split_cells_naive_float_certified_agree() -> None:
+    cts, cells = bench.box_inputs(split=True)
+    assert len(cts) == 5 and len(cells) == 1 + 5 * 4     # one cell per (contact, extent row)
+    row = bench.run("box", cts, cells, repeat=1)
+    assert row["agree_float"]
+    assert row["naive_lps"] == row["verdicts"]           # naive: one LP per (C, cell)
+    assert row["float_lps"] + row["float_inferred"] == row["verdicts"]
+    assert row["float_lps"] < row["naive_lps"]
+    assert row["float_s"] < row["naive_s"]
+    # the lattice is closed under subsets (ground truth of the apriori enumeration)
+    lat = contact_lattice(cts, cells, dimensions=False)
+    valid = {s.key for s in lat.states if s.valid}
+    assert all(s.key - {c} in valid for s in lat.states if s.valid for c in s.key)
+
+
+def test_prism_subset_naive_and_float_agree() -> None:
+    cts, _ = bench.prism_inputs(6)
+    assert len(cts) > 12                      # 3 vertex-face per base corner, edge-edge, pieces
+    sub = cts[:9]
+    cells = bench.split_cells(sub, extent_cells=False)
+    valid, exact, lps = bench.naive_lattice(sub, cells)
+    lat = contact_lattice(sub, cells, dimensions=False)
+    pos = {c.id: k for k, c in enumerate(sub)}
+    assert {frozenset(pos[i] for i in s.contacts) for s in lat.states if s.valid} == set(valid)
+    assert {frozenset(pos[i] for i in s.contacts) for s in lat.states if s.exact} == set(exact)
+    verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
+                + sum(len(s.verdicts) for s in lat.invalid))
+    assert lps == verdicts == lat.stats.lattice_lps + lat.stats.inferred
