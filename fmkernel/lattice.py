@@ -1106,6 +1106,7 @@ def contact_lattice(
         exact_blocks = [_exact_block(c, space) for c in cts_exact]
 
     hot: dict[int, Any] = {}
+    cell_index = {c.id: k for k, c in enumerate(cls_)}
     know: dict[int, dict[frozenset[int], _Known]] = {}
     exact_known: dict[int, dict[frozenset[int], tuple[np.ndarray, float]]] = {}
     verdicts: dict[frozenset[int], list[Verdict]] = {}
@@ -1181,8 +1182,7 @@ def contact_lattice(
         valid_level: list[frozenset[int]] = []
         for C, vs in got.items():
             verdicts[C] = vs
-            cells_ok = {next(k for k, c in enumerate(cls_) if c.id == v.cell)
-                        for v in vs if v.valid}
+            cells_ok = {cell_index[v.cell] for v in vs if v.valid}
             if cells_ok:
                 valid_cells[C] = cells_ok
                 valid_level.append(C)
@@ -1211,7 +1211,10 @@ def contact_lattice(
     keys = sorted(valid_cells, key=lambda C: (len(C), sorted(C)))
     dim_cts = cts_exact if certify else cts
     dim_cells = {c.id: c for c in (cls_exact if certify else cls_)}
-    states = [_make_state(C, verdicts[C], cts, dim_cts, space, out_mode) for C in keys]
+    normals = np.array([c.polytope.lift(space).A_eq[0] for c in dim_cts],
+                       dtype=object if dim_cts and dim_cts[0].polytope.mode is Mode.EXACT
+                       else float).reshape(len(dim_cts), n)
+    states = [_make_state(C, verdicts[C], cts, normals, space, out_mode) for C in keys]
     if dimensions:
         states = _with_dimensions(states, keys, dim_cts, dim_cells, space, out_mode, run)
     invalid = tuple(
@@ -1238,7 +1241,8 @@ def contact_lattice(
 
 
 def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact],
-                dim_cts: Sequence[Contact], space: Space, out_mode: Mode) -> ContactState:
+                normals: np.ndarray, space: Space, out_mode: Mode) -> ContactState:
+    """The node of a valid set; ``normals`` (shape (N, n)) are the contacts' C-surface rows."""
     ids = tuple(cts[i].id for i in sorted(C))
     valid = [v for v in vs if v.valid]
     exact = [v for v in valid if v.exact]
@@ -1246,9 +1250,8 @@ def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact]
     witness = pick.witness
     if witness is not None and out_mode is Mode.EXACT:
         witness = as_exact_array(list(witness))
-    normals = [dim_cts[i].polytope.lift(space).A_eq[0] for i in sorted(C)]
-    rank_dim = space.dim - matrix_rank(np.array(normals).reshape(len(normals), space.dim),
-                                       dim_cts[0].polytope.mode if dim_cts else Mode.FLOAT)
+    rows = normals[sorted(C)]
+    rank_dim = space.dim - matrix_rank(rows, Mode.EXACT if rows.dtype == object else Mode.FLOAT)
     return ContactState(ids, True, bool(exact), tuple(v.cell for v in valid),
                         tuple(v.cell for v in exact), witness, pick.cell, rank_dim,
                         verdicts=tuple(vs))
