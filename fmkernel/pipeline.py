@@ -1,0 +1,501 @@
+"""The whole pipeline (paper §1, §4–7): plan file → per critical point a verified fine-motion
+strategy, and the certificate of the verdict.
+
+For every ``[[pnt]]`` of a plan, :func:`run_pipeline`
+
+1. enumerates the primitive contacts and builds LEGAL and the contact-state lattice of its
+   critical point (:func:`fmkernel.legal.legal_at`, :func:`fmkernel.lattice.contact_lattice`,
+   paper §4–5; one lattice per critical point, shared by the PNTs there);
+2. verifies the PNT (:func:`fmkernel.verify.verify_plan`: target poses, command velocities,
+   sound forward projection of §6, wrench constraints of §7);
+3. validates the PNT's contact-state path against the lattice: every state on it is a valid
+   node, consecutive states are joined by a lattice edge (one contact added);
+4. assembles the fine-motion strategy of §1: the initial target pose dX_0, the command
+   velocities v_i each with the contact H_{i+1} it waits for, and the applied-wrench
+   constraints of every traversed state.
+
+:func:`certificate_items` turns a certified report into ``fmkernel-certificate`` items: the
+validity witness of every traversed state (from the certified lattice), every
+forward-projection emptiness proof (Farkas vectors of the certified projection) and the wrench
+halfspaces of every sliding state (item kind ``"wrench-halfspaces"``, registered here: its
+checker re-derives η and m_i of eq. (5)–(16) from the recorded contact points, normals,
+velocities and μ with rationals).
+
+Everything here is pure; :mod:`fmkernel.cli.plan_cmd` prints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .certificate import CertificateFormatError, register_item_kind
+from .errors import FmkernelError, InputError
+from .exactcheck import Check
+from .lattice import ContactState, Lattice, contact_lattice
+from .legal import Legal, legal_at
+from .numbers import Mode, fraction_to_str, parse_exact
+from .plan import Plan, load_assembly
+from .verify import CriticalPointReport, StateWrench, VerifyReport, verdict_of, verify_plan
+
+__all__ = [
+    "KIND_WRENCH",
+    "CriticalPointPipeline",
+    "PathCheck",
+    "PipelineReport",
+    "Strategy",
+    "StrategyStep",
+    "certificate_items",
+    "check_path",
+    "derive_wrench_halfspaces",
+    "failure_reasons",
+    "run_pipeline",
+    "strategy_of",
+    "wrench_item",
+]
+
+KIND_WRENCH = "wrench-halfspaces"
+
+
+@dataclass(frozen=True, eq=False)
+class PathCheck:
+    """The PNT's contact-state path checked against the lattice (§5).
+
+    Attributes
+    ----------
+    nodes : tuple of (ContactState or None)
+        The lattice node of each state of the path (None: not a node).
+    ok : bool
+        Every state is a valid node and consecutive ones are joined by an edge.
+    reasons : tuple of str
+        What is wrong, one line each.
+    """
+
+    nodes: tuple[ContactState | None, ...]
+    ok: bool
+    reasons: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class StrategyStep:
+    """One motion of the strategy: command velocity ``v_i`` until contact ``H_{i+1}`` is made.
+
+    Attributes
+    ----------
+    index : int
+    state : tuple of str
+        The contact state C_i the motion starts in.
+    velocity : ndarray, shape (n_pose,)
+        The command velocity v_i (pose variables only: the model errors do not move).
+    waits_for : str
+        The contact whose making ends the motion (C_{i+1} = C_i ∪ {waits_for}).
+    target : ndarray, shape (n,)
+        The target pose dX_{i+1} of C_{i+1} (paper §6) as a generalized point (model-error
+        variables 0).
+    """
+
+    index: int
+    state: tuple[str, ...]
+    velocity: np.ndarray
+    waits_for: str
+    target: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Strategy:
+    """The fine-motion strategy of paper §1 for one PNT.
+
+    Attributes
+    ----------
+    initial_target : ndarray, shape (n,)
+        dX_0: the pose the controller is sent to first (model-error variables 0).
+    steps : tuple of StrategyStep
+    wrench : tuple of StateWrench
+        Applied-wrench constraints (§7) of every traversed state, in path order.
+    """
+
+    initial_target: np.ndarray
+    steps: tuple[StrategyStep, ...]
+    wrench: tuple[StateWrench, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class CriticalPointPipeline:
+    """The pipeline's result for one ``[[pnt]]`` (at critical point ``critical_point``).
+
+    ``legal`` and ``lattice`` are shared by the PNTs of one critical point.
+    """
+
+    pnt_index: int
+    critical_point: str
+    legal: Legal
+    lattice: Lattice
+    path: PathCheck
+    verify: CriticalPointReport
+    strategy: Strategy
+
+    @property
+    def ok(self) -> bool:
+        return self.path.ok and (self.verify.sound is None
+                                 or all(s.ok for s in self.verify.sound))
+
+
+@dataclass(frozen=True, eq=False)
+class PipelineReport:
+    """The whole pipeline over every ``[[pnt]]`` of a plan."""
+
+    plan: Plan
+    mode: Mode
+    certify: bool
+    verify: VerifyReport
+    critical_points: tuple[CriticalPointPipeline, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.verify.ok and all(c.path.ok for c in self.critical_points)
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """Why the plan does not verify (empty when it does)."""
+        return tuple(r for c in self.critical_points for r in failure_reasons(c))
+
+
+# ---------------------------------------------------------------------------------------------
+def check_path(lattice: Lattice, states: Sequence[Sequence[str]]) -> PathCheck:
+    """Validate a contact-state path against the lattice (§5).
+
+    Parameters
+    ----------
+    lattice : Lattice
+    states : sequence of sequence of str
+        C_0, C_1, … as contact ids of the lattice.
+
+    Returns
+    -------
+    PathCheck
+        ``ok`` iff every C_i is a valid node and every (C_i, C_{i+1}) is a lattice edge.
+    """
+    index = {s.key: k for k, s in enumerate(lattice.states)}
+    edges = {frozenset(e) for e in lattice.edges}
+    nodes: list[ContactState | None] = []
+    reasons: list[str] = []
+    for i, st in enumerate(states):
+        k = index.get(frozenset(st))
+        node = None if k is None else lattice.states[k]
+        nodes.append(node)
+        if node is None or not node.valid:
+            reasons.append(f"state C_{i} = {_set(st)} is not a valid contact state of the "
+                           "lattice")
+    for i in range(len(states) - 1):
+        a, b = index.get(frozenset(states[i])), index.get(frozenset(states[i + 1]))
+        if a is not None and b is not None and frozenset((a, b)) not in edges:
+            reasons.append(f"C_{i} = {_set(states[i])} and C_{i + 1} = {_set(states[i + 1])} "
+                           "are not adjacent in the lattice")
+    return PathCheck(tuple(nodes), not reasons, tuple(reasons))
+
+
+def _set(st: Sequence[str]) -> str:
+    return "{" + ", ".join(st) + "}"
+
+
+def strategy_of(cp: CriticalPointReport) -> Strategy:
+    """The fine-motion strategy (§1) of one verified PNT: dX_0, then (v_i, H_{i+1}) per step,
+    and the wrench constraints of every traversed state."""
+    pnt = cp.pnt
+    targets = pnt.target_points()
+    steps = tuple(StrategyStep(i, tuple(pnt.states[i]), pnt.velocities[i],
+                               pnt.new_contacts[i], targets[i + 1])
+                  for i in range(len(pnt.velocities)))
+    return Strategy(targets[0], steps, cp.wrench)
+
+
+def failure_reasons(c: CriticalPointPipeline) -> tuple[str, ...]:
+    """One line per reason the PNT ``c`` fails (path, undesired contacts, extent, …)."""
+    head = f"pnt[{c.pnt_index}] at {c.critical_point}"
+    out = [f"{head}: {r}" for r in c.path.reasons]
+    for i, s in enumerate(c.verify.sound or ()):
+        for chk in s.contacts:
+            if verdict_of(chk) == "possible":
+                out.append(f"{head} step {i}: undesired contact {chk.label} is possible")
+        for e in s.extent:
+            if not e.ok:
+                out.append(f"{head} step {i}: the landing on {c.verify.pnt.new_contacts[i]} "
+                           f"can leave its extent ({e.label})")
+        if not s.start_clear:
+            out.append(f"{head} step {i}: R_{i} is not clear of contact "
+                       f"{c.verify.pnt.new_contacts[i]}")
+        if not s.step.all_generators_approach:
+            out.append(f"{head} step {i}: some admissible velocity does not approach "
+                       f"{c.verify.pnt.new_contacts[i]}")
+    return tuple(out)
+
+
+def run_pipeline(plan: Plan, *, mode: Mode = Mode.FLOAT, certify: bool = False,
+                 backend: str | None = None) -> PipelineReport:
+    """Run contacts → LEGAL → lattice → PNT → verification → wrench → strategy over a plan.
+
+    Parameters
+    ----------
+    plan : Plan
+        With ``[[pnt]]`` and ``[uncertainty]`` (see :func:`fmkernel.verify.verify_plan`).
+    mode : Mode
+        FLOAT or EXACT.
+    certify : bool
+        Float solves with every verdict proved exactly (implies exact geometry).
+
+    Raises
+    ------
+    InputError
+        Everything :func:`fmkernel.verify.verify_plan` and :func:`fmkernel.legal.legal_at`
+        raise (no ``[[pnt]]``, a contact reference that resolves to nothing, LEGAL empty, …).
+    """
+    rep = verify_plan(plan, mode=mode, certify=certify, backend=backend)
+    asm = load_assembly(plan)
+    lat_mode = Mode.EXACT if certify else mode
+    cache: dict[str, tuple[Legal, Lattice]] = {}
+    out = []
+    for k, cp in enumerate(rep.critical_points):
+        if cp.critical_point not in cache:
+            legal = legal_at(asm, cp.critical_point, lat_mode, certify)
+            lat = contact_lattice(list(legal.contacts), list(legal.cells), mode=lat_mode,
+                                  certify=certify, dimensions=False,
+                                  critical_point=cp.critical_point)
+            cache[cp.critical_point] = (legal, lat)
+        legal, lat = cache[cp.critical_point]
+        path = check_path(lat, cp.pnt.states)
+        out.append(CriticalPointPipeline(k, cp.critical_point, legal, lat, path, cp,
+                                         strategy_of(cp)))
+    return PipelineReport(plan, rep.mode, certify, rep, tuple(out))
+
+
+# ---------------------------------------------------------------------------------------------
+# the wrench-halfspaces certificate item
+# ---------------------------------------------------------------------------------------------
+def _cross(a: Sequence[Fraction], b: Sequence[Fraction]) -> list[Fraction]:
+    if len(a) == 2:   # planar (x, z): M = x F_z − z F_x
+        return [a[0] * b[1] - a[1] * b[0]]
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
+    return sum((x * y for x, y in zip(a, b, strict=True)), Fraction(0))
+
+
+def _residual(x: Sequence[Fraction], others: Sequence[Sequence[Fraction]]) -> list[Fraction]:
+    """x minus its orthogonal projection on span(others), by exact Gram–Schmidt."""
+    basis: list[list[Fraction]] = []
+    for o in others:
+        r = list(o)
+        for b in basis:
+            c = _dot(r, b) / _dot(b, b)
+            r = [ri - c * bi for ri, bi in zip(r, b, strict=True)]
+        if any(r):
+            basis.append(r)
+    out = list(x)
+    for b in basis:
+        c = _dot(out, b) / _dot(b, b)
+        out = [oi - c * bi for oi, bi in zip(out, b, strict=True)]
+    return out
+
+
+def derive_wrench_halfspaces(r: Sequence[Sequence[Fraction]], n: Sequence[Sequence[Fraction]],
+                             v: Sequence[Sequence[Fraction]], mu: Fraction
+                             ) -> tuple[list[Fraction], list[list[Fraction]],
+                                        list[list[Fraction]], list[Fraction]]:
+    """η and m_i of paper §7 in rationals, from the contact data as given (not normalized).
+
+    Parameters
+    ----------
+    r, n, v : sequence of k vectors, each of length p (2 planar ``(x, z)``, 3 in 6-dof form)
+        Contact points (relative to the moment origin), unit normals, unit velocities.
+    mu : Fraction
+
+    Returns
+    -------
+    eta : list of Fraction, length d
+        Residual of ``s = [V; W]`` against ``u_1 … u_k`` (eq. (7), (10), (13)).
+    m : list of k lists, length d
+        Residual of ``u_i`` against the other ``u_j`` and s (eq. (15), (16)).
+    U : list of k lists
+        ``u_i = [A_i; B_i]``, ``A_i = −n_i + μ v_i``, ``B_i = r_i × A_i`` (eq. (5)).
+    s : list of Fraction
+        ``[Σ v_i; Σ r_i × v_i]``.
+    """
+    U = []
+    for ri, ni, vi in zip(r, n, v, strict=True):
+        A = [-a + mu * b for a, b in zip(ni, vi, strict=True)]
+        U.append(A + _cross(ri, A))
+    p = len(v[0])
+    V = [sum((vi[j] for vi in v), Fraction(0)) for j in range(p)]
+    Ws = [_cross(ri, vi) for ri, vi in zip(r, v, strict=True)]
+    W = [sum((w[j] for w in Ws), Fraction(0)) for j in range(len(Ws[0]))]
+    s = V + W
+    eta = _residual(s, U)
+    m = [_residual(U[i], [*U[:i], *U[i + 1:], s]) for i in range(len(U))]
+    return eta, m, U, s
+
+
+def _q(x: Any) -> Fraction:
+    """A float as a short rational within 1e-15 relative (the certificate's data)."""
+    f = Fraction(x) if not isinstance(x, float) else Fraction(x).limit_denominator(10**15)
+    return f
+
+
+def wrench_item(w: StateWrench, ident: str, mu: Any) -> dict[str, Any]:
+    """A ``"wrench-halfspaces"`` item for one sliding state's constraints.
+
+    The float contact data of ``w`` (points relative to the moment origin, unit normals, unit
+    velocities) are recorded as rationals, each velocity made exactly tangent (its component
+    along the normal removed in rationals); η and m_i are derived from exactly these numbers.
+
+    Raises
+    ------
+    FmkernelError
+        If ``w`` has no constraints, or the derived halfspaces are degenerate.
+    """
+    if w.constraints is None:
+        raise FmkernelError(f"{ident}: no wrench constraints ({w.reason})")
+    st = w.constraints.state
+    muq = Fraction(parse_exact(str(mu))) if not isinstance(mu, Fraction) else mu
+    r = [[_q(x) for x in row] for row in st.r.tolist()]
+    n = [[_q(x) for x in row] for row in st.n.tolist()]
+    v = []
+    for ni, row in zip(n, st.v.tolist(), strict=True):
+        vi = [_q(x) for x in row]
+        c = _dot(ni, vi) / _dot(ni, ni)
+        v.append([a - c * b for a, b in zip(vi, ni, strict=True)])
+    eta, m, U, s = derive_wrench_halfspaces(r, n, v, muq)
+    if _dot(eta, s) <= 0 or any(_dot(mi, ui) <= 0 for mi, ui in zip(m, U, strict=True)):
+        raise FmkernelError(f"{ident}: degenerate wrench halfspaces in rationals")
+    strs = lambda xs: [fraction_to_str(x) for x in xs]  # noqa: E731
+    return {"kind": KIND_WRENCH, "id": ident, "state": list(w.state), "planar": st.planar,
+            "mu": fraction_to_str(muq),
+            "contacts": [{"r": strs(ri), "normal": strs(ni), "velocity": strs(vi)}
+                         for ri, ni, vi in zip(r, n, v, strict=True)],
+            "jamming": {"normal": strs(eta), "offset": "0", "sense": ">="},
+            "maintenance": [{"normal": strs(mi), "offset": "0", "sense": ">"} for mi in m]}
+
+
+def _fracs(x: Any, length: int, where: str, field: str) -> list[Fraction]:
+    if not isinstance(x, list) or len(x) != length:
+        raise CertificateFormatError(f"must be a list of {length} exact numbers", source=where,
+                                     field=field)
+    out = []
+    for t, val in enumerate(x):
+        if isinstance(val, float | bool) or isinstance(val, list | dict):
+            raise CertificateFormatError("must be an exact number", source=where,
+                                         field=f"{field}[{t}]", fix='write "p/q" strings')
+        try:
+            out.append(parse_exact(val))
+        except InputError as exc:
+            raise CertificateFormatError(exc.message, source=where, field=f"{field}[{t}]"
+                                         ) from None
+    return out
+
+
+def _check_wrench_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
+    """Checker of ``"wrench-halfspaces"``: re-derive η, m_i (§7) from the recorded contacts."""
+    allowed = {"kind", "id", "state", "planar", "mu", "contacts", "jamming", "maintenance"}
+    extra = sorted(set(item) - allowed)
+    if extra:
+        raise CertificateFormatError(f"unknown field {extra[0]!r}", source=where,
+                                     field=extra[0])
+    planar = item.get("planar")
+    if not isinstance(planar, bool):
+        raise CertificateFormatError("must be true or false", source=where, field="planar")
+    p, d = (2, 3) if planar else (3, 6)
+    mu = _fracs([item.get("mu")], 1, where, "mu")[0]
+    cts = item.get("contacts")
+    if not isinstance(cts, list) or not cts or len(cts) + 1 > d:
+        raise CertificateFormatError(f"must be a list of 1 to {d - 1} contacts", source=where,
+                                     field="contacts")
+    r, n, v = [], [], []
+    for i, c in enumerate(cts):
+        if not isinstance(c, Mapping) or set(c) != {"r", "normal", "velocity"}:
+            raise CertificateFormatError('a contact is {"r", "normal", "velocity"}',
+                                         source=where, field=f"contacts[{i}]")
+        r.append(_fracs(c["r"], p, where, f"contacts[{i}].r"))
+        n.append(_fracs(c["normal"], p, where, f"contacts[{i}].normal"))
+        v.append(_fracs(c["velocity"], p, where, f"contacts[{i}].velocity"))
+    jam, mnt = item.get("jamming"), item.get("maintenance")
+    if not isinstance(jam, Mapping) or not isinstance(mnt, list) or len(mnt) != len(cts) \
+            or not all(isinstance(h, Mapping) for h in mnt):
+        raise CertificateFormatError("jamming is a halfspace, maintenance one per contact",
+                                     source=where, field="maintenance")
+    claimed = [("jamming", jam, ">=")] + [(f"maintenance[{i}]", h, ">")
+                                          for i, h in enumerate(mnt)]
+    normals = []
+    for name, h, sense in claimed:
+        if h.get("sense") != sense or h.get("offset") not in ("0", 0):
+            return "halfspaces", Check(False, f"{name}.sense", f"{name} must be normal·w "
+                                       f"{sense} 0")
+        normals.append(_fracs(h.get("normal"), d, where, f"{name}.normal"))
+    if mu < 0:
+        return "halfspaces", Check(False, "mu", f"μ = {mu} is negative")
+    for i in range(len(cts)):
+        if _dot(n[i], v[i]) != 0:
+            return "halfspaces", Check(False, f"contacts[{i}].velocity",
+                                       f"not tangent: n·v = {_dot(n[i], v[i])}")
+    eta, m, U, s = derive_wrench_halfspaces(r, n, v, mu)
+    for (name, _, _), got, want in zip(claimed, normals, [eta, *m], strict=True):
+        for t, (g, w) in enumerate(zip(got, want, strict=True)):
+            if g != w:
+                return "halfspaces", Check(False, f"{name}.normal[{t}]",
+                                           f"recorded {g}, re-derived {w}")
+    if _dot(eta, s) <= 0:
+        return "halfspaces", Check(False, "jamming.normal", "η·[V;W] <= 0: [V;W] lies in S")
+    for i, (mi, ui) in enumerate(zip(m, U, strict=True)):
+        if _dot(mi, ui) <= 0:
+            return "halfspaces", Check(False, f"maintenance[{i}].normal",
+                                       "m_i·u_i <= 0: u_i in the span of the others")
+    return "halfspaces", Check(True)
+
+
+register_item_kind(KIND_WRENCH, _check_wrench_item)
+
+
+# ---------------------------------------------------------------------------------------------
+def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
+    """Every decision the verdict of a certified report rests on, as certificate items.
+
+    * ``lattice/{cp}/{C} in L: valid`` (and ``exact`` when proved): the exact witness of each
+      traversed state C (from :func:`fmkernel.lattice.lattice_certificate`);
+    * ``pnt{k}/{cp}/step{i}/{H}``: the Farkas vector (or witness) of each undesired contact's
+      forward-projection test (:func:`fmkernel.verify.certificate_items`);
+    * ``wrench/pnt{k}/{cp}/{C}``: the §7 halfspaces of each sliding state.
+
+    Raises
+    ------
+    InputError
+        If the report is not certified.
+    """
+    from .lattice import lattice_certificate
+    from .verify import certificate_items as verify_items
+
+    if not report.certify:
+        raise InputError("certificate items need certified mode", fix="run with --certify")
+    items: list[dict[str, Any]] = []
+    done: set[str] = set()
+    for c in report.critical_points:
+        if c.critical_point in done:
+            continue
+        done.add(c.critical_point)
+        keys = {n.key for other in report.critical_points
+                if other.critical_point == c.critical_point for n in other.path.nodes
+                if n is not None}
+        prefixes = [f"{{{','.join(n.contacts)}}} in " for n in c.lattice.states if n.key in keys]
+        for it in lattice_certificate(c.lattice)["items"]:
+            if any(it["id"].startswith(pf) for pf in prefixes):
+                items.append({**it, "id": f"lattice/{c.critical_point}/{it['id']}"})
+    items.extend(verify_items(report.verify))
+    mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
+    for c in report.critical_points:
+        for w in c.strategy.wrench:
+            if w.constraints is not None:
+                items.append(wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
+                                         f"{_set(w.state)}", mu))
+    return items
