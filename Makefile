@@ -30,8 +30,14 @@ $(STAMP): pyproject.toml | sysdeps
 	$(BIN)/python -m pip install -q -e ".[dev]"
 	@touch $(STAMP)
 
+DEMO_PLAN := examples/box_peg_rim_verify.toml
+DEMO_CERT := out/box_peg_rim.cert.json
+
 demo: install
-	$(BIN)/fmkernel demo
+	@mkdir -p out
+	$(BIN)/fmkernel plan $(DEMO_PLAN)
+	$(BIN)/fmkernel certify $(DEMO_PLAN) -o $(DEMO_CERT)
+	$(BIN)/fmkernel check-certificate $(DEMO_CERT)
 
 test: install
 	$(BIN)/python -m pytest -q
