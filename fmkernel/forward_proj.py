@@ -232,6 +232,13 @@ def _sign(x: Any, mode: Mode) -> int:
     return 1 if x > 0 else -1
 
 
+def _norm_up(x: np.ndarray, mode: Mode) -> Any:
+    """|x| (float), or a rational upper bound of it (exact mode)."""
+    if mode is Mode.EXACT:
+        return sqrt_upper(Fraction(dot(x, x)))
+    return float(np.linalg.norm(np.asarray(x, dtype=float)))
+
+
 def perp(vectors: Sequence[np.ndarray] | np.ndarray, n: int, mode: Mode = Mode.FLOAT) -> np.ndarray:
     """perp({u_1..u_m}): rows spanning the orthogonal complement of span{u_1..u_m} in R^n.
 
@@ -313,6 +320,15 @@ def projdir(basis_g: np.ndarray, v: np.ndarray, normals: Sequence[np.ndarray],
             mode: Mode = Mode.FLOAT) -> tuple[np.ndarray, str]:
     """projdir(g, v_i): ``w_g = sin ε_v(u) u + cos ε_v(u) v`` with ``u ⊥ v, basis(g), N_1..N_k``.
 
+    When g is transverse to v the lateral space ``perp(v, basis(g), N_1..N_k)`` is 1-D and u is
+    its generator, oriented by ``outward``.  When ``v ∈ span(basis(g))`` (g is not transverse to
+    v, e.g. an edge of an axis-aligned box parallel to an axis-aligned v) the lateral space is
+    2-D; u is then the projection of ``outward`` onto it (the caller passes the outward bisector
+    of the two facets adjacent to g, which lies in that space), and :func:`exterior` decides
+    with the sign test — it returns False, as it must: the image of g along v has dimension
+    one less than a facet of R_{i+1}, so g cannot project to a boundary facet.  If the
+    projection is 0 there is no u, and ``w_g = v`` (again not exterior).
+
     Parameters
     ----------
     basis_g : ndarray of shape (d, n)
@@ -334,11 +350,22 @@ def projdir(basis_g: np.ndarray, v: np.ndarray, normals: Sequence[np.ndarray],
     """
     n = space.dim
     U = perp([v, *list(basis_g), *normals], n, mode)
-    if U.shape[0] != 1:
+    if U.shape[0] == 1:
+        u = U[0]
+    elif U.shape[0] == 2 and perp([*list(basis_g), *normals], n, mode).shape[0] == 2:
+        # v ∈ span(basis(g), N_1..N_k): g is not transverse to v (it sweeps only itself).
+        # The lateral space is 2-D; u is the projection of ``outward`` onto it.
+        u = sum((U[r] * (dot(outward, U[r]) / dot(U[r], U[r])) for r in range(2)),
+                as_vector([0] * n, mode))
+        if all(_is_zero(x, mode) for x in u):
+            return np.array(v, dtype=object if mode is Mode.EXACT else float), (
+                "projdir: no lateral direction u (outward direction ⊥ the lateral space): "
+                "w_g = v")
+    else:
         raise InputError(f"projdir: the lateral direction u ⊥ v, basis(g), N_1..N_k is "
-                         f"{U.shape[0]}-dimensional (expected 1): degenerate facet or velocity",
+                         f"{U.shape[0]}-dimensional (expected 1, or 2 with v ∈ "
+                         "span(basis(g))): degenerate facet",
                          fix="perturb the command velocity off the facet directions")
-    u = U[0]
     if dot(u, outward) < 0:
         u = -u
     uf = to_float(u)
@@ -481,6 +508,9 @@ def forward_proj(R: PaperRegion, v: Any, new_surface: tuple[Any, Any], p_next: A
         assert f1.halfspace is not None and f2.halfspace is not None
         N1, N2 = f1.halfspace[0], f2.halfspace[0]
         outward = N1 * abs(dot(N2, vi)) + N2 * abs(dot(N1, vi))
+        if all(_is_zero(x, mode) for x in outward):
+            # N_f1 · v = N_f2 · v = 0 (v ∈ span(basis(g))): the outward bisector N̂_f1 + N̂_f2
+            outward = N1 * _norm_up(N2, mode) + N2 * _norm_up(N1, mode)
         w_g, note = projdir(fg.basis, vi, normals, error, outward, space, mode)
         dirs[g] = w_g
         if note:

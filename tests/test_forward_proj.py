@@ -320,3 +320,73 @@ def test_target_pose_must_lie_on_the_new_surface() -> None:
     R0 = initial_paper_region(FIG6, [1, "1/2"], [0, 3])
     with pytest.raises(InputError, match="off C-surface 1"):
         forward_proj(R0, V0, S, [0, 1], VelocityError(half_angle="0.1"))
+
+
+# ---------------------------------------------------------------------------------------------
+# axis-aligned descent: edges parallel to v (v ∈ span(basis(g))) are not exterior
+# ---------------------------------------------------------------------------------------------
+def _unit_row(N, D) -> tuple[tuple[float, ...], float]:
+    Nf = np.array([float(q) for q in N])
+    s = float(np.linalg.norm(Nf))
+    return tuple(np.round(Nf / s, 12) + 0.0), round(float(D) / s, 12) + 0.0
+
+
+@pytest.mark.parametrize(("mode", "eps"), [(Mode.FLOAT, "0.1"), (Mode.FLOAT, "0"),
+                                           (Mode.EXACT, "0")])
+def test_axis_aligned_box_descent_forward_is_the_hand_prism(mode: Mode, eps: str) -> None:
+    """6 pose dofs + 1 tolerance, box |x_j − c_j| <= h_j, v = −z onto the floor z = z_f.
+
+    Hand derivation: the 40 edges fixing two non-z coordinates contain v (2-D lateral space,
+    never exterior); of the 20 edges fixing z and one x_j (j ≠ z) the top ones (z = c_z + h_z)
+    are exterior, and Γ_g through the top edge at x_j = c_j + s h_j, tilted out by ε, is
+    ``s (x_j − c_j) <= h_j + (c_z + h_z − z) tan ε``.  With the top face ``z <= c_z + h_z`` and
+    the bottom ``z >= z_f`` this is the swept prism (ε = 0) / frustum (ε > 0).  At ε = 0 the
+    bottom edges are exterior too (w_g = v is orthogonal to their side face), giving the same
+    side planes a second time."""
+    space = six_dof_space(1)
+    c = [Fr(1, 10), Fr(-1, 5), 2, Fr(1, 50), Fr(-1, 100), Fr(1, 200)]
+    h = [Fr(1, 20), Fr(1, 40), Fr(1, 10), Fr(1, 100), Fr(1, 50), Fr(1, 500)]
+    zf = Fr(1, 2)
+    R0 = initial_paper_region(space, h, c, mode=mode)
+    p1 = [*c[:2], zf, *c[3:], 0]
+    st = forward_proj(R0, [0, 0, -3, 0, 0, 0], ([0, 0, 1, 0, 0, 0, 0], zf), p1,
+                      VelocityError(half_angle=eps))
+    te = math.tan(float(eps))
+    hand: set[tuple[tuple[float, ...], float]] = set()
+    for j in (0, 1, 3, 4, 5):
+        for s in (-1, 1):
+            N = [0.0] * 7
+            N[j], N[2] = s, te                       # s x_j + tan ε z <= ...
+            hand.add(_unit_row(N, s * float(c[j]) + float(h[j]) + te * float(c[2] + h[2])))
+    hand.add(_unit_row([0, 0, 1, 0, 0, 0, 0], c[2] + h[2]))          # top
+    hand.add(_unit_row([0, 0, -1, 0, 0, 0, 0], -zf))                 # bottom
+    got = [_unit_row(N, D) for N, D in st.forward]
+    assert set(got) == hand
+    n_ext = 10 if eps != "0" else 20
+    assert len(st.exterior_facets) == n_ext and len(got) == n_ext + 2
+    assert all(BoxModel.pose_dim(g) == 4 and g[2] != 0 for g in st.exterior_facets)
+    if eps != "0":
+        assert all(g[2] == 1 for g in st.exterior_facets)          # the top edges only
+    # R_1 on the floor: x_j within c_j ± (h_j + (c_z + h_z − z_f) tan ε), checked by LP bounds
+    R1 = region_polytope(st.region).to_mode(Mode.FLOAT)
+    from fmkernel.lp import solve
+    for j in (0, 1, 3, 4, 5):
+        e = [0.0] * 7
+        e[j] = 1.0
+        hi = -solve(R1.to_lp([-x for x in e])).objective
+        assert hi == pytest.approx(float(c[j] + h[j]) + te * float(c[2] + h[2] - zf), abs=1e-9)
+
+
+def test_projdir_edge_parallel_to_v_is_not_exterior() -> None:
+    """An edge g of the 3-D box parallel to v = −z: the lateral space ⊥ v, basis(g) is 2-D;
+    projdir tilts toward the outward bisector of its two side faces, so w_g has the same sign
+    against both normals and exterior() is False."""
+    from fmkernel.forward_proj import projdir
+
+    space = Space((Variable("x", kind="pose"), Variable("y", kind="pose"),
+                   Variable("z", kind="pose")))
+    N1, N2 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    w, _ = projdir(np.array([[0.0, 0, 1]]), np.array([0, 0, -1.0]), [],
+                   VelocityError(half_angle="0.2"), N1 * 1.0 + N2 * 1.0, space)
+    assert w == pytest.approx([math.sin(0.2) / math.sqrt(2)] * 2 + [-math.cos(0.2)])
+    assert not exterior(w, N1, N2)

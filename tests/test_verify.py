@@ -494,3 +494,35 @@ def test_box_peg_wrench_constraints_of_the_sliding_states() -> None:
     eta = np.asarray(one.constraints.jamming.normal, float)
     assert abs(eta @ AB) < 1e-9 * np.linalg.norm(eta) * np.linalg.norm(AB)
     assert len(one.constraints.maintenance) == 1 and len(two.constraints.maintenance) == 2
+
+
+@pytest.mark.parametrize(("bound", "possible"), [("0.02", set()), ("0.05", {"P5"})])
+def test_box_peg_rim_paper_and_sound_agree_on_the_axis_aligned_descent(bound, possible) -> None:
+    """The free-space descent is along −dz from an axis-aligned pose box: every exterior edge
+    fixes dz (the edges containing v are not exterior), so every Γ_g is orthogonal to v and the
+    paper's construction is sound.  Both methods run (``--method both``) and give the same
+    verdict for every undesired contact: none possible at 0.02, only P5 at 0.05 (the contact
+    the Monte-Carlo run below really hits); the paper's F_0 misses no reachable pose."""
+    rep = verify_plan(_widened(bound), method=Method.BOTH)
+    cp = rep.critical_points[0]
+    assert cp.paper_error == "" and cp.paper is not None
+    p, s = cp.paper[0], cp.sound[0]
+    sound = {c.label: c.verdict is ContactVerdict.POSSIBLE for c in s.contacts}
+    assert set(p.possible) == set(sound) == {"P1", "P3", "P4", "P5"}
+    assert p.possible == sound == {lab: lab in possible for lab in sound}
+    assert p.misses == ()
+    # 10 exterior edges: the top edges (dz at its upper bound) × the 5 other pose coordinates
+    assert len(p.step.exterior_facets) == 10
+    assert all(g[2] == 1 for g in p.step.exterior_facets)
+    assert rep.ok is (not possible)
+
+
+def test_cli_method_both_runs_the_paper_method_on_the_box_example() -> None:
+    from click.testing import CliRunner
+
+    from fmkernel.cli import main
+
+    res = CliRunner().invoke(main, ["verify", str(BOX), "--method", "both"])
+    assert res.exit_code == 0, res.output
+    first = res.output.split("critical point rim")[1]
+    assert "paper: ok" in first and "not applicable" not in first
