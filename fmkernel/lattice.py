@@ -32,7 +32,11 @@ so ``t = 0`` is feasible whenever the region is: ``t* >= 0`` for every valid C.)
 
 Number modes
 ------------
-* float: HiGHS through a batched path; "exact" means ``t* > FLOAT_SLACK_TOL``.
+* float: HiGHS through a batched path; "exact" means ``t* > FLOAT_SLACK_TOL``.  With the
+  default backend this is the hot path of :mod:`fmkernel.lpbatch` (one shared model per cell,
+  contacts switched by row bounds), and verdicts that follow from earlier solves in the same
+  cell are inferred without an LP (:func:`_infer`: a witness that makes the contacts, an
+  implicitly tight separation row read from the optimal duals, an earlier exact witness).
 * exact: every LP solved in rational arithmetic (``cdd-gmp``), ``t* > 0`` decided exactly.
 * certified: the float answers are proved in exact arithmetic through
   ``fmkernel.lp.solve(p, certify=True)`` on two feasibility problems per (C, cell):
@@ -1010,7 +1014,10 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
         T = T | C
         exact = t > FLOAT_SLACK_TOL
         Z: frozenset[int] | None = None
-        if not exact and r.slack_duals is not None:
+        # Z only at a clean t* = 0: complementary slackness makes each positive-dual row an
+        # implicit equality of R(C) when the optima are R(C) × {0}; a tiny positive t* would
+        # only bound the smallest of those slacks
+        if not exact and r.slack_duals is not None and t <= 1e-3 * FLOAT_SLACK_TOL:
             dz = np.abs(r.slack_duals)
             sup = np.flatnonzero(dz > 1e-9 * max(float(dz.max(initial=0.0)), 1e-300))
             Z = frozenset(sup.tolist()) - C or None
