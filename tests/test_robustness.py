@@ -87,9 +87,10 @@ COMMANDS: list[Cmd] = [
         seed="box_peg_rim_verify.toml"),
     Cmd(("verify", "--certify", "--certificate", "{out}", "{in}"), "plan", ok=frozenset({0, 1}),
         out="cert.json", fuzz=False, seed="box_peg_rim_verify.toml"),
-    # Commands being built (issue 7) land here, one line each, e.g.
-    # Cmd(("plan", "--json", "-o", "{out}", "{in}"), "plan", ok=frozenset({0, 1}), out="r.json"),
-    # Cmd(("certify", "{in}", "-o", "{out}"), "plan", ok=frozenset({0, 1}), out="cert.json"),
+    Cmd(("plan", "--json", "-o", "{out}", "{in}"), "plan", ok=frozenset({0, 1}), out="r.json",
+        fuzz=False, seed="box_peg_rim_verify.toml"),
+    Cmd(("certify", "{in}", "-o", "{out}"), "plan", ok=frozenset({0, 1}), out="cert.json",
+        fuzz=False, seed="box_peg_rim_verify.toml"),
 ]
 
 #: Commands that read no file (checked separately).
