@@ -84,7 +84,7 @@ from typing import Any, Protocol
 import flint
 import numpy as np
 
-from .dimension import affine_hulls, matrix_rank
+from .dimension import RANK_RTOL, affine_hulls, matrix_rank
 from .errors import FmkernelError, InputError
 from .io import write_atomic
 from .lp import Farkas, LPProblem, LPResult, LPStatus, solve
@@ -1221,7 +1221,9 @@ def contact_lattice(
     normals = np.array([c.polytope.lift(space).A_eq[0] for c in dim_cts],
                        dtype=object if dim_cts and dim_cts[0].polytope.mode is Mode.EXACT
                        else float).reshape(len(dim_cts), n)
-    states = [_make_state(C, verdicts[C], cts, normals, space, out_mode) for C in keys]
+    ranks = _ranks(normals, keys)
+    states = [_make_state(C, verdicts[C], cts, ranks[k], space, out_mode)
+              for k, C in enumerate(keys)]
     if dimensions:
         states = _with_dimensions(states, keys, dim_cts, dim_cells, space, out_mode, run)
     invalid = tuple(
@@ -1247,9 +1249,34 @@ def contact_lattice(
                    out_mode, certify, stats, critical_point, invalid)
 
 
+def _ranks(normals: np.ndarray, keys: Sequence[frozenset[int]]) -> list[int]:
+    """``rank(N_C)`` for every set (``normals`` of shape (N, n), the C-surface rows).
+
+    Exact rows: :func:`fmkernel.dimension.matrix_rank` per set.  Float rows: the same rule
+    (rows scaled to unit max-norm, singular values above ``RANK_RTOL`` times the largest),
+    with one stacked SVD per set size instead of one per set.
+    """
+    if normals.dtype == object:
+        return [matrix_rank(normals[sorted(C)], Mode.EXACT) for C in keys]
+    out = [0] * len(keys)
+    by_size: dict[int, list[int]] = {}
+    for k, C in enumerate(keys):
+        by_size.setdefault(len(C), []).append(k)
+    scaled = normals / np.abs(normals).max(axis=1, keepdims=True)
+    for size, ks in by_size.items():
+        if size == 0:
+            continue
+        idx = np.array([sorted(keys[k]) for k in ks], dtype=np.int64)
+        sv = np.linalg.svd(scaled[idx], compute_uv=False)
+        r = np.sum(sv > RANK_RTOL * sv[:, :1], axis=1)
+        for k, v in zip(ks, r.tolist(), strict=True):
+            out[k] = int(v)
+    return out
+
+
 def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact],
-                normals: np.ndarray, space: Space, out_mode: Mode) -> ContactState:
-    """The node of a valid set; ``normals`` (shape (N, n)) are the contacts' C-surface rows."""
+                rank: int, space: Space, out_mode: Mode) -> ContactState:
+    """The node of a valid set with ``rank = rank(N_C)``."""
     ids = tuple(cts[i].id for i in sorted(C))
     valid = [v for v in vs if v.valid]
     exact = [v for v in valid if v.exact]
@@ -1257,8 +1284,7 @@ def _make_state(C: frozenset[int], vs: Sequence[Verdict], cts: Sequence[Contact]
     witness = pick.witness
     if witness is not None and out_mode is Mode.EXACT:
         witness = as_exact_array(list(witness))
-    rows = normals[sorted(C)]
-    rank_dim = space.dim - matrix_rank(rows, Mode.EXACT if rows.dtype == object else Mode.FLOAT)
+    rank_dim = space.dim - rank
     return ContactState(ids, True, bool(exact), tuple(v.cell for v in valid),
                         tuple(v.cell for v in exact), witness, pick.cell, rank_dim,
                         verdicts=tuple(vs))
