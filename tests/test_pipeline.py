@@ -224,3 +224,17 @@ def test_tampering_problem_rows_is_rejected(box_certified) -> None:
              if "problem" in it for p in _number_paths(it["problem"], (), skip_problem=False)]
     sample = random.Random(3).sample(paths, 40)
     assert all(_rejected(_tampered(cert, p), p[1]) for p in sample)
+
+
+@pytest.mark.parametrize("mode,certify", [(Mode.FLOAT, False), (Mode.EXACT, False),
+                                          (Mode.EXACT, True)])
+def test_every_example_same_verdict_in_every_mode(mode, certify) -> None:
+    """The three example plans verify (ε = 5° < ε* planar; |τ| <= 0.02 in 3-D) and the
+    widened 3-D plan fails on P5, in float, exact and certified mode alike."""
+    for name in ("planar_peg_rim_verify.toml", "planar_peg_rim_chain.toml",
+                 "box_peg_rim_verify.toml"):
+        rep = run_pipeline(load_plan(EX / name), mode=mode, certify=certify)
+        assert rep.ok, (name, rep.reasons)
+    wide = run_pipeline(box("0.05"), mode=mode, certify=certify)
+    assert not wide.ok
+    assert wide.reasons[0] == "pnt[0] at rim step 0: undesired contact P5 is possible"
