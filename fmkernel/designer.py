@@ -100,9 +100,18 @@ def knobs(cp: CriticalPointReport) -> dict[str, tuple[str, ...]]:
     return out
 
 
+def _own_R0(cp: CriticalPointReport) -> HPolytope:
+    """The PNT's own R_0 box (a PNT chained from the previous one has none to scale)."""
+    if not isinstance(cp.R0, HPolytope):
+        raise InputError(f"the designer knobs scale a PNT's own R_0; this PNT starts from the "
+                         f"region PNT {cp.carried_from} ended in (not built: scaling through "
+                         "the chain)", fix="give the PNT its own pose_error to design it alone")
+    return cp.R0
+
+
 def _row_widths(cp: CriticalPointReport) -> dict[str, tuple[str, Any]]:
     """R_0's labelled rows → (variable, half-width h_r) for rows with h_r != 0."""
-    R0 = cp.R0
+    R0 = _own_R0(cp)
     mode = R0.mode
     out: dict[str, tuple[str, Any]] = {}
     space = R0.space
@@ -198,7 +207,7 @@ def _violations(cp: CriticalPointReport, i: int) -> list[tuple[str, HPolytope]]:
         rev = HPolytope.build(Rn.space, A_ub=[row], b_ub=[-target.b_ub[r]], mode=mode)
         lab = (target.labels_ub[r] if target.labels_ub else "") or f"extent row {r}"
         out.append((f"extent {lab}", Rn.intersect(rev)))
-    start: HPolytope = cp.R0 if i == 0 else cp.sound[i - 1].step.R_next.lifted
+    start: HPolytope = _own_R0(cp) if i == 0 else cp.sound[i - 1].step.R_next.lifted
     N, D = st.target
     row = [z] * start.space.dim
     row[:space.dim] = [-q for q in N]
@@ -212,6 +221,7 @@ def tolerance_scales(cp: CriticalPointReport, i: int, *, backend: str | None = N
     """One :class:`ScaleAnswer` per knob for step i of a critical point's sound report."""
     if cp.sound is None:
         raise InputError("the designer loop needs the sound method", fix="use --method sound")
+    _own_R0(cp)
     rep: StepReport = cp.sound[i]
     viol = _violations(cp, i)
     out = []
@@ -236,6 +246,8 @@ def design_report(report: VerifyReport, *, backend: str | None = None
     for cp in report.critical_points:
         if cp.sound is None:
             continue
+        if cp.carried_from is not None:
+            continue        # tolerance_scales: not built through a chain (see docs/verify.md)
         for i, st in enumerate(cp.sound):
             if not st.ok:
                 out.extend(tolerance_scales(cp, i, backend=backend))

@@ -753,7 +753,7 @@ def _parts(rd: _Reader, value: Any, base_dir: Path, planar: bool) -> tuple[PartS
 # ------------------------------------------------------------------------------------------------
 # [[pnt]] and [uncertainty] (verification stage, paper §6; docs/plan-format.md)
 # ------------------------------------------------------------------------------------------------
-_PNT_KEYS = ("critical_point", "states", "virtual", "start", "velocities")
+_PNT_KEYS = ("critical_point", "states", "virtual", "start", "velocities", "pose_error")
 _VC_KEYS = ("row", "d", "contact", "offset")
 _UNC_KEYS = ("pose_error", "velocity_error_deg", "velocity_error_rad", "velocity_error", "mu")
 _VTAB_KEYS = ("direction", "angle_deg", "angle_rad")
@@ -791,6 +791,9 @@ class PNTSpec:
     virtual: tuple[tuple[VirtualConstraintSpec, ...], ...] = ()
     start: tuple[tuple[str, Fraction], ...] | None = None
     velocities: tuple[tuple[tuple[str, Fraction], ...], ...] = ()
+    #: this PNT's own R_0 half-widths (else a chained PNT starts from the region the previous
+    #: PNT ended in, see docs/verify.md)
+    pose_error: tuple[tuple[str, Fraction], ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -964,6 +967,13 @@ def _pnts(rd: _Reader, value: Any, planar: bool, cp_ids: Sequence[str] | None
                                    "references", fix='e.g. ["P1", "peg.V2 ~ slot.E6"]')
                 states.append(tuple(_contact_ref(rd, c, f"{w}.states[{j}][{k}]")
                                     for k, c in enumerate(st)))
+        own: tuple[tuple[str, Fraction], ...] | None = None
+        if "pose_error" in tab:
+            own = _pose_vector(rd, tab["pose_error"], f"{w}.pose_error", planar)
+            for k, q in own:
+                if q < 0:
+                    raise rd.error(f"{w}.pose_error.{k}", f"negative pose error bound {_show(q)}",
+                                   fix="give half-widths >= 0")
         rays = "start" in tab or "velocities" in tab
         if rays and "virtual" in tab:
             raise rd.error(w, "give either virtual constraints or start + velocities, not both",
@@ -983,7 +993,8 @@ def _pnts(rd: _Reader, value: Any, planar: bool, cp_ids: Sequence[str] | None
                     raise rd.error(f"{w}.velocities[{j}]", "zero command velocity",
                                    fix="give a non-zero velocity")
             out.append(PNTSpec(cp, tuple(states), (),
-                               _pose_vector(rd, tab["start"], f"{w}.start", planar), vels))
+                               _pose_vector(rd, tab["start"], f"{w}.start", planar), vels,
+                               pose_error=own))
             continue
         if "virtual" not in tab:
             raise rd.error(w, "a PNT needs virtual constraints or start + velocities",
@@ -1002,7 +1013,7 @@ def _pnts(rd: _Reader, value: Any, planar: bool, cp_ids: Sequence[str] | None
                                fix="[{row = {dx = 1}, d = 0}]")
             virt.append(tuple(_vc(rd, c, f"{w}.virtual[{j}][{k}]", planar)
                               for k, c in enumerate(lst)))
-        out.append(PNTSpec(cp, tuple(states), tuple(virt)))
+        out.append(PNTSpec(cp, tuple(states), tuple(virt), pose_error=own))
     return tuple(out)
 
 
@@ -1024,6 +1035,8 @@ def _pnt_toml(p: PNTSpec) -> list[str]:
                     items.append({"row": dict(c.row), "d": c.d})
             lists.append(items)
         out.append(f"virtual = {_toml_value(lists)}")
+    if p.pose_error is not None:
+        out.append(f"pose_error = {_toml_value(dict(p.pose_error))}")
     return out
 
 

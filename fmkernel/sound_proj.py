@@ -306,7 +306,7 @@ def sound_step(R: LiftedRegion | HPolytope, v: Any, target: tuple[Any, Any] | HP
                      approach)
 
 
-def sound_chain(R0: HPolytope, velocities: Sequence[Any],
+def sound_chain(R0: HPolytope | LiftedRegion, velocities: Sequence[Any],
                 targets: Sequence[tuple[Any, Any] | HPolytope], error: VelocityError,
                 *, initial_normals: Sequence[Any] = ()) -> tuple[SoundStep, ...]:
     """Chain sound steps: R_{i+1} of step i is the start region of step i + 1.
@@ -318,7 +318,7 @@ def sound_chain(R0: HPolytope, velocities: Sequence[Any],
         raise InputError(f"{len(velocities)} velocities for {len(targets)} new contacts",
                          field="velocities", fix="give one command velocity per new contact")
     steps: list[SoundStep] = []
-    region: LiftedRegion = lifted_region(R0)
+    region: LiftedRegion = lifted_region(R0) if isinstance(R0, HPolytope) else R0
     normals = [as_vector(n, R0.mode) for n in initial_normals]
     for i, (v, tgt) in enumerate(zip(velocities, targets, strict=True)):
         st = sound_step(region, v, tgt, error, normals=normals, index=i)
@@ -534,12 +534,13 @@ class StepReport:
                 and self.start_clear)
 
 
-def verify_pnt(R0: HPolytope, pnt: PNT, contacts: Mapping[str, HPolytope],
+def verify_pnt(R0: HPolytope | LiftedRegion, pnt: PNT, contacts: Mapping[str, HPolytope],
                error: VelocityError, *, certify: bool = False,
                backend: str | None = None) -> tuple[StepReport, ...]:
     """Verify a PNT (paper §6) with the sound forward projection, chained over its steps.
 
-    Step i starts in R_i (R_0 given, in the state ``pnt.states[0]``), moves with
+    Step i starts in R_i (R_0 given, in the state ``pnt.states[0]``; a lifted R_0 is the region
+    a previous PNT ended in, see :func:`fmkernel.verify.carried_region`), moves with
     ``pnt.velocities[i]`` until the C-surface of ``pnt.new_contacts[i]``; the undesired contacts
     are all those of ``contacts`` not in ``pnt.states[i + 1]``.
     """
@@ -548,7 +549,7 @@ def verify_pnt(R0: HPolytope, pnt: PNT, contacts: Mapping[str, HPolytope],
     steps = sound_chain(R0, list(pnt.velocities), [contacts[c] for c in pnt.new_contacts],
                         error, initial_normals=init)
     out = []
-    start: LiftedRegion = lifted_region(R0)
+    start: LiftedRegion = lifted_region(R0) if isinstance(R0, HPolytope) else R0
     for i, st in enumerate(steps):
         clear = starts_before_contact(start, st, certify=certify, backend=backend)
         start = st.R_next

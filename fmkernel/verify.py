@@ -48,12 +48,13 @@ from .forward_proj import (
 )
 from .lp import LPProblem, LPResult
 from .numbers import Mode, format_number
-from .plan import Assembly, Plan, PNTSpec, contacts_at, load_assembly
+from .plan import Assembly, Plan, PNTSpec, Pose, contacts_at, load_assembly
 from .pnt import PNT, pnt_from_rays, pnt_from_virtual_constraints, surface_row
 from .polytope import HPolytope
 from .sound_proj import (
     ContactCheck,
     ContactVerdict,
+    LiftedRegion,
     StepReport,
     sound_step,
     verify_pnt,
@@ -76,8 +77,10 @@ __all__ = [
     "PaperStepReport",
     "StateWrench",
     "VerifyReport",
+    "carried_region",
     "certificate_items",
     "contact_polytopes",
+    "critical_pose_shift",
     "inner_cone",
     "legal_cells_met",
     "num",
@@ -132,19 +135,23 @@ class CriticalPointReport:
 
     ``paper`` is None when the paper's method was not asked for; ``paper_error`` says why it
     could not be applied (e.g. a PNT that starts in contact) when it was asked for with
-    ``both``.
+    ``both``.  ``R0`` is the start region: the PNT's own pose-error box (an HPolytope), or, when
+    ``carried_from`` is the index of the previous PNT, the region R_m that PNT ended in,
+    expressed about this critical point (a :class:`~fmkernel.sound_proj.LiftedRegion`,
+    :func:`carried_region`).
     """
 
     critical_point: str
     contacts: Mapping[str, Any]
     pnt: PNT
-    R0: HPolytope
+    R0: HPolytope | LiftedRegion
     error: VelocityError
     sound: tuple[StepReport, ...] | None
     paper: tuple[PaperStepReport, ...] | None
     paper_error: str
     wrench: tuple[StateWrench, ...]
     legal: Mapping[tuple[int, str], tuple[str, ...]] | None = None
+    carried_from: int | None = None
 
     def undesired(self, i: int) -> dict[str, HPolytope]:
         """The undesired contact polytopes of step i (every contact not in C_{i+1})."""
@@ -249,12 +256,14 @@ def velocity_error(plan: Plan, space: Space) -> VelocityError:
 
 
 def uncertainty_region(plan: Plan, space: Space, pnt: PNT, contacts: Mapping[str, HPolytope],
-                       mode: Mode) -> HPolytope:
+                       mode: Mode, pose_error: Sequence[tuple[str, Fraction]] | None = None
+                       ) -> HPolytope:
     """R_0: the pose-error box about dX_0 with the tolerance bounds (paper §6), on the
-    C-surfaces (and extents) of the initial contact state C_0."""
+    C-surfaces (and extents) of the initial contact state C_0.  ``pose_error``: the PNT's own
+    half-widths (default ``[uncertainty] pose_error``)."""
     u = plan.uncertainty
     assert u is not None
-    h = _pose_vec(space, u.pose_error, mode)
+    h = _pose_vec(space, u.pose_error if pose_error is None else pose_error, mode)
     R0 = initial_region(space, h, pnt.targets[0], mode)
     if pnt.states[0]:
         R0 = R0.intersect(*[contacts[c].to_mode(mode) for c in pnt.states[0]])
@@ -394,8 +403,13 @@ def legal_cells_met(asm: Assembly, cp_id: str, sound: Sequence[StepReport],
 def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mode.FLOAT,
                           method: Method = Method.SOUND, certify: bool = False,
                           backend: str | None = None, legal: bool = False,
-                          error: VelocityError | None = None) -> CriticalPointReport:
+                          error: VelocityError | None = None,
+                          previous: CriticalPointReport | None = None) -> CriticalPointReport:
     """Verify ``plan.pnt[index]`` (paper §6) — see the module docstring for the steps.
+
+    ``previous``: the report of ``plan.pnt[index − 1]``.  The PNT must start in the contact
+    state that one ended in, and it starts from the region that one ended in
+    (:func:`carried_region`) unless it has its own ``pose_error``.
 
     ``error``: a velocity error ε_v to use instead of the plan's (the Python form: any
     ``VelocityError``, e.g. ``VelocityError(func=…, max_half_angle=…)``).
@@ -412,10 +426,31 @@ def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mod
                          fix="choose a critical point where the parts touch")
     space = contacts[0].space
     polys = contact_polytopes(contacts)
+    by_id = {pc.id: pc for pc in contacts}
+    R0: HPolytope | LiftedRegion
+    carried = previous is not None and spec.pose_error is None
     try:
         pnt = _build_pnt(spec, index, space, contacts, polys, mode)
         err = error if error is not None else velocity_error(pl, space)
-        R0 = uncertainty_region(pl, space, pnt, polys, mode)
+        if previous is not None:
+            last = _pairs(previous.contacts, previous.pnt.states[-1])
+            if last != _pairs(by_id, pnt.states[0]):
+                show = sorted(" ~ ".join(sorted(p)) for p in last)
+                raise InputError(f"the chain breaks: PNT {index} starts in a state other than "
+                                 f"the last state of PNT {index - 1} ({show})",
+                                 field=_field(index, "states[0]"),
+                                 fix="start each PNT in the last contact state of the previous "
+                                     "one")
+        if carried:
+            assert previous is not None
+            shift = critical_pose_shift(asm.critical_point(previous.critical_point).pose,
+                                        asm.critical_point(spec.critical_point).pose, space,
+                                        pl.planar, field=_field(index, "critical_point"))
+            R0 = carried_region(previous, shift, space,
+                                [polys[c] for c in pnt.states[0]], index=index, mode=mode,
+                                backend=backend)
+        else:
+            R0 = uncertainty_region(pl, space, pnt, polys, mode, spec.pose_error)
     except InputError as e:
         raise e if e.source else InputError(e.message, source=pl.source, field=e.field,
                                             fix=e.fix) from None
@@ -428,6 +463,9 @@ def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mod
     paper_error = ""
     if method in (Method.PAPER, Method.BOTH):
         try:
+            if carried:
+                raise InputError(f"PNT {index} starts from the region PNT {index - 1} ended in, "
+                                 "not from the paper's free-space hyperrectangle R_0")
             h = _pose_vec(space, pl.uncertainty.pose_error if pl.uncertainty else (), mode)
             R0p = initial_paper_region(space, list(h), list(pnt.targets[0]), mode)
             steps = forward_proj_pnt(R0p, pnt, polys, err)
@@ -444,7 +482,6 @@ def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mod
                                  source=pl.source, field=_field(index, "states"),
                                  fix="use --method sound") from None
             paper_error = e.message
-    by_id = {pc.id: pc for pc in contacts}
     wr = []
     for j, st in enumerate(pnt.states):
         v = pnt.velocities[j] if j < len(pnt.velocities) else pnt.velocities[-1]
@@ -456,7 +493,8 @@ def verify_critical_point(plan: Plan | Assembly, index: int, *, mode: Mode = Mod
         cells = legal_cells_met(asm, spec.critical_point, sound, polys, und_ids, mode=mode,
                                 backend=backend)
     return CriticalPointReport(spec.critical_point, by_id, pnt, R0, err, sound, paper,
-                               paper_error, tuple(wr), cells)
+                               paper_error, tuple(wr), cells,
+                               index - 1 if carried else None)
 
 
 def inner_cone(K: VelocityCone) -> VelocityCone:
@@ -475,7 +513,7 @@ def inner_cone(K: VelocityCone) -> VelocityCone:
     return VelocityCone(G, K.v, K.tan_bound, K.mode, "inner cross-polytope (admissible)")
 
 
-def _true_cone_witnesses(reports: tuple[StepReport, ...], R0: HPolytope, pnt: PNT,
+def _true_cone_witnesses(reports: tuple[StepReport, ...], R0: HPolytope | LiftedRegion, pnt: PNT,
                          polys: Mapping[str, HPolytope], err: VelocityError,
                          backend: str | None) -> tuple[StepReport, ...]:
     """Replace each possible contact's witness by one whose velocity lies in the true ε-cone
@@ -503,8 +541,129 @@ def _true_cone_witnesses(reports: tuple[StepReport, ...], R0: HPolytope, pnt: PN
     return tuple(out)
 
 
-def _pairs(cp: CriticalPointReport, state: Sequence[str]) -> set[frozenset[str]]:
-    return {frozenset((cp.contacts[c].moving, cp.contacts[c].stationary)) for c in state}
+def _pairs(contacts: Mapping[str, Any], state: Sequence[str]) -> set[frozenset[str]]:
+    return {frozenset((contacts[c].moving, contacts[c].stationary)) for c in state}
+
+
+def critical_pose_shift(old: Pose, new: Pose, space: Space, planar: bool, *,
+                        field: str = "pnt") -> np.ndarray:
+    """ΔP over the pose variables: the twist about ``new`` of a pose is its twist about ``old``
+    minus ΔP (paper §8: the last state of one lattice is the first of the next).
+
+    A twist ``dX = [dx; δx]`` moves the reference point by dx and rotates about it by δx.  When
+    both critical poses have the same orientation, the same pose of the moving part has
+    ``dx' = dx − (t' − t)`` and ``δx' = δx``: ΔP is the translation between the critical poses
+    on the translation variables (``dx dy dz``, planar ``dx dz``) and 0 on the rotation ones.
+
+    Raises
+    ------
+    InputError
+        The critical poses differ in orientation (the twist would have to be transported through
+        the rotation: not supported), or, in planar mode, in y.
+    """
+    if old.rotation != new.rotation:
+        raise InputError("carrying an uncertainty region between critical points whose "
+                         "orientations differ is not supported (only pure translation between "
+                         "critical points)", field=field,
+                         fix="give this PNT its own pose_error, or place the critical points at "
+                             "the same orientation")
+    d = [Fraction(b) - Fraction(a) for a, b in zip(old.translation, new.translation,
+                                                   strict=True)]
+    if planar:
+        if d[1] != 0:
+            raise InputError(f"the critical points differ in y by {float(d[1])} in planar mode",
+                             field=field, fix="give this PNT its own pose_error")
+        trans = {"dx": d[0], "dz": d[2]}
+    else:
+        trans = {"dx": d[0], "dy": d[1], "dz": d[2]}
+    mode = Mode.EXACT
+    return as_vector([trans.get(space.names[c], Fraction(0)) for c in pose_indices(space)],
+                     mode)
+
+
+def carried_region(previous: CriticalPointReport, shift: np.ndarray, space: Space,
+                   state: Sequence[HPolytope], *, index: int, mode: Mode,
+                   backend: str | None = None) -> LiftedRegion:
+    """The start region of a chained PNT: R_m of the previous PNT about the new critical pose.
+
+    ``{y − ΔP : y ∈ R_m}`` (``shift`` = ΔP over the pose variables, :func:`critical_pose_shift`),
+    intersected with the contact polytopes ``state`` of C_0 linearized at the new critical
+    point (the state is the one R_m lies in; each linearization is first order).  R_m is the
+    sound method's last ``R_next``, a lifted region; its auxiliary variables are renamed
+    ``pnt<k>.<name>`` (k = index − 1) so that they do not clash with this PNT's.  Rows
+    ``A_y y + A_a a <= b`` become ``A_y y' + A_a a <= b − A_y ΔP``.
+
+    Raises
+    ------
+    InputError
+        The previous PNT has no sound projection, the generalized spaces differ, or the carried
+        region misses C_0's polytopes at the new critical point.
+    """
+    if previous.sound is None or not previous.sound:
+        raise InputError(f"PNT {index} starts from the region PNT {index - 1} ended in, which "
+                         "only the sound method computes", field=_field(index, "pose_error"),
+                         fix="use --method sound or both, or give this PNT its own pose_error")
+    Rm = previous.sound[-1].step.R_next
+    if Rm.space.variables != space.variables:
+        raise InputError(f"PNT {index - 1} and PNT {index} live in different generalized spaces "
+                         f"({Rm.space.names} vs {space.names})",
+                         field=_field(index, "pose_error"),
+                         fix="give this PNT its own pose_error")
+    P = Rm.lifted.to_mode(mode)
+    n = space.dim
+    aux = [dataclasses.replace(v, name=f"pnt{index - 1}.{v.name}")
+           for v in P.space.variables[n:]]
+    lifted_space = space.extend(aux)
+    d = as_vector([0] * P.space.dim, mode)
+    d[pose_indices(space)] = as_vector(list(shift), mode)
+
+    def shifted(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return b - (A @ d if A.shape[0] else np.zeros(0, dtype=b.dtype))
+
+    rows_eq, rhs_eq = list(P.A_eq), list(shifted(P.A_eq, P.b_eq))
+    rows_ub, rhs_ub = list(P.A_ub), list(shifted(P.A_ub, P.b_ub))
+    lab_eq = [f"pnt{index - 1}: {x}" for x in (P.labels_eq or [""] * len(rows_eq))]
+    lab_ub = [f"pnt{index - 1}: {x}" for x in (P.labels_ub or [""] * len(rows_ub))]
+    pad = [_zero_like(mode)] * (lifted_space.dim - n)
+    dt = object if mode is Mode.EXACT else float
+    surfaces = []
+    for H in state:                       # C_0's extents at the new critical point
+        Hm = H.to_mode(mode)
+        rows_ub += [np.array([*r, *pad], dtype=dt) for r in Hm.A_ub]
+        rhs_ub += list(Hm.b_ub)
+        lab_ub += list(Hm.labels_ub or [""] * Hm.A_ub.shape[0])
+        surfaces += [(np.array([*r, *pad], dtype=dt), q, lab)
+                     for r, q, lab in zip(Hm.A_eq, Hm.b_eq, Hm.labels_eq or [""] * len(Hm.b_eq),
+                                          strict=True)]
+    Q = HPolytope.build(lifted_space, A_eq=rows_eq, b_eq=rhs_eq, A_ub=rows_ub, b_ub=rhs_ub,
+                        mode=mode, labels_eq=lab_eq, labels_ub=lab_ub)
+    from .lp import LPStatus, solve
+
+    if not solve(Q.to_lp(), backend=backend).feasible:
+        raise InputError(f"the region PNT {index - 1} ended in lies outside the extent of the "
+                         f"contact state C_0 of PNT {index} at its critical point",
+                         field=_field(index, "states[0]"),
+                         fix="give this PNT its own pose_error")
+    # it must lie on C_0's C-surfaces as linearized at the new critical point
+    for N, D, lab in surfaces:
+        for sgn in (1, -1):
+            res = solve(Q.to_lp(list(N * sgn)), backend=backend)
+            gap = (res.objective - sgn * D) if res.status is LPStatus.OPTIMAL else None
+            tol = 0 if mode is Mode.EXACT else 1e-9 * max(1.0, float(abs(D)))
+            if gap is None or abs(gap) > tol:
+                raise InputError(f"the region PNT {index - 1} ended in does not lie on the "
+                                 f"C-surface {lab!r} of PNT {index}'s first state at its "
+                                 "critical point (off by "
+                                 f"{'unbounded' if gap is None else float(gap)}): the two "
+                                 "linearizations differ (e.g. a contact whose rotation "
+                                 "coefficients change with the translation)",
+                                 field=_field(index, "states[0]"),
+                                 fix="give this PNT its own pose_error")
+    return LiftedRegion(space, Q)
+
+
+def _zero_like(mode: Mode) -> Any:
+    return Fraction(0) if mode is Mode.EXACT else 0.0
 
 
 def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.SOUND,
@@ -532,19 +691,9 @@ def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.
     asm = load_assembly(plan)
     reps: list[CriticalPointReport] = []
     for i in range(len(plan.pnt)):
-        rep = verify_critical_point(asm, i, mode=mode, method=method, certify=certify,
-                                    backend=backend, legal=legal, error=error)
-        if reps:
-            last, first = _pairs(reps[-1], reps[-1].pnt.states[-1]), _pairs(rep,
-                                                                           rep.pnt.states[0])
-            if last != first:
-                show = sorted(" ~ ".join(sorted(p)) for p in last)
-                raise InputError(f"the chain breaks: PNT {i} starts in a state other than the "
-                                 f"last state of PNT {i - 1} ({show})", source=plan.source,
-                                 field=_field(i, "states[0]"),
-                                 fix="start each PNT in the last contact state of the previous "
-                                     "one")
-        reps.append(rep)
+        reps.append(verify_critical_point(asm, i, mode=mode, method=method, certify=certify,
+                                          backend=backend, legal=legal, error=error,
+                                          previous=reps[-1] if reps else None))
     return VerifyReport(plan, mode, method, certify, tuple(reps))
 
 

@@ -526,3 +526,125 @@ def test_cli_method_both_runs_the_paper_method_on_the_box_example() -> None:
     assert res.exit_code == 0, res.output
     first = res.output.split("critical point rim")[1]
     assert "paper: ok" in first and "not applicable" not in first
+
+
+# ---------------------------------------------------------------------------------------------
+# chaining across critical points (paper §8): examples/planar_peg_rim_slide_chain.toml
+# ---------------------------------------------------------------------------------------------
+SLIDE = EX / "planar_peg_rim_slide_chain.toml"
+
+
+def _bounds(region, mode):
+    """min / max of every generalized variable over a lifted region (LPs)."""
+    from fmkernel.lp import solve
+
+    Q = region.lifted
+    out = {}
+    for j, name in enumerate(region.space.names):
+        c = [0] * Q.space.dim
+        c[j] = 1
+        lo = solve(Q.to_lp(c)).objective
+        c[j] = -1
+        hi = -solve(Q.to_lp(c)).objective
+        out[name] = (lo, hi)
+    return out
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_chain_across_critical_points_carries_the_last_region(mode) -> None:
+    """Hand derivation (ε = 0, so the projection is exact).  PNT 0 at "rim": R_0 is
+    |dx| <= 0.005, |dz − 0.15| <= 0.01, |dθ + 0.1| <= 0.01, |τ_w| <= 0.005; it moves along −dz
+    onto P1 (dz + dθ = 0), so R_1 = {|dx| <= 0.005, dθ ∈ [−0.11, −0.09], dz = −dθ, |τ_w| <=
+    0.005} (P1's extent on the rim top does not cut it).  "rim_left" is "rim" translated by
+    (−0.1, 0): the twist about it is dX' = dX − (−0.1, 0, 0), so PNT 1 starts in
+    dx' ∈ [0.095, 0.105], dz' ∈ [0.09, 0.11], dθ' ∈ [−0.11, −0.09], |τ_w| <= 0.005 — not in
+    its own box (|dx' − 0.1| <= 0.005 would agree in dx, but dz' is pinned to −dθ' by the
+    carried surface and dθ' is the carried interval)."""
+    from fmkernel.uncertainty import VelocityError
+
+    rep = verify_plan(load_plan(SLIDE), mode=mode, error=VelocityError(half_angle=0))
+    assert rep.ok
+    first, second = rep.critical_points
+    assert first.carried_from is None and second.carried_from == 0
+    q = F if mode is Mode.EXACT else float
+    want = {"dx": (q(F(95, 1000)), q(F(105, 1000))), "dz": (q(F(9, 100)), q(F(11, 100))),
+            "dtheta": (q(F(-11, 100)), q(F(-9, 100))), "tau_w": (q(F(-5, 1000)), q(F(5, 1000)))}
+    got = _bounds(second.R0, mode)
+    if mode is Mode.EXACT:
+        assert got == want
+    else:
+        for k, (lo, hi) in want.items():
+            assert got[k] == pytest.approx((lo, hi), abs=1e-12)
+    # the nominal end of PNT 0, (0, 0.1, −0.1) about "rim", is PNT 1's dX_0 (0.1, 0.1, −0.1)
+    assert contains_point(second.R0, [F(1, 10), F(1, 10), F(-1, 10), 0])
+    assert not contains_point(second.R0, [F(1, 10), F(1, 10), F(-1, 10) + F(2, 100), 0])
+
+
+def test_chain_with_velocity_error_widens_the_carried_region() -> None:
+    """At ε = 0.5° the carried region is R_1 (which the cone widens beyond the ε = 0 one)
+    shifted by +0.1 in dx: its dx interval is R_1's plus 0.1, the other intervals are R_1's."""
+    rep = verify_plan(load_plan(SLIDE))
+    first, second = rep.critical_points
+    old = _bounds(first.sound[-1].step.R_next, Mode.FLOAT)
+    new = _bounds(second.R0, Mode.FLOAT)
+    assert new["dx"] == pytest.approx((old["dx"][0] + 0.1, old["dx"][1] + 0.1), abs=1e-12)
+    for k in ("dz", "dtheta", "tau_w"):
+        assert new[k] == pytest.approx(old[k], abs=1e-12)
+    assert old["dx"][1] > 0.005 + 1e-6          # wider than the ε = 0 region
+
+
+def test_chain_explicit_pose_error_starts_from_its_own_box() -> None:
+    text = SLIDE.read_text().replace(
+        'critical_point = "rim_left"\n',
+        'critical_point = "rim_left"\npose_error = {dx = 0.001, dz = 0.001, dtheta = 0.001}\n')
+    plan = loads_plan(text, source="own.toml")
+    assert plan.pnt[1].pose_error is not None
+    rep = verify_plan(plan)
+    second = rep.critical_points[1]
+    assert second.carried_from is None
+    from fmkernel.sound_proj import lifted_region
+
+    got = _bounds(lifted_region(second.R0), Mode.FLOAT)
+    assert got["dx"] == pytest.approx((0.099, 0.101), abs=1e-12)
+    assert got["dtheta"] == pytest.approx((-0.101, -0.099), abs=1e-12)
+    # the round trip keeps the field
+    from fmkernel.plan import dumps_plan
+
+    back = loads_plan(dumps_plan(plan), source="rt.toml")
+    assert back.pnt[1].pose_error == plan.pnt[1].pose_error
+
+
+def test_chain_rejects_critical_points_of_different_orientation() -> None:
+    from fmkernel.plan import Pose
+    from fmkernel.space import Space
+    from fmkernel.verify import critical_pose_shift
+
+    sp = Space.pose(planar=True)
+    rot = ((F(0), F(0), F(1)), (F(0), F(1), F(0)), (F(-1), F(0), F(0)))
+    with pytest.raises(InputError, match="orientations differ"):
+        critical_pose_shift(Pose(), Pose(rotation=rot), sp, True)
+    d = critical_pose_shift(Pose(translation=(F(1, 2), F(0), F(0))),
+                            Pose(translation=(F(2, 5), F(0), F(3))), sp, True)
+    assert list(d) == [F(-1, 10), F(3), 0]
+
+
+def test_cli_failing_carried_chain_reports_without_designer(tmp_path) -> None:
+    """The chain example without the second PNT's own pose_error: that PNT starts from the wider
+    region the first ended in, the corner can land off the rim (exit 1), and the designer,
+    which scales a PNT's own R_0, reports only the PNTs that have one."""
+    from click.testing import CliRunner
+
+    from fmkernel.cli import main
+
+    text = (EX / "planar_peg_rim_chain.toml").read_text()
+    own = 'states = [["P2"], ["P2", "P1"]]\npose_error = {dx = 0.005, dz = 0.01, dtheta = 0.01}\n'
+    assert own in text
+    text = text.replace(own, 'states = [["P2"], ["P2", "P1"]]\n')
+    f = tmp_path / "carried.toml"
+    f.write_text(text)
+    res = CliRunner().invoke(main, ["verify", str(f)])
+    assert res.exit_code == 1, res.output
+    assert "Traceback" not in res.output
+    rep = verify_plan(load_plan(f))
+    assert rep.critical_points[1].carried_from == 0
+    assert not rep.critical_points[1].sound[0].ok
