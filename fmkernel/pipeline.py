@@ -17,9 +17,10 @@ For every ``[[pnt]]`` of a plan, :func:`run_pipeline`
 :func:`certificate_items` turns a certified report into ``fmkernel-certificate`` items: the
 validity witness of every traversed state (from the certified lattice), every
 forward-projection emptiness proof (Farkas vectors of the certified projection) and the wrench
-halfspaces of every sliding state (item kind ``"wrench-halfspaces"``, registered here: its
-checker re-derives η and m_i of eq. (5)–(16) from the recorded contact points, normals,
-velocities and μ with rationals).
+halfspaces of every sliding state (item kind ``"wrench-halfspaces"``, registered when this
+module is imported — the CLI imports it: its checker ties each recorded normal and contact
+point to the recorded C-surface row ``[N; r × N]`` and re-derives η and m_i of eq. (5)–(16)
+from the recorded points, normals, velocities and μ with rationals).
 
 Everything here is pure; :mod:`fmkernel.cli.plan_cmd` prints.
 """
@@ -40,6 +41,7 @@ from .lattice import ContactState, Lattice, contact_lattice
 from .legal import Legal, legal_at
 from .numbers import Mode, fraction_to_str, parse_exact
 from .plan import Plan, load_assembly
+from .uncertainty import pose_indices
 from .verify import CriticalPointReport, StateWrench, VerifyReport, verdict_of, verify_plan
 
 __all__ = [
@@ -345,37 +347,75 @@ def _q(x: Any) -> Fraction:
     return f
 
 
-def wrench_item(w: StateWrench, ident: str, mu: Any) -> dict[str, Any]:
+def _point_on_row(N: Sequence[Fraction], M: Sequence[Fraction], near: Sequence[Fraction]
+                  ) -> list[Fraction]:
+    """The point r with ``r × N = M`` (a C-surface row ``[N; M]``) closest to ``near``:
+    ``r = (N × M) / (N·N) + ((near·N) / (N·N)) N`` (planar: ``M (N_z, −N_x) / (N·N) + …``)."""
+    nn = _dot(N, N)
+    t = _dot(near, N) / nn
+    if len(N) == 2:
+        base = [M[0] * N[1] / nn, -M[0] * N[0] / nn]
+    else:
+        base = [c / nn for c in _cross(N, M)]
+    return [b + t * x for b, x in zip(base, N, strict=True)]
+
+
+def wrench_item(w: StateWrench, ident: str, mu: Any,
+                rows: Sequence[Sequence[Any]]) -> dict[str, Any]:
     """A ``"wrench-halfspaces"`` item for one sliding state's constraints.
 
-    The float contact data of ``w`` (points relative to the moment origin, unit normals, unit
-    velocities) are recorded as rationals, each velocity made exactly tangent (its component
-    along the normal removed in rationals); η and m_i are derived from exactly these numbers.
+    Parameters
+    ----------
+    w : StateWrench
+        With constraints (float, from :func:`fmkernel.verify.verify_plan`).
+    ident : str
+    mu : number
+        The plan's friction coefficient.
+    rows : sequence of k rows, each of length 2p (3 planar, 6 in 6-dof form)
+        The pose part ``[N_i; M_i]`` of each contact's C-surface row (exact), with
+        ``M_i = r_i × N_i`` for the contact point r_i relative to the reference point.
+
+    The recorded unit normal is ``N_i`` scaled by a rational near ``1/|N_i|`` (so exactly
+    parallel to the row), the recorded point the one on the row's line of action nearest the
+    float contact point, the velocity the float one made exactly tangent; η and m_i are derived
+    from exactly these numbers.
 
     Raises
     ------
     FmkernelError
-        If ``w`` has no constraints, or the derived halfspaces are degenerate.
+        If ``w`` has no constraints, a row is not of the form ``[N; r × N]``, or the derived
+        halfspaces are degenerate.
     """
     if w.constraints is None:
         raise FmkernelError(f"{ident}: no wrench constraints ({w.reason})")
     st = w.constraints.state
-    muq = Fraction(parse_exact(str(mu))) if not isinstance(mu, Fraction) else mu
-    r = [[_q(x) for x in row] for row in st.r.tolist()]
-    n = [[_q(x) for x in row] for row in st.n.tolist()]
-    v = []
-    for ni, row in zip(n, st.v.tolist(), strict=True):
-        vi = [_q(x) for x in row]
-        c = _dot(ni, vi) / _dot(ni, ni)
-        v.append([a - c * b for a, b in zip(vi, ni, strict=True)])
-    eta, m, U, s = derive_wrench_halfspaces(r, n, v, muq)
+    p = 2 if st.planar else 3
+    muq = mu if isinstance(mu, Fraction) else Fraction(parse_exact(str(mu)))
+    rec = []
+    for lab, row, rf, vf in zip(w.state, rows, st.r.tolist(), st.v.tolist(), strict=True):
+        R = [Fraction(parse_exact(x)) if not isinstance(x, float) else _q(x) for x in row]
+        N, M = R[:p], R[p:]
+        if _dot(N, N) == 0 or (p == 3 and _dot(N, M) != 0):
+            raise FmkernelError(f"{ident}: the C-surface row of {lab} is not [N; r × N]")
+        scale = Fraction(1 / float(np.sqrt(float(_dot(N, N))))).limit_denominator(10**15)
+        n = [x * scale for x in N]
+        r = _point_on_row(N, M, [_q(x) for x in rf])
+        if max(abs(float(a) - b) for a, b in zip(r, rf, strict=True)) > 1e-9 * (
+                1 + max(abs(b) for b in rf)):
+            raise FmkernelError(f"{ident}: the contact point of {lab} is not on its C-surface "
+                                "row's line of action")
+        vi = [_q(x) for x in vf]
+        c = _dot(n, vi) / _dot(n, n)
+        rec.append((lab, R, r, n, [a - c * b for a, b in zip(vi, n, strict=True)]))
+    eta, m, U, s = derive_wrench_halfspaces([x[2] for x in rec], [x[3] for x in rec],
+                                            [x[4] for x in rec], muq)
     if _dot(eta, s) <= 0 or any(_dot(mi, ui) <= 0 for mi, ui in zip(m, U, strict=True)):
         raise FmkernelError(f"{ident}: degenerate wrench halfspaces in rationals")
     strs = lambda xs: [fraction_to_str(x) for x in xs]  # noqa: E731
     return {"kind": KIND_WRENCH, "id": ident, "state": list(w.state), "planar": st.planar,
             "mu": fraction_to_str(muq),
-            "contacts": [{"r": strs(ri), "normal": strs(ni), "velocity": strs(vi)}
-                         for ri, ni, vi in zip(r, n, v, strict=True)],
+            "contacts": [{"row": strs(R), "r": strs(r), "normal": strs(n), "velocity": strs(v)}
+                         for _, R, r, n, v in rec],
             "jamming": {"normal": strs(eta), "offset": "0", "sense": ">="},
             "maintenance": [{"normal": strs(mi), "offset": "0", "sense": ">"} for mi in m]}
 
@@ -413,11 +453,12 @@ def _check_wrench_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]
     if not isinstance(cts, list) or not cts or len(cts) + 1 > d:
         raise CertificateFormatError(f"must be a list of 1 to {d - 1} contacts", source=where,
                                      field="contacts")
-    r, n, v = [], [], []
+    r, n, v, rows = [], [], [], []
     for i, c in enumerate(cts):
-        if not isinstance(c, Mapping) or set(c) != {"r", "normal", "velocity"}:
-            raise CertificateFormatError('a contact is {"r", "normal", "velocity"}',
+        if not isinstance(c, Mapping) or set(c) != {"row", "r", "normal", "velocity"}:
+            raise CertificateFormatError('a contact is {"row", "r", "normal", "velocity"}',
                                          source=where, field=f"contacts[{i}]")
+        rows.append(_fracs(c["row"], d, where, f"contacts[{i}].row"))
         r.append(_fracs(c["r"], p, where, f"contacts[{i}].r"))
         n.append(_fracs(c["normal"], p, where, f"contacts[{i}].normal"))
         v.append(_fracs(c["velocity"], p, where, f"contacts[{i}].velocity"))
@@ -437,6 +478,13 @@ def _check_wrench_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]
     if mu < 0:
         return "halfspaces", Check(False, "mu", f"μ = {mu} is negative")
     for i in range(len(cts)):
+        N, M = rows[i][:p], rows[i][p:]
+        if _cross(n[i], N) != [0] * (d - p) or _dot(n[i], N) <= 0:
+            return "halfspaces", Check(False, f"contacts[{i}].normal",
+                                       "not along the C-surface row's normal N")
+        if _cross(r[i], N) != M:
+            return "halfspaces", Check(False, f"contacts[{i}].r",
+                                       f"r × N = {_cross(r[i], N)}, the row has {M}")
         if _dot(n[i], v[i]) != 0:
             return "halfspaces", Check(False, f"contacts[{i}].velocity",
                                        f"not tangent: n·v = {_dot(n[i], v[i])}")
@@ -494,8 +542,12 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
     items.extend(verify_items(report.verify))
     mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
     for c in report.critical_points:
+        space = c.verify.R0.space
+        pidx = pose_indices(space)
         for w in c.strategy.wrench:
             if w.constraints is not None:
+                rows = [np.asarray(c.verify.contacts[lab].row, dtype=object)[pidx].tolist()
+                        for lab in w.state]
                 items.append(wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
-                                         f"{_set(w.state)}", mu))
+                                         f"{_set(w.state)}", mu, rows))
     return items

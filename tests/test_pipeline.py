@@ -130,9 +130,11 @@ def test_wrench_halfspaces_by_hand() -> None:
     assert m == [[0, -1, -1]]
 
 
-def _wrench_cert(normal: list[str]) -> dict[str, Any]:
+def _wrench_cert(normal: list[str], row: tuple[str, ...] = ("0", "1", "1")) -> dict[str, Any]:
+    # the C-surface row of the contact: [N; x N_z − z N_x] = (0, 1, 1) at r = (1, 0)
     item = {"kind": KIND_WRENCH, "id": "w", "state": ["P"], "planar": True, "mu": "1/5",
-            "contacts": [{"r": ["1", "0"], "normal": ["0", "1"], "velocity": ["1", "0"]}],
+            "contacts": [{"row": list(row), "r": ["1", "0"], "normal": ["0", "1"],
+                          "velocity": ["1", "0"]}],
             "jamming": {"normal": normal, "offset": "0", "sense": ">="},
             "maintenance": [{"normal": ["0", "-1", "-1"], "offset": "0", "sense": ">"}]}
     return build_certificate([item])
@@ -144,6 +146,12 @@ def test_wrench_item_checker_accepts_hand_values_and_rejects_others() -> None:
     assert not rep.valid and rep.items[0].failed == "jamming.normal[2]"
     with pytest.raises(CertificateFormatError):
         check_certificate(_wrench_cert(["50/51", "5/51"]))
+    # a contact point off the C-surface row's line of action (moment 1/2, not 1)
+    rep = check_certificate(_wrench_cert(["50/51", "5/51", "5/51"], ("0", "1", "1/2")))
+    assert not rep.valid and rep.items[0].failed == "contacts[0].r"
+    # a normal not along the row's N
+    rep = check_certificate(_wrench_cert(["50/51", "5/51", "5/51"], ("1", "1", "1")))
+    assert not rep.valid and rep.items[0].failed == "contacts[0].normal"
 
 
 def test_box_certificate_is_valid_and_complete(box_certified) -> None:
