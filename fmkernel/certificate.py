@@ -347,6 +347,12 @@ def _check_header(obj: Any, source: str | None) -> None:
                                      field="items")
 
 
+def _load_builtin_item_kinds() -> None:
+    """Import the modules that register fmkernel's own item kinds beyond ``lp-feasibility``
+    (imported here, lazily, because they import this module)."""
+    from . import pipeline  # noqa: F401  (registers "wrench-halfspaces")
+
+
 def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> CheckReport:
     """Re-verify every item with rational arithmetic only.
 
@@ -367,6 +373,7 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
         ``kind``/``id``, has an unknown kind, a repeated id, or malformed kind-specific fields.
     """
     _check_header(obj, source)
+    _load_builtin_item_kinds()
     reports: list[ItemReport] = []
     seen: set[str] = set()
     for k, item in enumerate(obj["items"]):

@@ -116,3 +116,19 @@ def test_certify_failing_plan_exit_1_writes_nothing(tmp_path: Path) -> None:
     assert r.exit_code == 1, r.output
     assert "no certificate written" in r.stderr
     assert not cert.exists()
+
+
+def test_library_checker_knows_every_builtin_item_kind(tmp_path: Path) -> None:
+    """A third party calling ``fmkernel.certificate.check_certificate`` in a fresh process,
+    without importing the pipeline, still checks the wrench items."""
+    import subprocess
+    import sys
+
+    cert = tmp_path / "c.json"
+    assert run("certify", BOX, "-o", cert).exit_code == 0
+    code = ("import json, sys; from fmkernel.certificate import check_certificate;"
+            "r = check_certificate(json.load(open(sys.argv[1])));"
+            "print(sorted({i.kind for i in r.items}), all(i.ok for i in r.items))")
+    out = subprocess.run([sys.executable, "-c", code, str(cert)], capture_output=True,
+                         text=True, check=True).stdout
+    assert out.strip() == "['lp-feasibility', 'wrench-halfspaces'] True"
