@@ -6,7 +6,9 @@ categories) side by side in one process through
 * ``scipy.optimize.linprog(method="highs")`` — the baseline a user would reach for;
 * every registered LP backend (``highs``, ``cdd``, ``cdd-gmp``), found through the plugin
   registry exactly as the kernel finds them;
-* certified mode, ``fmkernel.lp.solve(p, certify=True)``;
+* certified mode, ``fmkernel.lp.solve(p, certify=True)`` one problem at a time, and
+  ``certified-batch``: the same proofs through the batch path
+  ``fmkernel.lp.solve_many(problems, certify=True)`` (every float solve, then every proof);
 
 and prints, per category and overall, the median µs per LP, the total time and the number of
 verdicts that differ from the exact answer (``cdd-gmp``, itself checked against the answer
@@ -83,6 +85,43 @@ def _certified_solver() -> Callable[[LPProblem], Verdict]:
     return solve
 
 
+def _time_certified_batch(suite: list[SuiteProblem]) -> tuple[np.ndarray, list[Verdict]]:
+    """Certified mode through the batch path (``fmkernel.lp.solve_many(..., certify=True)``).
+
+    Per-problem times are the sum of its float solve and its exact proof, timed in the two
+    loops the batch path runs (every float solve, then every proof:
+    ``certify_float_result``); the batch call itself is also run, and must give the same
+    verdicts.
+    """
+    from fmkernel_plugins.certifier_flint import certify_float_result
+
+    from fmkernel.lp import solve_many
+
+    be = get_registry().lp_backend("highs")
+    problems = [sp.problem for sp in suite]
+    certify_float_result(problems[0], be.solve(problems[0]), "highs")     # warm-up
+    gc.collect()
+    clock = time.perf_counter
+    t_float = np.empty(len(suite))
+    floats = []
+    for i, p in enumerate(problems):
+        t0 = clock()
+        floats.append(be.solve(p))
+        t_float[i] = clock() - t0
+    t_proof = np.empty(len(suite))
+    verdicts: list[Verdict] = []
+    for i, (p, r) in enumerate(zip(problems, floats, strict=True)):
+        t0 = clock()
+        c = certify_float_result(p, r, "highs")
+        t_proof[i] = clock() - t0
+        verdicts.append(_verdict(c.status) if c.certified else "error")
+    batch = [_verdict(c.status) if c.certified else "error"
+             for c in solve_many(problems, certify=True)]
+    if batch != verdicts:
+        raise SystemExit("certified batch path disagrees with its two timed loops")
+    return t_float + t_proof, verdicts
+
+
 def _time_all(solve: Callable[[LPProblem], Verdict], suite: list[SuiteProblem]
               ) -> tuple[np.ndarray, list[Verdict]]:
     solve(suite[0].problem)  # warm-up (lazy solver objects, imports), not timed
@@ -121,6 +160,8 @@ def run(count: int, seed: int, out: Callable[[str], None] = print) -> dict[str, 
         try:
             solve = make()
             results[name] = _time_all(solve, suite)
+            if name == "certified":
+                results["certified-batch"] = _time_certified_batch(suite)
         except (FmkernelError, NotImplementedError, AttributeError) as exc:
             results[name] = None
             notes.append(f"{'certified' if name == 'certified' else name}: not available "
@@ -138,13 +179,13 @@ def run(count: int, seed: int, out: Callable[[str], None] = print) -> dict[str, 
         f"{os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
         f"Python {platform.python_version()}")
     out(f"ground truth {EXACT}; answers by construction confirmed: {confirmed}/{count}")
-    header = (f"{'solver':<14} {'category':<18} {'LPs':>5} {'median µs':>10} {'total s':>9} "
+    header = (f"{'solver':<15} {'category':<18} {'LPs':>5} {'median µs':>10} {'total s':>9} "
               f"{'wrong':>6} {'wrong gap>1e-6':>15}")
     out(header)
     out("-" * len(header))
     summary: dict[str, object] = {}
-    for name, _ in solvers:
-        res = results[name]
+    for name in [n for n, _ in solvers] + ["certified-batch"]:
+        res = results.get(name)
         if res is None:
             summary[name] = None
             continue
@@ -156,7 +197,7 @@ def run(count: int, seed: int, out: Callable[[str], None] = print) -> dict[str, 
                 continue
             w = int(wrong[sel].sum())
             wg = int((wrong & (gaps > GAP_RULE))[sel].sum())
-            out(f"{name:<14} {cat:<18} {int(sel.sum()):>5} {np.median(times[sel]) * 1e6:>10.1f} "
+            out(f"{name:<15} {cat:<18} {int(sel.sum()):>5} {np.median(times[sel]) * 1e6:>10.1f} "
                 f"{times[sel].sum():>9.3f} {w:>6} {wg:>15}")
         summary[name] = {"median_us": float(np.median(times) * 1e6),
                          "total_s": float(times.sum()), "wrong": int(wrong.sum()),

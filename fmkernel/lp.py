@@ -38,6 +38,7 @@ __all__ = [
     "LPResult",
     "LPStatus",
     "solve",
+    "solve_many",
 ]
 
 
@@ -352,3 +353,29 @@ def solve(
     name = backend or ("cdd-gmp" if problem.is_exact else "highs")
     be = reg.lp_backend(name)
     return be.solve(problem)
+
+
+def solve_many(
+    problems: Sequence[LPProblem],
+    *,
+    backend: str | None = None,
+    certify: bool = False,
+) -> list[LPResult]:
+    """Solve a batch of LPs: the same verdicts as :func:`solve` on each, in order.
+
+    A backend's (or the certifier's) batch path is used when it has one: in certified mode
+    every float solve runs first and every exact proof after, which keeps the float solver hot.
+    """
+    from .registry import get_registry
+
+    reg = get_registry()
+    if certify:
+        cert = reg.certifier()
+        many = getattr(cert, "certify_many", None)
+        if many is not None:
+            return list(many(problems, backend=backend))
+        return [cert.certify(p, backend=backend) for p in problems]
+    out: list[LPResult] = []
+    for p in problems:
+        out.append(solve(p, backend=backend))
+    return out

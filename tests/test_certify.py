@@ -373,3 +373,19 @@ def test_unbounded_or_infeasible_inside_extra_rows_keeps_the_objective(monkeypat
     assert list(res[1].witness) == [5, 4]
     assert res[2].status is LPStatus.OPTIMAL and res[2].objective == -6
     assert be.solve(base.with_objective([-1, 0])).objective == -5   # the model is intact
+
+
+def test_batch_path_gives_the_construction_answers_with_exact_proofs():
+    """``solve_many(..., certify=True)`` (float solves first, proofs after) is right on every
+    problem: the answer known by construction, each proof checked by hand in the test."""
+    from fmkernel.lp import solve_many
+
+    rnd = random.Random(23)
+    kinds = ["interior", "shifted-cut"] * 8
+    problems = [_random_box_problem(rnd, k) for k in kinds]
+    problems.append(problems[0].with_objective([1] + [0] * (problems[0].n - 1)))
+    results = solve_many(problems, certify=True)
+    assert len(results) == len(problems)
+    for p, k, r in zip(problems, kinds, results[:-1], strict=False):
+        _assert_certified(p, r, feasible=(k == "interior"))
+    assert results[-1].status is LPStatus.OPTIMAL and results[-1].certified
