@@ -39,6 +39,7 @@ from .numbers import Mode, fraction_to_str, load_json_exact, parse_exact
 
 __all__ = [
     "FORMAT",
+    "KIND_GEOMETRY",
     "KIND_LP",
     "VERSION",
     "CertificateFormatError",
@@ -58,6 +59,7 @@ __all__ = [
 FORMAT = "fmkernel-certificate"
 VERSION = 1
 KIND_LP = "lp-feasibility"
+KIND_GEOMETRY = "geometry"
 
 PROBLEM_KEYS = ("variables", "A_eq", "b_eq", "A_ub", "b_ub", "bounds")
 
@@ -391,9 +393,90 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
             raise CertificateFormatError(f"unknown item kind {kind!r}", source=where,
                                          field="kind",
                                          fix=f"known kinds: {', '.join(item_kinds())}")
+        if kind == KIND_GEOMETRY:
+            reports.append(_check_geometry_item(obj["items"], item, k, where))
+            continue
         verdict, chk = _KINDS[kind](item, where)
+        if chk.ok and kind == KIND_LP and "derivation" in item:
+            chk = _check_item_derivation(obj["items"], item, where)
         reports.append(ItemReport(k, ident, kind, verdict, chk.ok, chk.failed, chk.reason))
     return CheckReport(tuple(reports))
+
+
+# --------------------------------------------------------------------------------------------
+# geometry blocks and derivations (fmkernel.certgeom)
+# --------------------------------------------------------------------------------------------
+def _geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | None]:
+    """The blocks of the certificate's (single) geometry item, parsed exactly."""
+    geo = [it for it in items if isinstance(it, Mapping) and it.get("kind") == KIND_GEOMETRY]
+    if not geo:
+        return {}, None
+    if len(geo) > 1:
+        raise CertificateFormatError("a certificate holds at most one geometry item",
+                                     field="items")
+    where = f"geometry item ({geo[0].get('id')})"
+    blocks = geo[0].get("blocks")
+    if set(geo[0]) - {"kind", "id", "blocks", "note"} or not isinstance(blocks, Mapping):
+        raise CertificateFormatError('a geometry item is {"kind", "id", "blocks"}',
+                                     source=where, field="blocks")
+    return ({name: problem_from_json(b, mode=Mode.EXACT, source=f"{where}: block {name}",
+                                     error=CertificateFormatError)
+             for name, b in blocks.items()}, where)
+
+
+def _derivation(item: Mapping[str, Any], where: str) -> dict[str, Any]:
+    d = item["derivation"]
+    if not isinstance(d, Mapping) or set(d) - {"blocks", "tighten"}:
+        raise CertificateFormatError('must be {"blocks", "tighten"?}', source=where,
+                                     field="derivation")
+    out = dict(d)
+    t = d.get("tighten")
+    if isinstance(t, Mapping) and "delta" in t and "rows" in t:
+        delta = _exact_list([t["delta"]], 1, where, "derivation.tighten.delta")[0]
+        rows = t["rows"]
+        ints = []
+        for r in rows if isinstance(rows, list) else [None]:
+            q = None if isinstance(r, bool | float | str) else _as_fraction(r)
+            if q is None or q.denominator != 1:
+                raise CertificateFormatError("must be a list of row indices", source=where,
+                                             field="derivation.tighten.rows")
+            ints.append(int(q))
+        out["tighten"] = {**t, "delta": delta, "rows": ints}
+    return out
+
+
+def _as_fraction(x: Any) -> Fraction | None:
+    try:
+        return Fraction(x)
+    except (TypeError, ValueError):
+        return None
+
+
+def _check_item_derivation(items: Sequence[Any], item: Mapping[str, Any], where: str) -> Check:
+    """Rebuild the item's rows from the geometry blocks and compare (fmkernel.certgeom)."""
+    from .certgeom import check_derivation
+
+    blocks, _ = _geometry(items)
+    p = problem_from_json(item["problem"], mode=Mode.EXACT, source=where,
+                          error=CertificateFormatError)
+    return check_derivation(p, blocks, _derivation(item, where))
+
+
+def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, where: str
+                         ) -> ItemReport:
+    """The geometry item holds iff every block is used by some item's derivation."""
+    from .certgeom import unused_blocks
+
+    blocks, _ = _geometry(items)
+    ders = [it["derivation"] for it in items if isinstance(it, Mapping)
+            and isinstance(it.get("derivation"), Mapping)]
+    unused = unused_blocks(blocks, ders)
+    ident = str(item["id"])
+    if unused:
+        return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, f"blocks.{unused[0]}",
+                          f"block {unused[0]!r} is used by no item, so its numbers are "
+                          "checked by nothing")
+    return ItemReport(k, ident, KIND_GEOMETRY, "blocks", True)
 
 
 def _exact_list(values: Any, n: int, where: str, field: str) -> list[Fraction]:
@@ -418,7 +501,7 @@ def _exact_list(values: Any, n: int, where: str, field: str) -> list[Fraction]:
 
 def _check_lp_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
     """Checker of ``"lp-feasibility"`` items (exact witness or Farkas vector)."""
-    allowed = {"kind", "id", "problem", "verdict", "witness", "farkas", "note"}
+    allowed = {"kind", "id", "problem", "verdict", "witness", "farkas", "note", "derivation"}
     extra = sorted(set(item) - allowed)
     if extra:
         raise CertificateFormatError(f"unknown field {extra[0]!r}", source=where,
@@ -452,3 +535,4 @@ def _check_lp_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
 
 
 register_item_kind(KIND_LP, _check_lp_item)
+_KINDS[KIND_GEOMETRY] = lambda item, where: ("blocks", Check(True))  # checked in the loop

@@ -34,13 +34,21 @@ from typing import Any
 
 import numpy as np
 
-from .certificate import CertificateFormatError, register_item_kind
+from .certgeom import check_derivation
+from .certificate import (
+    KIND_GEOMETRY,
+    CertificateFormatError,
+    problem_from_json,
+    problem_to_json,
+    register_item_kind,
+)
 from .errors import FmkernelError, InputError
 from .exactcheck import Check
 from .lattice import ContactState, Lattice, contact_lattice
 from .legal import Legal, legal_at
 from .numbers import Mode, fraction_to_str, parse_exact
 from .plan import Plan, load_assembly
+from .polytope import HPolytope
 from .uncertainty import pose_indices
 from .verify import CriticalPointReport, StateWrench, VerifyReport, verdict_of, verify_plan
 
@@ -527,6 +535,7 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
     if not report.certify:
         raise InputError("certificate items need certified mode", fix="run with --certify")
     items: list[dict[str, Any]] = []
+    geo = _Geometry()
     done: set[str] = set()
     for c in report.critical_points:
         if c.critical_point in done:
@@ -538,8 +547,11 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
         prefixes = [f"{{{','.join(n.contacts)}}} in " for n in c.lattice.states if n.key in keys]
         for it in lattice_certificate(c.lattice)["items"]:
             if any(it["id"].startswith(pf) for pf in prefixes):
-                items.append({**it, "id": f"lattice/{c.critical_point}/{it['id']}"})
-    items.extend(verify_items(report.verify))
+                it = {**it, "id": f"lattice/{c.critical_point}/{it['id']}"}
+                items.append(_with_derivation(it, geo, _lattice_derivation(
+                    it, c.lattice, c.critical_point, geo)))
+    for it in verify_items(report.verify):
+        items.append(_with_derivation(it, geo, _projection_derivation(it, report, geo)))
     mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
     for c in report.critical_points:
         space = c.verify.R0.space
@@ -550,4 +562,98 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
                         for lab in w.state]
                 items.append(wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
                                          f"{_set(w.state)}", mu, rows))
+    if geo.blocks:
+        items.insert(0, {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": geo.used()})
     return items
+
+
+# ---------------------------------------------------------------------------------------------
+# derivations: how each LP item's rows are built from the geometry blocks (fmkernel.certgeom)
+# ---------------------------------------------------------------------------------------------
+class _Geometry:
+    """Named geometry blocks in JSON problem form; a name is reused only for equal content."""
+
+    def __init__(self) -> None:
+        self.blocks: dict[str, dict[str, Any]] = {}
+        self._used: set[str] = set()
+
+    def add(self, name: str, poly: HPolytope) -> str:
+        obj = problem_to_json(poly.to_mode(Mode.EXACT).to_lp())
+        k, cand = 1, name
+        while cand in self.blocks and self.blocks[cand] != obj:
+            k += 1
+            cand = f"{name}#{k}"
+        self.blocks[cand] = obj
+        return cand
+
+    def use(self, names: Sequence[str]) -> None:
+        self._used.update(names)
+
+    def used(self) -> dict[str, dict[str, Any]]:
+        return {k: v for k, v in self.blocks.items() if k in self._used}
+
+
+def _with_derivation(item: dict[str, Any], geo: _Geometry, der: dict[str, Any] | None
+                     ) -> dict[str, Any]:
+    """The item with its derivation, if the blocks rebuild exactly its recorded problem."""
+    if der is None:
+        return item
+    p = problem_from_json(item["problem"], mode=Mode.EXACT)
+    blocks = {b: problem_from_json(geo.blocks[b], mode=Mode.EXACT) for b in der["blocks"]}
+    if not check_derivation(p, blocks, der).ok:
+        return item
+    geo.use(der["blocks"])
+    out = {**item, "derivation": der}
+    if "tighten" in der:
+        out["derivation"] = {**der, "tighten": {**der["tighten"],
+                                                "delta": fraction_to_str(der["tighten"]["delta"])}}
+    return out
+
+
+def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo: _Geometry
+                        ) -> dict[str, Any] | None:
+    """``valid``: space, L_j, H_i (i ∈ C) — :func:`fmkernel.lattice.region`; ``exact``: the
+    same, then the separation rows of the other contacts in L_j tightened by δ."""
+    head, claim = item["id"].rsplit(": ", 1)
+    st, cell_id = head.split("/", 2)[2].split(" in ", 1)
+    ids = [x for x in st.strip("{}").split(",") if x]
+    cts = {c.id: c for c in lattice.contacts}
+    cells = {c.id: c for c in lattice.cells}
+    if cell_id not in cells or any(i not in cts for i in ids) or claim not in ("valid",
+                                                                              "exact"):
+        return None
+    space = HPolytope(lattice.space, *_no_rows(lattice.space.dim))
+    names = [geo.add(f"{cp}/space", space), geo.add(f"{cp}/cell/{cell_id}",
+                                                  cells[cell_id].polytope)]
+    names += [geo.add(f"{cp}/contact/{i}", cts[i].polytope) for i in ids]
+    der: dict[str, Any] = {"blocks": names}
+    if claim == "exact":
+        cell = cells[cell_id]
+        rows = [cell.separation[c] for c in cts if c not in ids]
+        m = sum(problem_from_json(geo.blocks[b], mode=Mode.EXACT).m_ub for b in names)
+        p = problem_from_json(item["problem"], mode=Mode.EXACT)
+        if not rows or p.m_ub != m + len(rows):
+            return None
+        cb = problem_from_json(geo.blocks[names[1]], mode=Mode.EXACT)
+        delta = Fraction(cb.b_ub[rows[0]]) - Fraction(p.b_ub[m])
+        der["tighten"] = {"block": names[1], "rows": rows, "delta": delta}
+    return der
+
+
+def _no_rows(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return (np.zeros((0, n), dtype=object), np.zeros(0, dtype=object),
+            np.zeros((0, n), dtype=object), np.zeros(0, dtype=object))
+
+
+def _projection_derivation(item: Mapping[str, Any], report: PipelineReport, geo: _Geometry
+                           ) -> dict[str, Any] | None:
+    """``pnt{k}/{cp}/step{i}/{H}``: the lifted sound forward projection F_i, then H."""
+    parts = item["id"].split("/")
+    k, step, lab = int(parts[0][3:]), int(parts[2][4:]), parts[3]
+    cp = report.verify.critical_points[k]
+    if cp.sound is None:
+        return None
+    F = cp.sound[step].step.F
+    H = cp.undesired(step)[lab]
+    return {"blocks": [geo.add(f"pnt{k}/{cp.critical_point}/step{step}/F", F.lifted),
+                       geo.add(f"{cp.critical_point}/contact/{lab}", H.to_mode(F.mode))]}

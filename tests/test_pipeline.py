@@ -22,6 +22,7 @@ from fractions import Fraction as F
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from fmkernel.certificate import CertificateFormatError, build_certificate, check_certificate
@@ -171,17 +172,18 @@ def test_box_certificate_is_valid_and_complete(box_certified) -> None:
     assert [it["state"] for it in items if it["kind"] == KIND_WRENCH] == [["P2"], ["P2", "P3"]]
 
 
-def _number_paths(obj: Any, path: tuple[Any, ...], skip_problem: bool) -> list[tuple[Any, ...]]:
+def _number_paths(obj: Any, path: tuple[Any, ...]) -> list[tuple[Any, ...]]:
     out: list[tuple[Any, ...]] = []
     if isinstance(obj, dict):
         for k, v in obj.items():
-            if k in ("id", "kind", "note", "sense", "state", "verdict", "variables") or (
-                    skip_problem and k == "problem"):
+            if k in ("id", "kind", "note", "sense", "state", "verdict", "variables"):
                 continue
-            out.extend(_number_paths(v, (*path, k), skip_problem))
+            out.extend(_number_paths(v, (*path, k)))
     elif isinstance(obj, list):
         for i, v in enumerate(obj):
-            out.extend(_number_paths(v, (*path, i), skip_problem))
+            out.extend(_number_paths(v, (*path, i)))
+    elif isinstance(obj, int) and not isinstance(obj, bool):
+        out.append(path)
     elif isinstance(obj, str):
         try:
             F(obj)
@@ -196,42 +198,89 @@ def _tampered(cert: dict[str, Any], path: tuple[Any, ...]) -> dict[str, Any]:
     o: Any = c
     for k in path[:-1]:
         o = o[k]
-    o[path[-1]] = str(F(o[path[-1]]) + 1)
+    v = o[path[-1]]
+    o[path[-1]] = v + 1 if isinstance(v, int) else str(F(v) + 1)
     return c
 
 
-def _rejected(cert: dict[str, Any], index: int) -> bool:
+def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
+    """Rejected, and the message names the changed item — for a geometry block number, an
+    item whose rebuilt rows disagree and the block's name."""
+    index = path[1]
+    block = path[3] if cert["items"][index]["kind"] == "geometry" else None
     try:
         rep = check_certificate(cert)
     except CertificateFormatError as exc:
-        return f"item {index} " in str(exc)
-    return not rep.valid and [f.index for f in rep.failures] == [index]
+        return f"item {index} " in str(exc) or (block is not None and block in str(exc))
+    if rep.valid:
+        return False
+    if block is None:
+        return [f.index for f in rep.failures] == [index]
+    return all(f.failed.startswith("derivation") and f"{block} " in f.reason
+               for f in rep.failures)
 
 
-def test_tampering_any_proof_number_is_rejected_naming_the_item(box_certified) -> None:
-    """Each number of the proofs (witnesses, Farkas vectors, wrench data and halfspaces), +1 in
-    turn over a random sample of 120, is rejected, and the failure names the changed item."""
+def test_tampering_any_number_is_rejected_naming_the_item(box_certified) -> None:
+    """Issue 7 acceptance: each number of the 3-D certificate — proofs, recorded problem rows,
+    derivations and geometry blocks — +1 in turn over a random sample of 400 (plus every
+    wrench and derivation number), is rejected, and the message names the changed item (for a
+    geometry number: the item whose rebuilt rows disagree, and the block)."""
     cert = build_certificate(certificate_items(box_certified))
     paths = [("items", k, *p) for k, it in enumerate(cert["items"])
-             for p in _number_paths(it, (), skip_problem=True)]
-    assert len(paths) > 300
-    sample = random.Random(7).sample(paths, 120)
-    # every wrench number is in the sample (they are few)
-    sample += [p for p in paths if cert["items"][p[1]]["kind"] == KIND_WRENCH
-               and p not in sample]
-    bad = [p for p in sample if not _rejected(_tampered(cert, p), p[1])]
+             for p in _number_paths(it, ())]
+    assert len(paths) > 6000
+    kinds = {cert["items"][p[1]]["kind"] for p in paths}
+    assert kinds == {"geometry", "lp-feasibility", KIND_WRENCH}
+    sample = random.Random(7).sample(paths, 400)
+    sample += [p for p in paths if (cert["items"][p[1]]["kind"] == KIND_WRENCH
+                                    or "derivation" in p) and p not in sample]
+    # the sample reaches all four parts: geometry blocks, problems, proofs, derivations
+    assert {p[2] for p in sample} >= {"blocks", "problem", "farkas", "witness", "derivation",
+                                      "contacts", "jamming"}
+    bad = [p for p in sample if not _rejected(_tampered(cert, p), p)]
     assert bad == []
 
 
-@pytest.mark.xfail(strict=True, reason="issue 7: the checker does not yet re-derive the LP rows "
-                   "from recorded geometry, so a changed coefficient of a row whose Farkas "
-                   "multiplier is 0 still leaves a valid proof (of a different problem)")
-def test_tampering_problem_rows_is_rejected(box_certified) -> None:
+def test_every_lp_item_of_a_certificate_is_rebuilt_from_geometry(box_certified) -> None:
+    """Every lp-feasibility item of the 3-D certificate has a derivation (so none is taken
+    as recorded), and a deleted geometry block or an unused one is refused."""
     cert = build_certificate(certificate_items(box_certified))
-    paths = [("items", k, "problem", *p) for k, it in enumerate(cert["items"])
-             if "problem" in it for p in _number_paths(it["problem"], (), skip_problem=False)]
-    sample = random.Random(3).sample(paths, 40)
-    assert all(_rejected(_tampered(cert, p), p[1]) for p in sample)
+    lp = [it for it in cert["items"] if it["kind"] == "lp-feasibility"]
+    assert lp and all("derivation" in it for it in lp)
+    assert all(b.startswith("rim/") or "/step0/F" in b for b in cert["items"][0]["blocks"])
+    c = copy.deepcopy(cert)
+    name = lp[-1]["derivation"]["blocks"][-1]
+    del c["items"][0]["blocks"][name]
+    rep = check_certificate(c)
+    assert not rep.valid and all(f.failed == "derivation" and name in f.reason
+                                 for f in rep.failures)
+    c = copy.deepcopy(cert)
+    c["items"][0]["blocks"]["extra"] = c["items"][0]["blocks"][name]
+    rep = check_certificate(c)
+    assert [(f.index, f.failed) for f in rep.failures] == [(0, "blocks.extra")]
+
+
+def test_a_valid_proof_of_a_different_problem_is_rejected(box_certified) -> None:
+    """The gap issue 7 names: change a coefficient of a row whose Farkas multiplier is 0 —
+    the proof still holds for the changed problem, but the rows no longer follow from the
+    recorded geometry."""
+    from fmkernel.certificate import problem_from_json
+    from fmkernel.exactcheck import check_farkas
+    from fmkernel.lp import Farkas
+
+    cert = build_certificate(certificate_items(box_certified))
+    k, it = next((k, it) for k, it in enumerate(cert["items"]) if it.get("verdict")
+                 == "infeasible" and "0" in it["farkas"]["ub"])
+    r = it["farkas"]["ub"].index("0")
+    c = copy.deepcopy(cert)
+    row = c["items"][k]["problem"]["A_ub"][r]
+    row[0] = str(F(row[0]) + 1)
+    p = problem_from_json(c["items"][k]["problem"])
+    fk = {q: [F(x) for x in v] for q, v in it["farkas"].items()}
+    assert check_farkas(p, Farkas(*(np.array(fk[q], dtype=object) for q in
+                                    ("eq", "ub", "lower", "upper")), exact=True)).ok
+    rep = check_certificate(c)
+    assert [(f.index, f.failed) for f in rep.failures] == [(k, f"derivation: A_ub[{r}][0]")]
 
 
 @pytest.mark.parametrize("mode,certify", [(Mode.FLOAT, False), (Mode.EXACT, False),
