@@ -412,8 +412,14 @@ class LPStats:
     pruned : int
         Candidate sets dropped without an LP (no cell where all their subsets are valid).
     batched : str
-        The batch path used: ``"extra-rows"``, ``"solve_many"`` or ``"per-problem"``.
+        The batch path used: ``"hot"``, ``"extra-rows"``, ``"solve_many"`` or ``"per-problem"``.
     seconds : float
+    point_certified : int
+        Certified mode: valid/exact verdicts proved from the hot solve's own point (moved onto
+        the C-surfaces exactly, then :func:`fmkernel.fastcheck.prove_point`), no re-solve.
+    disagreements : list of str
+        Certified mode: the ``(C, cell)`` verdicts where the float answer differed from the
+        exact proof (the exact answer is the one kept: exact wins).
     """
 
     lattice_lps: int = 0
@@ -426,6 +432,8 @@ class LPStats:
     pruned: int = 0
     batched: str = ""
     seconds: float = 0.0
+    point_certified: int = 0
+    disagreements: list[str] = field(default_factory=list)
 
     @property
     def total(self) -> int:
@@ -778,6 +786,274 @@ def _invalid_from_batch(r: LPResult, p: LPProblem) -> Certificate | None:
     return Certificate("invalid", "farkas", p, res)
 
 
+def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int], int] | None:
+    """The float point ``x`` moved exactly onto ``A x = b`` (float rows taken at their exact
+    binary values), as ``(num, den)``.
+
+    ``x`` is rounded to the grid ``2^-K`` (``max |x| · 2^K < 2^48``); then the ``k`` pivot
+    coordinates of a float QR with column pivoting of ``A`` (shape (k, n), full row rank) are
+    re-solved exactly (``flint.fmpq_mat``) with the others held.  None when ``A`` looks rank
+    deficient.
+    """
+    import math
+
+    from scipy.linalg import qr
+
+    top = float(np.abs(x).max(initial=0.0))
+    K = min(max(48 - math.frexp(top)[1], 0), 1000) if top > 0.0 else 0
+    num = [int(v) for v in np.rint(x * 2.0**K).tolist()]
+    den = 1 << K
+    k = A.shape[0]
+    if k == 0:
+        return num, den
+    _, R, piv = qr(A, mode="economic", pivoting=True)
+    diag = np.abs(np.diagonal(R))
+    if diag.size < k or not diag[k - 1] > 1e-10 * diag[0]:
+        return None
+    J = [int(j) for j in piv[:k]]
+    rest = [j for j in range(len(num)) if j not in J]
+    Al = A.tolist()
+    Fr = [[Fraction(v) for v in row] for row in Al]
+    rhs_f = [Fraction(b[i]) - sum((Fr[i][j] * num[j] for j in rest), Fraction(0)) / den
+             for i in range(k)]
+    M = flint.fmpq_mat(k, k, [flint.fmpq(*Fr[i][j].as_integer_ratio())
+                              for i in range(k) for j in J])
+    try:
+        z = M.solve(flint.fmpq_mat(k, 1, [flint.fmpq(*v.as_integer_ratio())
+                                          for v in rhs_f])).entries()
+    except ZeroDivisionError:
+        return None
+    q = math.lcm(den, *(int(c.q) for c in z))
+    out = [v * (q // den) for v in num]
+    for t, j in enumerate(J):
+        out[j] = int(z[t].p) * (q // int(z[t].q))
+    return out, q
+
+
+def _active_rows(x: np.ndarray, E: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Indices of a maximal set of rows of ``A x <= b`` tight at ``x`` (float slack within
+    ``1e-9`` relative) that are independent of each other and of the equality rows ``E``."""
+    from scipy.linalg import qr
+
+    s = b - A @ x
+    tight = np.flatnonzero(s <= 1e-9 * (1.0 + np.abs(b) + np.abs(A) @ np.abs(x)))
+    if tight.size == 0:
+        return tight
+    T = A[tight]
+    if E.shape[0]:
+        Q, _ = np.linalg.qr(E.T)
+        T = T - (T @ Q) @ Q.T
+    scale = float(np.abs(A[tight]).max())
+    _, R, piv = qr(T.T, mode="economic", pivoting=True)
+    diag = np.abs(np.diagonal(R))
+    r = int(np.count_nonzero(diag > 1e-9 * scale))
+    out: np.ndarray = tight[piv[:r]]
+    return out
+
+
+def _proved_point(p: LPProblem, pt: tuple[list[int], int] | None, message: str
+                  ) -> LPResult | None:
+    """``pt = (num, den)`` as a certified FEASIBLE result of ``p``, if it proves exactly."""
+    from .fastcheck import prove_point
+
+    if pt is None or not prove_point(p, *pt).ok:
+        return None
+    num, den = pt
+    return LPResult(LPStatus.FEASIBLE, witness=np.array([Fraction(v, den) for v in num],
+                                                        dtype=object),
+                    exact=True, certified=True, backend="certified(highs-hot)",
+                    message=message)
+
+
+class _BinaryPool:
+    """Every contact's and cell's rows as floats, when the exact data ARE binary floats.
+
+    Certified hot path: a verdict's problems are assembled from these rows as float-mode
+    :class:`LPProblem` s, whose data (taken at their exact binary values, as
+    :mod:`fmkernel.fastcheck` and ``fmkernel check-certificate`` read them through
+    ``exact_view``) equal the exact problems.  ``ok`` is False when some exact number is not a
+    binary float; the certified path then re-solves (:func:`_certify_verdict`).
+    """
+
+    def __init__(self, contacts: Sequence[Contact], cells: Sequence[Cell], space: Space) -> None:
+        self.space = space
+        self.ids = [c.id for c in contacts]
+        ex_cells = [_exact_cell(c, space) for c in cells]
+        ex_blocks = [_exact_block(c, space) for c in contacts]
+        ex_sep = [_sep_rows(contacts, c.to_mode(Mode.EXACT), space) for c in cells]
+        lo, hi = space.bounds(Mode.EXACT)
+        vals: list[Any] = []
+        for L in ex_cells:
+            vals += [*L.A_eq.ravel(), *L.b_eq, *L.A_ub.ravel(), *L.b_ub]
+        for bl in ex_blocks:
+            vals += [*bl[0].ravel(), *bl[1]]
+        self.ok = all(Fraction(float(v)) == v for v in vals)
+
+        def f(a: np.ndarray) -> np.ndarray:
+            return np.asarray(a, dtype=float)
+
+        n = space.dim
+        self.cells = [(f(L.A_eq).reshape(-1, n), f(L.b_eq), f(L.A_ub).reshape(-1, n), f(L.b_ub),
+                       list(L.labels_eq), list(L.labels_ub) or [""] * L.A_ub.shape[0])
+                      for L in ex_cells]
+        self.blocks = [(f(A).reshape(-1, n), f(b), lab) for A, b, lab in ex_blocks]
+        self.sep = [(f(B).reshape(-1, n), f(d)) for B, d in ex_sep]
+        # bounds stay exact (Fractions: read exactly by prove_point and by exact_view)
+        self.lo, self.hi = tuple(lo), tuple(hi)
+        rows, rhs = [], []
+        for jj, (a, c) in enumerate(zip(lo, hi, strict=True)):
+            for sign, v in ((1.0, c), (-1.0, a)):
+                if v is not None:
+                    r = np.zeros(n)
+                    r[jj] = sign
+                    rows.append(r)
+                    rhs.append(v if sign > 0 else -v)
+        #: the bounds as rows ``±x_j <= ±bound`` (float) with exact right-hand sides
+        self.bound_A = np.array(rows, dtype=float).reshape(-1, n)
+        self.bound_b = rhs
+
+    def region(self, C: frozenset[int], j: int, delta: float = 0.0) -> LPProblem:
+        """:func:`batch_region_problem` of (C, cell j) (float rows, exact binary values);
+        with ``delta > 0`` (a power of two) the other contacts' separation rows tightened by
+        ``delta`` are appended (the :func:`strict_problem` rows)."""
+        Ae, be, Au, bu, le, lu = self.cells[j]
+        ins = sorted(C)
+        A = [Au, *(self.blocks[i][0] for i in ins)]
+        b = [bu, *(self.blocks[i][1] for i in ins)]
+        labels = lu + [x for i in ins for x in self.blocks[i][2]]
+        if delta > 0.0:
+            others = [k for k in range(len(self.ids)) if k not in C]
+            B, d = self.sep[j]
+            A.append(B[others])
+            b.append(d[others] - delta)     # exact: delta is far above d's last bit here
+            labels += [f"sep[{self.ids[k]}] - {delta!r}" for k in others]
+        Aub, bub = np.concatenate(A, axis=0), np.concatenate(b)
+        for arr in (Ae, be, Aub, bub):
+            arr.flags.writeable = False
+        return LPProblem(self.space.names, Ae, be, Aub, bub, self.lo, self.hi, Mode.FLOAT,
+                         None, tuple(le), tuple(labels))
+
+    def surfaces(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
+        """The equality rows of every point of the region: the cell's, the C-surfaces."""
+        Ae, be = self.cells[j][0], self.cells[j][1]
+        ins = sorted(C)
+        return (np.concatenate([Ae, *(self.blocks[i][0][:1] for i in ins)], axis=0),
+                np.concatenate([be, *(self.blocks[i][1][:1] for i in ins)]))
+
+
+def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPool
+                        ) -> Verdict | None:
+    """A float verdict of the hot path proved from its own point, or None (not proved).
+
+    The point is moved exactly onto the C-surfaces and a maximal independent set of the
+    region rows tight at it (:func:`_active_rows`, :func:`_snap_point`), then
+    :func:`fmkernel.fastcheck.prove_point` checks it exactly:
+
+    * exact: against the region with every other separation row tightened by ``δ`` (a power
+      of two at most half the smallest float slack) — the ``"exact"`` witness;
+    * valid (not exact): against the region — the ``"valid"`` witness (the "not exact" proof
+      is the caller's).
+    """
+    import math
+
+    if not pool.ok or fv.witness is None:
+        return None
+    x = np.asarray(fv.witness, dtype=float)
+    E, e = pool.surfaces(C, j)
+    delta = 0.0
+    others = [k for k in range(len(pool.ids)) if k not in C]
+    if fv.exact and others:
+        B, d = pool.sep[j]
+        tw = float((d[others] - B[others] @ x).min())
+        if not tw > 0.0:
+            return None
+        delta = 2.0 ** (math.frexp(tw)[1] - 2)               # <= tw / 2, a power of two
+    p = pool.region(C, j, delta)
+    A_all = np.concatenate([p.A_ub, pool.bound_A])
+    b_all = np.concatenate([p.b_ub, np.array([float(v) for v in pool.bound_b])])
+    pick = _active_rows(x, E, A_all, b_all)
+    m = p.m_ub
+    b_exact = [Fraction(float(b_all[i])) if i < m else Fraction(pool.bound_b[i - m])
+               for i in pick.tolist()]
+    pt = _snap_point(x, np.concatenate([E, A_all[pick]]),
+                     np.array([*(Fraction(float(v)) for v in e), *b_exact], dtype=object))
+    if pt is None:
+        return None
+    if delta > 0.0 and not np.array_equal(p.b_ub[-len(others):] + delta,
+                                          pool.sep[j][1][others]):
+        return None                                           # the tightening rounded
+    msg = "the hot solve's point, moved exactly onto its active rows"
+    r = _proved_point(p, pt, msg + (f": every other contact separated by >= {delta!r}"
+                                    if delta > 0.0 else ""))
+    if r is None:
+        return None
+    claim = "exact" if delta > 0.0 else "valid"
+    return Verdict(fv.cell, True, fv.exact, None, r.witness,
+                   (Certificate(claim, "witness", p, r),))
+
+
+def _verdict_text(v: Verdict) -> str:
+    return "exact" if v.exact else ("valid, not exact" if v.valid else "invalid")
+
+
+def _note_disagreement(stats: LPStats, fv: Verdict, v: Verdict, what: str) -> None:
+    """Record a float verdict that the exact proof overturned (exact wins)."""
+    if (fv.valid, fv.exact) != (v.valid, v.exact):
+        stats.disagreements.append(f"{what}: float says {_verdict_text(fv)}, exact proves "
+                                   f"{_verdict_text(v)} (exact kept)")
+
+
+def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
+                 pool: _BinaryPool,
+                 cts_exact: Sequence[Contact], cell_exact: Cell, exact_cells: Sequence[HPolytope],
+                 exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]], run: _Runner,
+                 stats: LPStats) -> Verdict:
+    """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
+
+    invalid: the hot solve's dual ray (:func:`_invalid_from_batch`); exact: the hot point
+    (:func:`_certify_from_point`); valid, not exact: the hot point as the validity witness and
+    one certified solve of :func:`homogenized_problem` (its Farkas vector, or a witness with
+    ``λ > 0`` that overturns the float answer).  Anything not proved so goes through
+    :func:`_certify_verdict`, which decides alone.
+    """
+    space = pool.space
+    what = f"cell {fv.cell}, contacts {{{', '.join(pool.ids[i] for i in sorted(C))}}}"
+    in_q = [cts_exact[i] for i in sorted(C)]
+    others = [c for k, c in enumerate(cts_exact) if k not in C]
+    v: Verdict | None = None
+    if not fv.valid:
+        if ray is not None:
+            quick = _invalid_from_batch(ray, _region_from_blocks(
+                exact_cells[j], [exact_blocks[i] for i in sorted(C)], space))
+            if quick is not None:
+                stats.batch_certified += 1
+                v = Verdict(fv.cell, False, False, certificates=(quick,))
+    elif fv.witness is not None:
+        pv = _certify_from_point(fv, C, j, pool)
+        if pv is not None and (pv.exact or not others):
+            stats.point_certified += 1
+            v = replace(pv, exact=True)
+        elif pv is not None:
+            stats.point_certified += 1
+            hom = homogenized_problem(in_q, others, cell_exact, space)
+            r = run.certified(hom)
+            _check(r, what)
+            if r.status is LPStatus.INFEASIBLE:
+                v = Verdict(fv.cell, True, False, None, pv.witness,
+                            (*pv.certificates, Certificate("not-exact", "farkas", hom, r)))
+            elif r.witness is not None:
+                w = as_exact_array(list(r.witness))
+                lam = w[space.dim]
+                if lam > 0:
+                    v = Verdict(fv.cell, True, True, None,
+                                np.array([u / lam for u in w[:space.dim]], dtype=object),
+                                (Certificate("exact", "witness", hom, r),))
+    if v is None:
+        v = _certify_verdict(fv, in_q, others, cell_exact, space, run, what)
+    _note_disagreement(stats, fv, v, what)
+    return v
+
+
 def _certify_verdict(fv: Verdict, in_c: Sequence[Contact], others: Sequence[Contact],
                      cell: Cell, space: Space, run: _Runner, what: str) -> Verdict:
     """Prove (or correct) a float verdict in exact arithmetic; see the module docstring."""
@@ -981,7 +1257,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
                   know: dict[frozenset[int], _Known],
                   exact_known: dict[frozenset[int], tuple[np.ndarray, float]],
                   stats: LPStats, n: int,
-                  fallback: Callable[[frozenset[int]], LPResult]) -> list[Verdict]:
+                  fallback: Callable[[frozenset[int]], LPResult],
+                  rays: dict[frozenset[int], LPResult] | None = None) -> list[Verdict]:
     """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
 
     Every optimum ``x`` also records "exactly ``T(x)``" when every contact not made at ``x``
@@ -997,6 +1274,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
         stats.lattice_lps += 1
         r = model.solve(C)
         if r.status is LPStatus.INFEASIBLE:
+            if rays is not None:   # certified mode: the dual ray, read while it is current
+                rays[C] = _hot_farkas(model, C, _hot_result(r))
             out.append(Verdict(cell.id, False, False))
             continue
         if r.status is not LPStatus.OPTIMAL:
@@ -1109,6 +1388,7 @@ def contact_lattice(
     bases: dict[str, LPProblem] = {}
     rows = _FloatRows(cts, cls_, space)
     if certify:
+        pool = _BinaryPool(cts_exact, cls_exact, space)
         exact_cells = [_exact_cell(c, space) for c in cls_exact]
         exact_blocks = [_exact_block(c, space) for c in cts_exact]
 
@@ -1136,7 +1416,7 @@ def contact_lattice(
             def full(k: int, m: list[Any] = members, ce: Cell = cell) -> LPProblem:
                 return max_slack_problem(m[k][0], m[k][1], ce, space)
 
-            if stats.batched == "hot" and not certify:
+            if stats.batched == "hot":
                 if j not in hot:
                     hot[j] = rows.hot_model(cts, cell, j, space)
                 def cold(C: frozenset[int], ce: Cell = cell) -> LPResult:
@@ -1144,26 +1424,18 @@ def contact_lattice(
                         [cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C],
                         ce, space))
 
+                rays: dict[frozenset[int], LPResult] | None = {} if certify else None
                 hv = _hot_verdicts(hot[j], sets, cell, know.setdefault(j, {}),
-                                   exact_known.setdefault(j, {}), stats, space.dim, cold)
+                                   exact_known.setdefault(j, {}), stats, space.dim, cold, rays)
                 for C, v in zip(sets, hv, strict=True):
+                    if certify:
+                        v = _certify_hot(v, C, j, (rays or {}).get(C), pool, cts_exact,
+                                         cls_exact[j], exact_cells, exact_blocks, run, stats)
                     got[C].append(v)
                 continue
-            if stats.batched == "hot":
-                if j not in hot:
-                    hot[j] = rows.hot_model(cts, cell, j, space)
-                stats.lattice_lps += len(sets)
-                results = []
-                for C in sets:
-                    hr = hot[j].solve(C)
-                    res = _hot_result(hr)
-                    if hr.status is LPStatus.INFEASIBLE:
-                        res = _hot_farkas(hot[j], C, res)
-                    results.append(res)
-            else:
-                if cell.id not in bases:
-                    bases[cell.id] = _cell_base(cell, space)
-                results = run.max_slack(bases[cell.id], blocks, full)
+            if cell.id not in bases:
+                bases[cell.id] = _cell_base(cell, space)
+            results = run.max_slack(bases[cell.id], blocks, full)
             for C, (a, _b), r in zip(sets, members, results, strict=True):
                 what = f"cell {cell.id}, contacts {{{', '.join(c.id for c in a)}}}"
                 if certify and r.status in (LPStatus.ERROR, LPStatus.UNBOUNDED):
@@ -1175,7 +1447,8 @@ def contact_lattice(
                     ce = cls_exact[j]
                     in_q = [cts_exact[i] for i in sorted(C)]
                     quick = None
-                    if not v.valid and stats.batched in ("extra-rows", "hot"):
+                    fv = v
+                    if not v.valid and stats.batched == "extra-rows":
                         quick = _invalid_from_batch(r, _region_from_blocks(
                             exact_cells[j], [exact_blocks[i] for i in sorted(C)], space))
                     if quick is not None:
@@ -1185,6 +1458,7 @@ def contact_lattice(
                         v = _certify_verdict(v, in_q,
                                              [c for k, c in enumerate(cts_exact) if k not in C],
                                              ce, space, run, what)
+                    _note_disagreement(stats, fv, v, what)
                 got[C].append(v)
         valid_level: list[frozenset[int]] = []
         for C, vs in got.items():
@@ -1411,7 +1685,7 @@ def lattice_certificate(lattice: Lattice) -> dict[str, Any]:
                                            f">= {fraction_to_str(delta)}")
                     items.append(lp_item(p, res, ident))
                 elif c.kind in ("witness", "farkas"):
-                    items.append(lp_item(c.problem, c.result, ident))
+                    items.append(lp_item(c.problem.exact_view, c.result, ident))
                 else:
                     unsupported.append(ident)
     cert = build_certificate(items)
@@ -1544,6 +1818,8 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
         "lp_stats": {"lattice_lps": st.lattice_lps, "certify_lps": st.certify_lps,
                      "exact_lps": st.exact_lps, "dimension_lps": st.dimension_lps,
                      "batch_certified": st.batch_certified,
+                     "point_certified": st.point_certified,
+                     "disagreements": list(st.disagreements),
                      "total": st.total, "candidates": st.candidates, "pruned": st.pruned,
                      "batched": st.batched, "seconds": st.seconds},
     }

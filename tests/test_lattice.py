@@ -528,8 +528,11 @@ def _check_certificate(cert: Any) -> None:
                    for r, b in zip(Aeq, beq, strict=True))
         assert all(sum(a * v for a, v in zip(r, x, strict=True)) <= b
                    for r, b in zip(Aub, bub, strict=True))
-        if cert.claim == "exact":  # homogenized: λ > 0, t >= 1
+        if cert.claim == "exact" and "_lambda" in p.variables:  # homogenized: λ > 0, t >= 1
             assert x[-2] > 0 and x[-1] >= 1
+        elif cert.claim == "exact":  # the region with the separation rows tightened by δ > 0
+            tight = [lab for lab in p.labels_ub if lab.startswith("sep[")]
+            assert tight and all(F(lab.rsplit(" - ", 1)[1]) > 0 for lab in tight)
     elif cert.kind == "farkas":
         f = cert.result.farkas
         y_eq = [F(v) for v in f.eq]
