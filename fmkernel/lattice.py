@@ -72,6 +72,7 @@ formal element when it is not valid).  Adjacency joins valid sets that differ by
 
 from __future__ import annotations
 
+import math
 import shutil
 import subprocess
 import time
@@ -417,6 +418,9 @@ class LPStats:
     point_certified : int
         Certified mode: valid/exact verdicts proved from the hot solve's own point (moved onto
         the C-surfaces exactly, then :func:`fmkernel.fastcheck.prove_point`), no re-solve.
+    motzkin_certified : int
+        Certified mode: not-exact verdicts proved by a Motzkin (Farkas) vector recomputed
+        exactly on the support of the hot solve's optimal duals, no re-solve.
     disagreements : list of str
         Certified mode: the ``(C, cell)`` verdicts where the float answer differed from the
         exact proof (the exact answer is the one kept: exact wins).
@@ -433,6 +437,7 @@ class LPStats:
     batched: str = ""
     seconds: float = 0.0
     point_certified: int = 0
+    motzkin_certified: int = 0
     disagreements: list[str] = field(default_factory=list)
 
     @property
@@ -898,6 +903,7 @@ class _BinaryPool:
                       for L in ex_cells]
         self.blocks = [(f(A).reshape(-1, n), f(b), lab) for A, b, lab in ex_blocks]
         self.sep = [(f(B).reshape(-1, n), f(d)) for B, d in ex_sep]
+        self.sep_exact = ex_sep
         # bounds stay exact (Fractions: read exactly by prove_point and by exact_view)
         self.lo, self.hi = tuple(lo), tuple(hi)
         rows, rhs = [], []
@@ -992,6 +998,128 @@ def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
                    (Certificate(claim, "witness", p, r),))
 
 
+def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
+                     exact_cells: Sequence[HPolytope],
+                     exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
+                     ) -> LPProblem:
+    """:func:`homogenized_problem` of (C, cell j) in the row order of the batched LP.
+
+    Variables ``(x̃, λ >= 0, t >= 1)``.  Equality rows: the cell's ``[A_eq | −b_eq | 0]``.
+    Inequality rows ``[a | −b | 0] <= 0``: the cell's, each contact of C's block (C-surface
+    ``<=``, ``>=``, extents), the bound rows (lower, upper per variable), then
+    ``[a_l | −b_l | 1] <= 0`` for the separation rows of the other contacts.
+    """
+    space = pool.space
+    n = space.dim
+    zero, one = Fraction(0), Fraction(1)
+    L = exact_cells[j]
+    ins = sorted(C)
+    A = np.concatenate([L.A_ub, *(exact_blocks[i][0] for i in ins)], axis=0).reshape(-1, n)
+    b = np.concatenate([L.b_ub, *(exact_blocks[i][1] for i in ins)])
+    labels = (list(L.labels_ub) or [""] * L.A_ub.shape[0]) + [
+        x for i in ins for x in exact_blocks[i][2]]
+    rows: list[list[Any]] = [[*A[i], -b[i], zero] for i in range(A.shape[0])]
+    for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
+        for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
+            if v is not None:
+                e = [zero] * n
+                e[jj] = sign
+                rows.append([*e, v if sign < 0 else -v, zero])
+                labels.append(f"{name}[{space.names[jj]}]")
+    B, d = pool.sep_exact[j]
+    for k in range(len(pool.ids)):
+        if k not in C:
+            rows.append([*B[k], -d[k], one])
+            labels.append(f"sep[{pool.ids[k]}]")
+    Ae = np.array([[*L.A_eq[i], -L.b_eq[i], zero] for i in range(L.A_eq.shape[0])],
+                  dtype=object).reshape(-1, n + 2)
+    Au = np.array(rows, dtype=object).reshape(-1, n + 2)
+    be, bu = np.full(Ae.shape[0], zero, dtype=object), np.full(Au.shape[0], zero, dtype=object)
+    for arr in (Ae, be, Au, bu):
+        arr.flags.writeable = False
+    lam = _fresh(_LAMBDA, space.names)
+    t = _fresh(_T, [*space.names, lam])
+    return LPProblem((*space.names, lam, t), Ae, be, Au, bu, (None,) * n + (zero, one),
+                     (None,) * (n + 2), Mode.EXACT, None, tuple(L.labels_eq), tuple(labels))
+
+
+def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndarray,
+                        col_dual: np.ndarray, pool: _BinaryPool,
+                        exact_cells: Sequence[HPolytope],
+                        exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
+                        ) -> Certificate | None:
+    """A "not exact" Motzkin certificate from the optimal duals of a hot solve with ``t* = 0``.
+
+    With HiGHS' duals ``c = Aᵀy + z`` of ``minimize −t`` the multipliers ``u = −y`` (rows)
+    and ``z`` (bounds) satisfy ``u A_x = z_x``, ``u·b = t* = 0`` and put weight 1 on the
+    slack rows' ``t`` column: mapped onto the rows of :func:`_hom_from_blocks` (C-surface
+    multiplier split by sign, ``z_x`` onto the lower/upper bound rows) they are a float Farkas
+    vector of the homogenized system.  Its support ``S`` is kept and the multipliers are
+    recomputed exactly as the (one-dimensional) left null space of the ``x̃`` columns on
+    ``S``; :func:`fmkernel.fastcheck.farkas_from_rows` then proves it (signs, the ``λ`` and
+    ``t`` columns, ``y·b < 0``).  None when any step fails.
+    """
+    from .fastcheck import farkas_from_rows
+
+    n = pool.space.dim
+    q, m = model.q, model.m
+    u = -row_dual
+    z = col_dual[:n]
+    ins = sorted(C)
+    parts = [u[q:q + m]]
+    for i in ins:
+        us = float(u[model.i_surf + i])
+        parts.append(np.array([max(us, 0.0), max(-us, 0.0)]))
+        parts.append(u[model.ext_rows[i]])
+    bnd = []
+    for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
+        if lo is not None:
+            bnd.append(max(float(z[jj]), 0.0))
+        if hi is not None:
+            bnd.append(max(-float(z[jj]), 0.0))
+    parts.append(np.array(bnd, dtype=float))
+    parts.append(np.array([u[model.i_slack + k] for k in range(len(pool.ids)) if k not in C],
+                          dtype=float))
+    y = np.concatenate([u[:q], *parts])
+    if not np.all(np.isfinite(y)):
+        return None
+    top = float(np.abs(y).max(initial=0.0))
+    if not top > 0.0:
+        return None
+    S = np.flatnonzero(np.abs(y) > 1e-9 * top).tolist()
+    hom = _hom_from_blocks(C, j, pool, exact_cells, exact_blocks)
+    G = np.concatenate([hom.A_eq, hom.A_ub], axis=0)
+    # rows of Mᵀ: the x̃ columns over the support, each scaled to integers
+    cols: list[int] = []
+    for jj in range(n):
+        col = [Fraction(G[i, jj]) for i in S]
+        den = 1
+        for v in col:
+            den = den * v.denominator // math.gcd(den, v.denominator)
+        cols.extend(int(v * den) for v in col)
+    X, nullity = flint.fmpz_mat(n, len(S), cols).nullspace()
+    if nullity != 1:
+        return None
+    vec = [int(X[k, 0]) for k in range(len(S))]
+    if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
+        vec = [-c for c in vec]
+    num = [0] * G.shape[0]
+    for c, i in zip(vec, S, strict=True):
+        num[i] = c
+    got, t, chk = farkas_from_rows(hom, num, 1)
+    if got is None or not chk.ok:
+        return None
+    k_eq, k_ub = hom.m_eq, hom.m_ub
+    vals = [Fraction(v, t) for v in got]
+    f = Farkas(np.array(vals[:k_eq], dtype=object), np.array(vals[k_eq:k_eq + k_ub], dtype=object),
+               np.array(vals[k_eq + k_ub:k_eq + k_ub + hom.n], dtype=object),
+               np.array(vals[k_eq + k_ub + hom.n:], dtype=object), exact=True)
+    res = LPResult(LPStatus.INFEASIBLE, farkas=f, backend="certified(highs-hot)", exact=True,
+                   certified=True, message="Motzkin vector on the support of the hot solve's "
+                   "optimal duals, recomputed and checked exactly")
+    return Certificate("not-exact", "farkas", hom, res)
+
+
 def _verdict_text(v: Verdict) -> str:
     return "exact" if v.exact else ("valid, not exact" if v.valid else "invalid")
 
@@ -1004,7 +1132,7 @@ def _note_disagreement(stats: LPStats, fv: Verdict, v: Verdict, what: str) -> No
 
 
 def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
-                 pool: _BinaryPool,
+                 hot_duals: tuple[Any, np.ndarray, np.ndarray] | None, pool: _BinaryPool,
                  cts_exact: Sequence[Contact], cell_exact: Cell, exact_cells: Sequence[HPolytope],
                  exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]], run: _Runner,
                  stats: LPStats) -> Verdict:
@@ -1021,6 +1149,7 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     in_q = [cts_exact[i] for i in sorted(C)]
     others = [c for k, c in enumerate(cts_exact) if k not in C]
     v: Verdict | None = None
+    pv: Verdict | None = None
     if not fv.valid:
         if ray is not None:
             quick = _invalid_from_batch(ray, _region_from_blocks(
@@ -1035,6 +1164,12 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             v = replace(pv, exact=True)
         elif pv is not None:
             stats.point_certified += 1
+            mz = None if hot_duals is None else _motzkin_from_duals(
+                C, j, *hot_duals, pool, exact_cells, exact_blocks)
+            if mz is not None:
+                stats.motzkin_certified += 1
+                v = Verdict(fv.cell, True, False, None, pv.witness, (*pv.certificates, mz))
+        if v is None and pv is not None and not pv.exact and others:
             hom = homogenized_problem(in_q, others, cell_exact, space)
             r = run.certified(hom)
             _check(r, what)
@@ -1258,7 +1393,9 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
                   exact_known: dict[frozenset[int], tuple[np.ndarray, float]],
                   stats: LPStats, n: int,
                   fallback: Callable[[frozenset[int]], LPResult],
-                  rays: dict[frozenset[int], LPResult] | None = None) -> list[Verdict]:
+                  rays: dict[frozenset[int], LPResult] | None = None,
+                  duals: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = None
+                  ) -> list[Verdict]:
     """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
 
     Every optimum ``x`` also records "exactly ``T(x)``" when every contact not made at ``x``
@@ -1301,6 +1438,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
             sup = np.flatnonzero(dz > 1e-9 * max(float(dz.max(initial=0.0)), 1e-300))
             Z = frozenset(sup.tolist()) - C or None
         know[C] = _Known(T, x, Z)
+        if duals is not None and not exact and r.slack_duals is not None:
+            duals[C] = model.duals()      # certified mode: read while they are current
         if T not in exact_known:
             rest = [k for k in range(len(slack)) if k not in T]
             tw = float(slack[rest].min()) if rest else 1.0
@@ -1425,11 +1564,16 @@ def contact_lattice(
                         ce, space))
 
                 rays: dict[frozenset[int], LPResult] | None = {} if certify else None
+                dus: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = (
+                    {} if certify else None)
                 hv = _hot_verdicts(hot[j], sets, cell, know.setdefault(j, {}),
-                                   exact_known.setdefault(j, {}), stats, space.dim, cold, rays)
+                                   exact_known.setdefault(j, {}), stats, space.dim, cold, rays,
+                                   dus)
                 for C, v in zip(sets, hv, strict=True):
                     if certify:
-                        v = _certify_hot(v, C, j, (rays or {}).get(C), pool, cts_exact,
+                        hd = (dus or {}).get(C)
+                        v = _certify_hot(v, C, j, (rays or {}).get(C),
+                                         None if hd is None else (hot[j], *hd), pool, cts_exact,
                                          cls_exact[j], exact_cells, exact_blocks, run, stats)
                     got[C].append(v)
                 continue
@@ -1819,6 +1963,7 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
                      "exact_lps": st.exact_lps, "dimension_lps": st.dimension_lps,
                      "batch_certified": st.batch_certified,
                      "point_certified": st.point_certified,
+                     "motzkin_certified": st.motzkin_certified,
                      "disagreements": list(st.disagreements),
                      "total": st.total, "candidates": st.candidates, "pruned": st.pruned,
                      "batched": st.batched, "seconds": st.seconds},

@@ -269,6 +269,12 @@ class HotCellModel:
         slack = -r[N + k:] / self.sep_s
         return frozenset(np.flatnonzero(ok).tolist()), slack
 
+    def duals(self) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column duals of the last (optimal) solve, in HiGHS' sign convention
+        (``c = Aᵀ y + z`` for ``minimize −t``), one entry per model row / column."""
+        sol = self.h.getSolution()
+        return (np.array(sol.row_dual, dtype=float), np.array(sol.col_dual, dtype=float))
+
     def dual_ray(self) -> np.ndarray | None:
         """HiGHS' dual ray of the last (infeasible) solve, one entry per row, or None."""
         _, has, ray = self.h.getDualRay()
