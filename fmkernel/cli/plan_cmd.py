@@ -162,14 +162,25 @@ def register(group: click.Group) -> None:
     @click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default=None,
                   help="Write the full JSON report to this file.")
     @click.option("--json", "as_json", is_flag=True, help="Full JSON report on stdout.")
-    def plan_cmd(plan: str, exact: bool, certify: bool, out: str | None, as_json: bool
-                 ) -> None:
+    @click.option("--plot", "plot_dir", type=click.Path(file_okay=False), default=None,
+                  help="Write the pictures (lattice with the path, parts at each critical "
+                       "point, planar region slices) into this directory.")
+    def plan_cmd(plan: str, exact: bool, certify: bool, out: str | None, as_json: bool,
+                 plot_dir: str | None) -> None:
         """Run the whole pipeline on PLAN: exit 0 verified, 1 not verified, 2 bad input."""
         _check_out(out, "--output")
+        if plot_dir is not None:
+            from ..plots import prepare_plot_dir
+
+            prepare_plot_dir(plot_dir)
         mode = Mode.EXACT if (exact or certify) else Mode.FLOAT
         rep = run_pipeline(load_plan(plan), mode=mode, certify=certify)
         js = pipeline_json(rep)
         text = dumps_json(js)
+        if plot_dir is not None:
+            from ..plots import write_plots
+
+            write_plots(rep, plot_dir)
         if out is not None:
             _write(out, text, "--output")
         click.echo(text if as_json else _text(js), nl=False)
