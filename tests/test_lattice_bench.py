@@ -42,3 +42,40 @@ def test_prism_subset_naive_and_float_agree() -> None:
     verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
                 + sum(len(s.verdicts) for s in lat.invalid))
     assert lps == verdicts == lat.stats.lattice_lps + lat.stats.inferred
+
+
+def test_certified_split_box_reports_every_overturned_float_verdict() -> None:
+    """Certified = float except where the stats say the exact proof overturned the float
+    verdict; every certificate re-checks with Fractions (test_lattice's own checker) and
+    ``check-certificate``; the no-re-solve proofs are the ones used."""
+    from test_lattice import _check_certificate
+
+    from fmkernel.certificate import check_certificate, dumps_certificate, load_certificate
+    from fmkernel.lattice import lattice_certificate
+
+    cts, cells = bench.box_inputs(split=True)
+    fl = contact_lattice(cts, cells, dimensions=False)
+    ce = contact_lattice(cts, cells, dimensions=False, certify=True)
+
+    def table(lat: object) -> dict[tuple[frozenset[str], str], tuple[bool, bool]]:
+        out = {}
+        for s in (*lat.states, *lat.invalid):  # type: ignore[attr-defined]
+            for v in s.verdicts:
+                out[(s.key, v.cell)] = (v.valid, v.exact)
+        return out
+
+    tf, tc = table(fl), table(ce)
+    differ = {k for k in tf.keys() & tc.keys() if tf[k] != tc[k]}
+    listed = {(frozenset(d.split("contacts {")[1].split("}")[0].split(", ")) - {""},
+               d.split("cell ")[1].split(",")[0]) for d in ce.stats.disagreements}
+    assert differ == listed
+    st = ce.stats
+    assert st.point_certified > 0 and st.motzkin_certified > 0 and st.batch_certified > 0
+    for s in (*ce.states, *ce.invalid):
+        for v in s.verdicts:
+            assert v.certificates
+            for c in v.certificates:
+                if c.kind != "exact-lp":     # an exact cdd-gmp optimum, not a vector
+                    _check_certificate(c)
+    cert = lattice_certificate(ce)
+    assert check_certificate(load_certificate(dumps_certificate(cert))).valid
