@@ -37,10 +37,13 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
+from .errors import InputError
 from .exactcheck import Check
 from .lp import LPProblem
+from .numbers import parse_exact
 
-__all__ = ["Assembled", "assemble", "check_derivation", "compare", "unused_blocks"]
+__all__ = ["Assembled", "assemble", "check_derivation", "check_features", "check_surface_row",
+           "compare", "surface_row", "unused_blocks"]
 
 
 @dataclass(frozen=True)
@@ -218,3 +221,154 @@ def unused_blocks(blocks: Mapping[str, Any], derivations: Sequence[Mapping[str, 
     used = {b for d in derivations if isinstance(d.get("blocks"), list)
             for b in d["blocks"] if isinstance(b, str)}
     return sorted(set(blocks) - used)
+
+
+# ---------------------------------------------------------------------------------------------
+# the pose part of a C-surface row from the features (eq. (2), (3); docs/contacts.md)
+# ---------------------------------------------------------------------------------------------
+def _sub(a: Sequence[Fraction], b: Sequence[Fraction]) -> list[Fraction]:
+    return [x - y for x, y in zip(a, b, strict=True)]
+
+
+def _dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
+    return sum((x * y for x, y in zip(a, b, strict=True)), Fraction(0))
+
+
+def _cross(a: Sequence[Fraction], b: Sequence[Fraction]) -> list[Fraction]:
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _planar(N: Sequence[Fraction], r: Sequence[Fraction]) -> list[Fraction]:
+    """``[N_x, N_z, r_x N_z − r_z N_x]``: planar mode (x–z plane, θ counter-clockwise)."""
+    return [N[0], N[2], r[0] * N[2] - r[2] * N[0]]
+
+
+def surface_row(kind: str, features: Mapping[str, Any], p: Sequence[Fraction], planar: bool
+                ) -> list[Fraction] | str:
+    """The pose part ``[N; r × N]`` of a primitive contact's linearized C-surface, from the
+    features at the critical pose (world coordinates, reference point ``p``).
+
+    * ``vertex_face`` / planar ``vertex_edge``: ``N = n`` (the stationary face's outward
+      normal), ``r`` the moving vertex — eq. (2);
+    * ``face_vertex`` / planar ``edge_vertex``: ``[−n; −(q × n)]``, ``n`` the moving face's
+      normal, ``q`` the stationary vertex;
+    * ``edge_edge``: ``N = e1 × e2`` (edge directions ``p1 − p0``) oriented out of the
+      stationary part (positive on the sum of the stationary edge's face normals, else
+      negative on the moving edge's), ``r`` the point of the moving edge line closest to the
+      stationary one — eq. (3).
+
+    Parameters
+    ----------
+    kind : str
+    features : mapping
+        ``{"moving": {...}, "stationary": {...}}`` with ``position`` (vertex), ``normal``
+        (face, planar edge), ``p0``, ``p1``, ``face_normals`` (edge); 3-vectors of Fractions.
+    p : sequence of 3 Fraction
+    planar : bool
+
+    Returns
+    -------
+    list of Fraction (length 3 planar, 6 spatial), or str
+        The row (up to a positive factor), or why it cannot be derived (another type).
+    """
+    mv, st = features["moving"], features["stationary"]
+    if kind in ("vertex_face", "vertex_edge"):
+        N, r = list(st["normal"]), _sub(mv["position"], p)
+    elif kind in ("face_vertex", "edge_vertex"):
+        N, r = [-x for x in mv["normal"]], _sub(st["position"], p)
+    elif kind == "edge_edge" and not planar:
+        a1, e1 = list(mv["p0"]), _sub(mv["p1"], mv["p0"])
+        a2, e2 = list(st["p0"]), _sub(st["p1"], st["p0"])
+        N = _cross(e1, e2)
+        nn = _dot(N, N)
+        if nn == 0:
+            return "the edges are parallel (parallel_edge_edge is not re-derived)"
+        out_s = _dot(N, [sum(c, Fraction(0)) for c in zip(*st["face_normals"], strict=True)])
+        out_m = _dot(N, [sum(c, Fraction(0)) for c in zip(*mv["face_normals"], strict=True)])
+        if out_s < 0 or (out_s == 0 and out_m > 0):
+            N = [-x for x in N]
+        # closest point of the moving line a1 + s e1 to the line a2 + t e2
+        s = _dot(_cross(_sub(a2, a1), e2), _cross(e1, e2)) / nn
+        r = _sub([a + s * e for a, e in zip(a1, e1, strict=True)], p)
+    else:
+        return f"contact type {kind!r} is not re-derived"
+    if not any(N):
+        return "zero normal"
+    return _planar(N, r) if planar else N + _cross(r, N)
+
+
+def check_surface_row(derived: Sequence[Fraction], recorded: Sequence[Fraction]) -> bool:
+    """``recorded`` is a positive multiple of ``derived`` (an equality row may be scaled)."""
+    k = next((i for i, x in enumerate(derived) if x != 0), None)
+    if k is None or recorded[k] == 0:
+        return False
+    c = recorded[k] / derived[k]
+    return c > 0 and all(r == c * d for r, d in zip(recorded, derived, strict=True))
+
+
+def _vec(x: Any, n: int) -> list[Fraction] | None:
+    if not isinstance(x, list) or len(x) != n or any(isinstance(v, float | bool | list | dict)
+                                                      for v in x):
+        return None
+    try:
+        return [parse_exact(v) for v in x]
+    except InputError:
+        return None
+
+
+def check_features(name: str, rec: Any, block: LPProblem) -> Check:
+    """Re-derive a contact block's C-surface row from its recorded features.
+
+    Parameters
+    ----------
+    name : str
+        The block's name (for messages).
+    rec : mapping
+        ``{"type", "planar", "reference_point", "pose": [pose variable names], "moving",
+        "stationary"}`` (the fields :func:`surface_row` reads, exact strings).
+    block : LPProblem
+        The contact block; its first equality row is the C-surface row.
+
+    Returns
+    -------
+    Check
+        Fails (``failed = "contacts.<name>"``) if the record is malformed, the type is not
+        re-derived, or the block's row on the pose variables is not a positive multiple of
+        ``[N; r × N]``.
+    """
+    where = f"contacts.{name}"
+    keys = {"type", "planar", "reference_point", "pose", "moving", "stationary"}
+    if not isinstance(rec, Mapping) or set(rec) != keys or not isinstance(rec["planar"], bool) \
+            or not isinstance(rec["pose"], list):
+        return Check(False, where, f"block {name} : a contact record is {sorted(keys)}")
+    p = _vec(rec["reference_point"], 3)
+    feats: dict[str, dict[str, Any]] = {}
+    for side in ("moving", "stationary"):
+        f = rec[side]
+        if not isinstance(f, Mapping):
+            return Check(False, where, f"block {name} : {side} is not an object")
+        feats[side] = {}
+        for k, v in f.items():
+            got = ([_vec(u, 3) for u in v] if k == "face_normals" and isinstance(v, list)
+                   else _vec(v, 3))
+            if got is None or (isinstance(got, list) and None in got):
+                return Check(False, where, f"block {name} : {side}.{k} is not an exact 3-vector")
+            feats[side][k] = got
+    if p is None:
+        return Check(False, where, f"block {name} : reference_point is not an exact 3-vector")
+    try:
+        d = surface_row(str(rec["type"]), feats, p, rec["planar"])
+    except KeyError as exc:
+        return Check(False, where, f"block {name} : feature field {exc} missing")
+    if isinstance(d, str):
+        return Check(False, where, f"block {name} : {d}")
+    e = block.exact_view
+    if e.m_eq == 0 or len(rec["pose"]) != len(d):
+        return Check(False, where, f"block {name} : no C-surface row for {len(d)} pose variables")
+    row = dict(zip(e.variables, (_q(a) for a in e.A_eq[0]), strict=True))
+    got = [row.get(v, Fraction(0)) for v in rec["pose"]]
+    if not check_surface_row(d, got):
+        return Check(False, where, f"block {name} : its C-surface row {[str(x) for x in got]} "
+                     f"is not a positive multiple of [N; r x N] = {[str(x) for x in d]} "
+                     "re-derived from the features")
+    return Check(True)

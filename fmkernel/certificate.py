@@ -416,8 +416,9 @@ def _geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | None]:
                                      field="items")
     where = f"geometry item ({geo[0].get('id')})"
     blocks = geo[0].get("blocks")
-    if set(geo[0]) - {"kind", "id", "blocks", "note"} or not isinstance(blocks, Mapping):
-        raise CertificateFormatError('a geometry item is {"kind", "id", "blocks"}',
+    if set(geo[0]) - {"kind", "id", "blocks", "contacts", "note"} or not isinstance(
+            blocks, Mapping) or not isinstance(geo[0].get("contacts", {}), Mapping):
+        raise CertificateFormatError('a geometry item is {"kind", "id", "blocks", "contacts"}',
                                      source=where, field="blocks")
     return ({name: problem_from_json(b, mode=Mode.EXACT, source=f"{where}: block {name}",
                                      error=CertificateFormatError)
@@ -464,8 +465,9 @@ def _check_item_derivation(items: Sequence[Any], item: Mapping[str, Any], where:
 
 def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, where: str
                          ) -> ItemReport:
-    """The geometry item holds iff every block is used by some item's derivation."""
-    from .certgeom import unused_blocks
+    """The geometry item holds iff every block is used by some item's derivation and every
+    contact record re-derives its block's C-surface row (:func:`certgeom.check_features`)."""
+    from .certgeom import check_features, unused_blocks
 
     blocks, _ = _geometry(items)
     ders = [it["derivation"] for it in items if isinstance(it, Mapping)
@@ -476,6 +478,13 @@ def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, 
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, f"blocks.{unused[0]}",
                           f"block {unused[0]!r} is used by no item, so its numbers are "
                           "checked by nothing")
+    for name, rec in item.get("contacts", {}).items():
+        if name not in blocks:
+            return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, f"contacts.{name}",
+                              f"block {name} : no such block")
+        chk = check_features(name, rec, blocks[name])
+        if not chk.ok:
+            return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, chk.failed, chk.reason)
     return ItemReport(k, ident, KIND_GEOMETRY, "blocks", True)
 
 

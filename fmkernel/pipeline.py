@@ -549,7 +549,8 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
             if any(it["id"].startswith(pf) for pf in prefixes):
                 it = {**it, "id": f"lattice/{c.critical_point}/{it['id']}"}
                 items.append(_with_derivation(it, geo, _lattice_derivation(
-                    it, c.lattice, c.critical_point, geo)))
+                    it, c.lattice, c.critical_point, geo, c.verify.contacts,
+                    len(pose_indices(c.verify.R0.space)) == 3)))
     for it in verify_items(report.verify):
         items.append(_with_derivation(it, geo, _projection_derivation(it, report, geo)))
     mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
@@ -563,7 +564,9 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
                 items.append(wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
                                          f"{_set(w.state)}", mu, rows))
     if geo.blocks:
-        items.insert(0, {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": geo.used()})
+        used = geo.used()
+        items.insert(0, {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": used,
+                         "contacts": {k: v for k, v in geo.contacts.items() if k in used}})
     return items
 
 
@@ -575,7 +578,17 @@ class _Geometry:
 
     def __init__(self) -> None:
         self.blocks: dict[str, dict[str, Any]] = {}
+        self.contacts: dict[str, dict[str, Any]] = {}
         self._used: set[str] = set()
+
+    def add_contact(self, name: str, poly: HPolytope, pc: Any, planar: bool) -> str:
+        """A contact block, with its features when they re-derive its C-surface row."""
+        name = self.add(name, poly)
+        if name not in self.contacts:
+            rec = _features_record(pc, planar)
+            if rec is not None and _surface_ok(rec, self.blocks[name]):
+                self.contacts[name] = rec
+        return name
 
     def add(self, name: str, poly: HPolytope) -> str:
         obj = problem_to_json(poly.to_mode(Mode.EXACT).to_lp())
@@ -610,8 +623,8 @@ def _with_derivation(item: dict[str, Any], geo: _Geometry, der: dict[str, Any] |
     return out
 
 
-def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo: _Geometry
-                        ) -> dict[str, Any] | None:
+def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo: _Geometry,
+                        prim: Mapping[str, Any], planar: bool) -> dict[str, Any] | None:
     """``valid``: space, L_j, H_i (i ∈ C) — :func:`fmkernel.lattice.region`; ``exact``: the
     same, then the separation rows of the other contacts in L_j tightened by δ."""
     head, claim = item["id"].rsplit(": ", 1)
@@ -625,7 +638,8 @@ def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo:
     space = HPolytope(lattice.space, *_no_rows(lattice.space.dim))
     names = [geo.add(f"{cp}/space", space), geo.add(f"{cp}/cell/{cell_id}",
                                                   cells[cell_id].polytope)]
-    names += [geo.add(f"{cp}/contact/{i}", cts[i].polytope) for i in ids]
+    names += [geo.add_contact(f"{cp}/contact/{i}", cts[i].polytope, prim.get(i), planar)
+              for i in ids]
     der: dict[str, Any] = {"blocks": names}
     if claim == "exact":
         cell = cells[cell_id]
@@ -655,5 +669,44 @@ def _projection_derivation(item: Mapping[str, Any], report: PipelineReport, geo:
         return None
     F = cp.sound[step].step.F
     H = cp.undesired(step)[lab]
+    planar = len(pose_indices(cp.R0.space)) == 3
     return {"blocks": [geo.add(f"pnt{k}/{cp.critical_point}/step{step}/F", F.lifted),
-                       geo.add(f"{cp.critical_point}/contact/{lab}", H.to_mode(F.mode))]}
+                       geo.add_contact(f"{cp.critical_point}/contact/{lab}",
+                                       H.to_mode(F.mode), cp.contacts.get(lab), planar)]}
+
+
+#: The feature fields :func:`fmkernel.certgeom.surface_row` reads, per contact type.
+_FEATURE_FIELDS = {
+    "vertex_face": (("position",), ("normal",)), "vertex_edge": (("position",), ("normal",)),
+    "face_vertex": (("normal",), ("position",)), "edge_vertex": (("normal",), ("position",)),
+    "edge_edge": (("p0", "p1", "face_normals"), ("p0", "p1", "face_normals")),
+}
+
+
+def _features_record(pc: Any, planar: bool) -> dict[str, Any] | None:
+    """The certificate record of a primitive contact's features (exact strings), or None."""
+    if pc is None or pc.type not in _FEATURE_FIELDS or pc.mode is not Mode.EXACT:
+        return None
+    strs = lambda xs: [fraction_to_str(Fraction(x)) for x in xs]  # noqa: E731
+    out: dict[str, Any] = {"type": pc.type, "planar": planar,
+                           "reference_point": strs(pc.reference_point),
+                           "pose": [pc.space.names[i] for i in pose_indices(pc.space)]}
+    for side, fields in zip(("moving", "stationary"), _FEATURE_FIELDS[pc.type], strict=True):
+        f = pc.features[side]
+        out[side] = {k: ([strs(v) for v in f[k]] if k == "face_normals" else strs(f[k]))
+                     for k in fields}
+    return out
+
+
+def _surface_ok(rec: Mapping[str, Any], block: Mapping[str, Any]) -> bool:
+    from .certgeom import check_surface_row, surface_row
+
+    feats = {side: {k: ([[parse_exact(x) for x in v] for v in vals] if k == "face_normals"
+                        else [parse_exact(x) for x in vals]) for k, vals in rec[side].items()}
+             for side in ("moving", "stationary")}
+    d = surface_row(rec["type"], feats, [parse_exact(x) for x in rec["reference_point"]],
+                    rec["planar"])
+    if isinstance(d, str) or not block.get("A_eq"):
+        return False
+    row = dict(zip(block["variables"], block["A_eq"][0], strict=True))
+    return check_surface_row(d, [parse_exact(row.get(v, "0")) for v in rec["pose"]])

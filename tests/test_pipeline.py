@@ -204,10 +204,12 @@ def _tampered(cert: dict[str, Any], path: tuple[Any, ...]) -> dict[str, Any]:
 
 
 def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
-    """Rejected, and the message names the changed item — for a geometry block number, an
-    item whose rebuilt rows disagree and the block's name."""
+    """Rejected, and the message names the changed item — for a geometry block number, the
+    items whose rebuilt rows disagree and the block's name; for a contact's feature record,
+    the geometry item and the contact block."""
     index = path[1]
-    block = path[3] if cert["items"][index]["kind"] == "geometry" else None
+    geo = cert["items"][index]["kind"] == "geometry"
+    block = path[3] if geo else None
     try:
         rep = check_certificate(cert)
     except CertificateFormatError as exc:
@@ -216,7 +218,9 @@ def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
         return False
     if block is None:
         return [f.index for f in rep.failures] == [index]
-    return all(f.failed.startswith("derivation") and f"{block} " in f.reason
+    if path[2] == "contacts":
+        return [(f.index, f.failed) for f in rep.failures] == [(0, f"contacts.{block}")]
+    return all(f.failed.startswith(("derivation", "contacts.")) and f"{block} " in f.reason
                for f in rep.failures)
 
 
@@ -231,6 +235,10 @@ def test_tampering_any_number_is_rejected_naming_the_item(box_certified) -> None
     assert len(paths) > 6000
     kinds = {cert["items"][p[1]]["kind"] for p in paths}
     assert kinds == {"geometry", "lp-feasibility", KIND_WRENCH}
+    # the contacts' feature records are covered by the tests below (not every one of their
+    # numbers moves the C-surface row)
+    paths = [p for p in paths if not (cert["items"][p[1]]["kind"] == "geometry"
+                                      and p[2] == "contacts")]
     sample = random.Random(7).sample(paths, 400)
     sample += [p for p in paths if (cert["items"][p[1]]["kind"] == KIND_WRENCH
                                     or "derivation" in p) and p not in sample]
@@ -239,6 +247,38 @@ def test_tampering_any_number_is_rejected_naming_the_item(box_certified) -> None
                                       "contacts", "jamming"}
     bad = [p for p in sample if not _rejected(_tampered(cert, p), p)]
     assert bad == []
+
+
+def _feature_paths(cert: dict[str, Any]) -> list[tuple[Any, ...]]:
+    return [("items", 0, "contacts", *p) for p in _number_paths(cert["items"][0]["contacts"], ())]
+
+
+def test_every_contact_block_row_is_re_derived_from_its_features(box_certified) -> None:
+    """Each contact block of the 3-D certificate carries its features, and the C-surface row
+    [N; r × N] (eq. (2) vertex–face, eq. (3) edge–edge) follows from them: moving the
+    vertex of P2 sideways, the reference point, the rim normal, or turning the rim edge of P4
+    is rejected by the geometry item naming the contact."""
+    cert = build_certificate(certificate_items(box_certified))
+    geo = cert["items"][0]
+    assert sorted(geo["contacts"]) == sorted(b for b in geo["blocks"] if "/contact/" in b)
+    assert {r["type"] for r in geo["contacts"].values()} == {"vertex_face", "edge_edge"}
+    for path in [("rim/contact/P2", "moving", "position", 0),
+                 ("rim/contact/P2", "reference_point", 1),
+                 ("rim/contact/P2", "stationary", "normal", 0),
+                 ("rim/contact/P4", "stationary", "p1", 1),
+                 ("rim/contact/P4", "moving", "p0", 0)]:
+        assert _rejected(_tampered(cert, ("items", 0, "contacts", *path)),
+                         ("items", 0, "contacts", *path)), path
+
+
+@pytest.mark.xfail(strict=True, reason="issue 7: only the C-surface row's pose part is "
+                   "re-derived from the features, up to a positive factor; a vertex moved along "
+                   "the normal, an edge end moved along its edge, a normal rescaled, or the "
+                   "face normals that only orient an edge-edge row leave it unchanged (the "
+                   "right-hand side, tolerance columns and extent rows are not re-derived)")
+def test_every_feature_number_change_is_rejected(box_certified) -> None:
+    cert = build_certificate(certificate_items(box_certified))
+    assert all(_rejected(_tampered(cert, p), p) for p in _feature_paths(cert))
 
 
 def test_every_lp_item_of_a_certificate_is_rebuilt_from_geometry(box_certified) -> None:
@@ -252,8 +292,8 @@ def test_every_lp_item_of_a_certificate_is_rebuilt_from_geometry(box_certified) 
     name = lp[-1]["derivation"]["blocks"][-1]
     del c["items"][0]["blocks"][name]
     rep = check_certificate(c)
-    assert not rep.valid and all(f.failed == "derivation" and name in f.reason
-                                 for f in rep.failures)
+    assert not rep.valid and all(f.failed in ("derivation", f"contacts.{name}")
+                                 and name in f.reason for f in rep.failures)
     c = copy.deepcopy(cert)
     c["items"][0]["blocks"]["extra"] = c["items"][0]["blocks"][name]
     rep = check_certificate(c)
