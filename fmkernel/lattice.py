@@ -1098,11 +1098,23 @@ def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndar
             den = den * v.denominator // math.gcd(den, v.denominator)
         cols.extend(int(v * den) for v in col)
     X, nullity = flint.fmpz_mat(n, len(S), cols).nullspace()
-    if nullity != 1:
+    if nullity == 0:
         return None
-    vec = [int(X[k, 0]) for k in range(len(S))]
-    if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
-        vec = [-c for c in vec]
+    basis = [[int(X[k, c]) for k in range(len(S))] for c in range(nullity)]
+    if nullity == 1:
+        vec = basis[0]
+        if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
+            vec = [-c for c in vec]
+    else:   # the exact null vector nearest the float multipliers (dyadic coefficients)
+        Xf = np.array(basis, dtype=float).T
+        coef = np.linalg.lstsq(Xf, y[S], rcond=None)[0]
+        top_c = float(np.abs(coef).max(initial=0.0))
+        if not (top_c > 0.0 and np.isfinite(top_c)):
+            return None
+        k2 = 40 - math.frexp(top_c)[1]
+        ci = [int(v) for v in np.rint(coef * 2.0**k2).tolist()]
+        vec = [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True))
+               for k in range(len(S))]
     num = [0] * G.shape[0]
     for c, i in zip(vec, S, strict=True):
         num[i] = c
@@ -1360,18 +1372,23 @@ class _Known:
 
 
 def _infer(C: frozenset[int], cell: Cell, know: dict[frozenset[int], _Known],
-           exact_known: Mapping[frozenset[int], tuple[np.ndarray, float]]) -> Verdict | None:
+           exact_known: Mapping[frozenset[int], tuple[np.ndarray, float]],
+           not_exact: bool = True) -> Verdict | None:
     """A float verdict for (C, cell) without an LP, from earlier solves in the cell, or None.
 
     * exact: an earlier optimum ``x`` made exactly the contacts C and kept every other one
       strictly separated (``exact_known``);
     * valid and not exact: the witness of some ``C − {k}`` makes every contact of C, and some
-      ``C − {k}`` has an implicitly tight separation row of a contact not in C (``Z ⊄ C``).
+      ``C − {k}`` has an implicitly tight separation row of a contact not in C (``Z ⊄ C``);
+      skipped when ``not_exact`` is False (certified mode: a solve gives the duals whose
+      Motzkin vector proves the verdict, far cheaper than proving an inferred one).
     """
     hit = exact_known.get(C)
     if hit is not None:
         know[C] = _Known(C, hit[0], None)
         return Verdict(cell.id, True, True, hit[1], hit[0])
+    if not not_exact:
+        return None
     wit: _Known | None = None
     Z: frozenset[int] | None = None
     for k in C:
@@ -1403,7 +1420,7 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
     """
     out: list[Verdict] = []
     for C in sets:
-        v = _infer(C, cell, know, exact_known)
+        v = _infer(C, cell, know, exact_known, duals is None)
         if v is not None:
             stats.inferred += 1
             out.append(v)
