@@ -96,7 +96,9 @@ def test_certify_then_check_certificate(tmp_path: Path) -> None:
     assert "VERIFIED: 2 PNT(s)" in r.stdout and "wrench-halfspaces" in r.stdout
     r = run("check-certificate", cert)
     assert r.exit_code == 0, r.output
-    assert "valid certificate (12 items)" in r.stdout
+    # 12 proof items and the geometry item their rows are rebuilt from
+    assert "valid certificate (13 items)" in r.stdout
+    assert "item 0 (geometry, geometry, blocks): ok" in r.stdout
     # change one Farkas multiplier: rejected, and the message names the item
     obj = json.loads(cert.read_text())
     k, it = next((k, it) for k, it in enumerate(obj["items"])
@@ -131,4 +133,21 @@ def test_library_checker_knows_every_builtin_item_kind(tmp_path: Path) -> None:
             "print(sorted({i.kind for i in r.items}), all(i.ok for i in r.items))")
     out = subprocess.run([sys.executable, "-c", code, str(cert)], capture_output=True,
                          text=True, check=True).stdout
-    assert out.strip() == "['lp-feasibility', 'wrench-halfspaces'] True"
+    assert out.strip() == "['geometry', 'lp-feasibility', 'wrench-halfspaces'] True"
+
+
+def test_check_certificate_rejects_a_changed_geometry_number(tmp_path: Path) -> None:
+    """A number of a contact block (an extent row of P5), changed in the written file, makes
+    the rebuilt rows of the items using P5 disagree: exit 1, the message names the items."""
+    cert = tmp_path / "c.json"
+    assert run("certify", BOX, "-o", cert).exit_code == 0
+    obj = json.loads(cert.read_text())
+    block = obj["items"][0]["blocks"]["rim/contact/P5"]
+    block["b_ub"][0] = str(F(block["b_ub"][0]) + 1)
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(obj))
+    r = run("check-certificate", bad)
+    assert r.exit_code == 1, r.output
+    assert "item 7 (pnt0/rim/step0/P5)" in r.stderr and "item 10 (pnt1/rim/step0/P5)" in r.stderr
+    assert "derivation: b_ub" in r.stderr
+    assert "rim/contact/P5 ub[0]" in r.stderr
