@@ -119,7 +119,7 @@ def draw_lattice(lattice: Lattice, path: Sequence[Any], title: str) -> bytes:
     steps = set(pairs) | {(b, a) for a, b in pairs}
     width = max(x for x, _ in pos.values()) + 1
     levels = max(y for _, y in pos.values()) + 1
-    fig, ax = plt.subplots(figsize=(min(4 + 1.6 * width, 24), 1.2 + 1.3 * levels))
+    fig, ax = plt.subplots(figsize=(min(3 + 1.5 * width, 20), 1.5 + 1.2 * levels))
     for i, j in lattice.edges:
         (x0, y0), (x1, y1) = pos[i], pos[j]
         hot = (lattice.states[i].key, lattice.states[j].key) in steps
@@ -131,7 +131,7 @@ def draw_lattice(lattice: Lattice, path: Sequence[Any], title: str) -> bytes:
         if not s.valid:
             label += "\n(not valid)"
         hot = s.key in on_path
-        ax.text(x, y, label, ha="center", va="center", fontsize=8, zorder=2,
+        ax.text(x, y, label, ha="center", va="center", fontsize=10, zorder=2,
                 color=PATH_COLOR if hot else ("black" if s.exact else "0.4"),
                 bbox={"boxstyle": "round", "fc": "white",
                       "ec": PATH_COLOR if hot else ("black" if s.exact else "0.6"),
