@@ -38,7 +38,12 @@ Number modes
   cell are inferred without an LP (:func:`_infer`: a witness that makes the contacts, an
   implicitly tight separation row read from the optimal duals, an earlier exact witness).
 * exact: every LP solved in rational arithmetic (``cdd-gmp``), ``t* > 0`` decided exactly.
-* certified: the float answers are proved in exact arithmetic through
+* certified: the float answers are proved in exact arithmetic.  On the hot path each verdict
+  is first proved from its hot solve's own data (:func:`_certify_hot`: the dual ray, the
+  optimum moved exactly onto its active rows and checked by
+  :func:`fmkernel.fastcheck.prove_point`, a Motzkin vector recomputed exactly on the support
+  of the optimal duals); verdicts the exact proof overturns keep the exact answer and are
+  listed in ``LPStats.disagreements``.  Otherwise, through
   ``fmkernel.lp.solve(p, certify=True)`` on two feasibility problems per (C, cell):
 
   - validity: ``P = (∩ H_i) ∩ L_j`` — an exact witness, or an exact Farkas vector (invalid);
