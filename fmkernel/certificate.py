@@ -399,6 +399,8 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
         verdict, chk = _KINDS[kind](item, where)
         if chk.ok and kind == KIND_LP and "derivation" in item:
             chk = _check_item_derivation(obj["items"], item, where)
+        elif chk.ok and "blocks" in item and kind != KIND_LP:
+            chk = _check_item_rows(obj["items"], item, where)
         reports.append(ItemReport(k, ident, kind, verdict, chk.ok, chk.failed, chk.reason))
     return CheckReport(tuple(reports))
 
@@ -461,6 +463,31 @@ def _check_item_derivation(items: Sequence[Any], item: Mapping[str, Any], where:
     p = problem_from_json(item["problem"], mode=Mode.EXACT, source=where,
                           error=CertificateFormatError)
     return check_derivation(p, blocks, _derivation(item, where))
+
+
+def _check_item_rows(items: Sequence[Any], item: Mapping[str, Any], where: str) -> Check:
+    """An item (``wrench-halfspaces``) whose ``contacts[i].row`` must be the C-surface row of
+    contact block ``blocks[i]`` on that block's pose variables, exactly."""
+    blocks, _ = _geometry(items)
+    geo = next(it for it in items if isinstance(it, Mapping) and it.get("kind") == KIND_GEOMETRY
+               ) if blocks else {}
+    recs = geo.get("contacts", {}) if isinstance(geo, Mapping) else {}
+    names, cts = item["blocks"], item.get("contacts")
+    if not isinstance(names, list) or not isinstance(cts, list) or len(names) != len(cts):
+        raise CertificateFormatError("must name one contact block per contact", source=where,
+                                     field="blocks")
+    for i, (name, c) in enumerate(zip(names, cts, strict=True)):
+        if name not in blocks or name not in recs or blocks[name].m_eq == 0:
+            return Check(False, f"blocks[{i}]", f"{name!r} is not a contact block of the "
+                         "geometry")
+        e = blocks[name].exact_view
+        coef = dict(zip(e.variables, e.A_eq[0], strict=True))
+        want = [Fraction(coef.get(v, 0)) for v in recs[name]["pose"]]
+        got = _exact_list(c["row"], len(c["row"]), where, f"contacts[{i}].row")
+        if got != want:
+            return Check(False, f"contacts[{i}].row", f"recorded {[str(x) for x in got]}, the "
+                         f"C-surface row of block {name} is {[str(x) for x in want]}")
+    return Check(True)
 
 
 def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, where: str

@@ -447,7 +447,8 @@ def _fracs(x: Any, length: int, where: str, field: str) -> list[Fraction]:
 
 def _check_wrench_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
     """Checker of ``"wrench-halfspaces"``: re-derive η, m_i (§7) from the recorded contacts."""
-    allowed = {"kind", "id", "state", "planar", "mu", "contacts", "jamming", "maintenance"}
+    allowed = {"kind", "id", "state", "planar", "mu", "contacts", "jamming", "maintenance",
+               "blocks"}
     extra = sorted(set(item) - allowed)
     if extra:
         raise CertificateFormatError(f"unknown field {extra[0]!r}", source=where,
@@ -561,8 +562,13 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
             if w.constraints is not None:
                 rows = [np.asarray(c.verify.contacts[lab].row, dtype=object)[pidx].tolist()
                         for lab in w.state]
-                items.append(wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
-                                         f"{_set(w.state)}", mu, rows))
+                it = wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
+                                 f"{_set(w.state)}", mu, rows)
+                names = [_row_block(geo, f"{c.critical_point}/contact/{lab}", it["contacts"][t]
+                                    ["row"]) for t, lab in enumerate(w.state)]
+                if all(n is not None for n in names):
+                    it["blocks"] = names
+                items.append(it)
     if geo.blocks:
         used = geo.used()
         items.insert(0, {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": used,
@@ -604,6 +610,20 @@ class _Geometry:
 
     def used(self) -> dict[str, dict[str, Any]]:
         return {k: v for k, v in self.blocks.items() if k in self._used}
+
+
+def _row_block(geo: _Geometry, base: str, row: Sequence[str]) -> str | None:
+    """The used contact block named ``base`` (or ``base#k``) whose C-surface row on the pose
+    variables is ``row``."""
+    for name in geo.used():
+        rec = geo.contacts.get(name)
+        if (name == base or name.startswith(base + "#")) and rec is not None:
+            b = geo.blocks[name]
+            coef = dict(zip(b["variables"], b["A_eq"][0], strict=True))
+            if [parse_exact(coef.get(v, "0")) for v in rec["pose"]] == [parse_exact(x)
+                                                                        for x in row]:
+                return name
+    return None
 
 
 def _with_derivation(item: dict[str, Any], geo: _Geometry, der: dict[str, Any] | None

@@ -220,7 +220,7 @@ def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
         return [f.index for f in rep.failures] == [index]
     if path[2] == "contacts":
         return [(f.index, f.failed) for f in rep.failures] == [(0, f"contacts.{block}")]
-    return all(f.failed.startswith(("derivation", "contacts.")) and f"{block} " in f.reason
+    return all(f.failed.startswith(("derivation", "contacts")) and f"{block} " in f.reason
                for f in rep.failures)
 
 
@@ -269,6 +269,26 @@ def test_every_contact_block_row_is_re_derived_from_its_features(box_certified) 
                  ("rim/contact/P4", "moving", "p0", 0)]:
         assert _rejected(_tampered(cert, ("items", 0, "contacts", *path)),
                          ("items", 0, "contacts", *path)), path
+
+
+def test_wrench_rows_are_the_contact_blocks_c_surface_rows(box_certified) -> None:
+    """The wrench items name the contact blocks of their state; the C-surface row of P2
+    changed in the geometry (M_x: -5 -> 7) is rejected by the features check, by both lattice
+    items using P2 and by both wrench items."""
+    cert = build_certificate(certificate_items(box_certified))
+    w = [it for it in cert["items"] if it["kind"] == KIND_WRENCH]
+    assert [it["blocks"] for it in w] == [["rim/contact/P2"], ["rim/contact/P2",
+                                                               "rim/contact/P3"]]
+    block = cert["items"][0]["blocks"]["rim/contact/P2"]
+    col = block["variables"].index("rx")
+    # P2: vertex r = (5, -5, 0) from p, rim normal n = z: r × n = (r_y, -r_x, 0) = (-5, -5, 0)
+    assert [block["A_eq"][0][block["variables"].index(v)] for v in ("rx", "ry")] == ["-5", "-5"]
+    c = copy.deepcopy(cert)
+    c["items"][0]["blocks"]["rim/contact/P2"]["A_eq"][0][col] = "7"
+    failed = {(c["items"][f.index]["kind"], f.failed) for f in check_certificate(c).failures}
+    assert ("geometry", "contacts.rim/contact/P2") in failed
+    assert (KIND_WRENCH, "contacts[0].row") in failed
+    assert ("lp-feasibility", f"derivation: A_eq[0][{col}]") in failed
 
 
 @pytest.mark.xfail(strict=True, reason="issue 7: only the C-surface row's pose part is "
