@@ -15,6 +15,11 @@ item is checked.  Kind ``"lp-feasibility"`` (this module) holds an LP in canonic
 ``"infeasible"``) and the proof: a ``witness`` (one value per variable) or a ``farkas`` vector
 ``{"eq", "ub", "lower", "upper"}``.  Later stages add kinds with :func:`register_item_kind`.
 
+An optional item of kind ``"geometry"`` holds named blocks (polytopes over named variables) and
+the features of the contact blocks; an ``lp-feasibility`` item with a ``derivation`` has its
+rows rebuilt from those blocks by :mod:`fmkernel.certgeom` and compared number by number with
+its recorded problem before its proof is checked, so a proof of a different problem fails.
+
 :func:`check_certificate` re-verifies every item with rational arithmetic only
 (:mod:`fmkernel.exactcheck`; no LP solver).  A structurally broken file raises
 :class:`CertificateFormatError` (exit 2 in the CLI); a well-formed certificate whose proof does
