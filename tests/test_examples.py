@@ -21,6 +21,13 @@ Expectations, derived by hand (each in the plan file's header too):
   (V6, P10); V4 is strictly lowest iff rx > 0 and ry > 0 everywhere.  With the rotation error
   0.0002 and the cone's drift 0.109 tan 0.1° < 0.0002, (rx, ry) = (0.001, 0.0008) verifies;
   ry = 0.0001 lets V0 land first (P3), rx = 0.0001 lets V6 land first (P10).
+* ``box_peg_rim_edge_bottom.toml`` (the 9.9 mm peg in the 10 mm blind hole, two critical
+  points): at "inrim" the gaps of the vertical edge E3 on the rim edge (P4) minus those of E0 on
+  it (P3) and of the base vertices on the wall (P2, P1) are -9.9 rz, 5 ry, 5 ry - 9.9 rz, so E3
+  meets the rim edge first iff rz > 0 and ry < 0 over the region; rz = 0.0001 (within its
+  0.0001 error) lets E0 meet it (P3).  At "bottom" the base vertices' gaps are
+  dz -+ 4.95 rx -+ 4.95 ry and V2 (+ +) lands first iff rx < 0 and ry < 0; rx = +0.0002 lets
+  V0 (- +, P2) land first.
 * ``box_peg_rim_verify.toml`` (the 3-D square peg, tolerance variables on the walls) is covered
   by ``tests/test_pipeline.py``; ``box_peg_rim_stl.toml`` is that plan with the parts read from
   the STL meshes they export, and its ``fmkernel plan --json`` report must equal the generated
@@ -47,9 +54,10 @@ EX = Path(__file__).resolve().parent.parent / "examples"
 CHAMFER = EX / "planar_peg_chamfer_descent.toml"
 SLOT = EX / "planar_peg_slot_descent.toml"
 BLIND = EX / "box_peg_blind_hole.toml"
+TWO = EX / "box_peg_rim_edge_bottom.toml"
 BOX = EX / "box_peg_rim_verify.toml"
 STL = EX / "box_peg_rim_stl.toml"
-NEW = [CHAMFER, SLOT, BLIND, STL]
+NEW = [CHAMFER, SLOT, BLIND, TWO, STL]
 
 
 def _run(*args: str) -> tuple[int, str]:
@@ -123,6 +131,30 @@ def test_blind_hole_bottom_lowest_vertex_threshold(var: str, undesired: str) -> 
     assert not rep.ok
     assert list(rep.reasons) == [f"pnt[0] at bottom step 0: undesired contact {undesired} "
                                  "is possible"]
+
+
+@pytest.mark.parametrize("pnt,old,new,reason", [
+    (0, "{row = {rz = 1}, d = 0.001}", "{row = {rz = 1}, d = 0.0001}",
+     "pnt[0] at inrim step 0: undesired contact P3 is possible"),
+    (1, "{row = {rx = 1}, d = -0.001}", "{row = {rx = 1}, d = 0.0002}",
+     "pnt[1] at bottom step 0: undesired contact P2 is possible"),
+])
+def test_two_critical_points_thresholds(pnt: int, old: str, new: str, reason: str) -> None:
+    head, *pnts = TWO.read_text().split("[[pnt]]")
+    assert len(pnts) == 2 and pnts[pnt].count(old) == 2
+    pnts[pnt] = pnts[pnt].replace(old, new)
+    rep = run_pipeline(loads_plan("[[pnt]]".join([head, *pnts]), source="two.toml"),
+                       mode=Mode.FLOAT)
+    assert not rep.ok
+    assert list(rep.reasons) == [reason]
+
+
+def test_two_critical_points_path() -> None:
+    rep = run_pipeline(load_plan(TWO), mode=Mode.EXACT)
+    assert [c.critical_point for c in rep.critical_points] == ["inrim", "bottom"]
+    paths = [[sorted(s) for s in c.verify.pnt.states] for c in rep.critical_points]
+    assert paths == [[[], ["P4"]], [["P8"], ["P4", "P8"]]]
+    assert rep.ok
 
 
 def test_stl_plan_equals_the_generated_plan() -> None:
