@@ -297,8 +297,16 @@ def _print(rows: Sequence[dict[str, Any]]) -> None:
               f"{r['float_s']:.3f} s | **{r['naive_s'] / r['float_s']:.1f}×** | {cert} "
               f"| {r['agree_float']} | {_agree_cert(r)} |")
     for r in rows:
-        for d in r.get("disagreements", ()):
+        ds = r.get("disagreements", ())
+        for d in ds[:5]:
             print(f"# {r['example']}: {d}")
+        if len(ds) > 5:
+            kinds: dict[str, int] = {}
+            for d in ds:
+                k = d.split(": ", 1)[1]
+                kinds[k] = kinds.get(k, 0) + 1
+            print(f"# {r['example']}: … {len(ds) - 5} more; all {len(ds)}: "
+                  + "; ".join(f"{n}× {k}" for k, n in sorted(kinds.items())))
 
 
 def _agree_cert(r: dict[str, Any]) -> str:
