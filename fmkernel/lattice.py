@@ -1186,6 +1186,21 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             if mz is not None:
                 stats.motzkin_certified += 1
                 v = Verdict(fv.cell, True, False, None, pv.witness, (*pv.certificates, mz))
+        if pv is None and not fv.exact and others and hot_duals is not None:
+            # the point proof failed: the Motzkin vector still spares the homogenized solve
+            mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks)
+            if mz is not None:
+                preg = _region_from_blocks(exact_cells[j], [exact_blocks[i] for i in sorted(C)],
+                                           space)
+                rp = run.certified(preg)
+                _check(rp, what)
+                if rp.status is LPStatus.INFEASIBLE:
+                    v = Verdict(fv.cell, False, False, None, None,
+                                (Certificate("invalid", "farkas", preg, rp),))
+                elif rp.witness is not None:
+                    stats.motzkin_certified += 1
+                    v = Verdict(fv.cell, True, False, None, as_exact_array(list(rp.witness)),
+                                (Certificate("valid", "witness", preg, rp), mz))
         if v is None and pv is not None and not pv.exact and others:
             hom = homogenized_problem(in_q, others, cell_exact, space)
             r = run.certified(hom)
