@@ -3,13 +3,17 @@ command never leaves a half-written file behind."""
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
 import os
+import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["dumps_json", "write_atomic", "write_json_atomic"]
+__all__ = ["dumps_json", "stdout_silenced", "write_atomic", "write_json_atomic"]
 
 
 def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:
@@ -37,3 +41,22 @@ def dumps_json(obj: Any) -> str:
 
 def write_json_atomic(path: str | os.PathLike[str], obj: Any) -> None:
     write_atomic(path, dumps_json(obj))
+
+
+@contextlib.contextmanager
+def stdout_silenced() -> Iterator[None]:
+    """Point file descriptor 1 at /dev/null for C-level output (e.g. the banner the first
+    ``highspy.Highs()`` of a process prints, which no option silences), so ``--json`` output
+    stays clean."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        with contextlib.suppress(Exception):
+            ctypes.CDLL(None).fflush(None)  # flush C stdio while fd 1 is still /dev/null
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)

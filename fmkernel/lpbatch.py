@@ -22,16 +22,13 @@ Row order inside the model (the dual ray of :meth:`HotCellModel.dual_ray` follow
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import os
-import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from .io import stdout_silenced
 from .lp import LPStatus
 
 __all__ = ["HotCellModel", "HotResult", "available"]
@@ -42,23 +39,6 @@ try:  # pragma: no cover - exercised when highspy is missing
     import highspy as _highspy
 except ImportError:  # pragma: no cover
     _highspy = None  # type: ignore[assignment]
-
-
-@contextlib.contextmanager
-def _stdout_silenced() -> Iterator[None]:
-    """Point file descriptor 1 at /dev/null while HiGHS prints its banner."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        with contextlib.suppress(Exception):
-            ctypes.CDLL(None).fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def available() -> bool:
@@ -171,7 +151,7 @@ class HotCellModel:
         self.hi = np.concatenate([np.asarray(hi, float), [1.0]])
         cost = np.zeros(n + 1)
         cost[n] = -1.0
-        with _stdout_silenced():  # the first Highs() of a process prints a banner on fd 1
+        with stdout_silenced():  # the first Highs() of a process prints a banner on fd 1
             h = _highspy.Highs()
         for k, v in _OPTIONS.items():
             h.setOptionValue(k, v)

@@ -16,17 +16,14 @@ bounds take the rest: with ``r = y_eq A_eq + y_ub A_ub`` we set ``y_lower = max(
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
-import os
-import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from fmkernel.hookspecs import hookimpl
+from fmkernel.io import stdout_silenced
 from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus
 from fmkernel.numbers import Mode
 
@@ -97,23 +94,6 @@ _ZEROS: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # zero costs, integralit
 _MINUS_INF: dict[int, np.ndarray] = {}                  # lower sides of A_ub rows by m_ub
 #: Relative tolerance of the float sanity check of a Farkas vector built from a dual ray.
 _FARKAS_RTOL = 1e-9
-
-
-@contextlib.contextmanager
-def _stdout_silenced() -> Iterator[None]:
-    """Point file descriptor 1 at /dev/null (C-level output, e.g. the HiGHS banner)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        with contextlib.suppress(Exception):
-            ctypes.CDLL(None).fflush(None)  # flush C stdio while fd 1 is still /dev/null
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def with_extra_rows(base: LPProblem, A_extra: Any, b_extra: Any) -> LPProblem:
@@ -353,7 +333,7 @@ class HighsBackend:
         if self._highs is None:
             if _highspy is None:
                 raise RuntimeError("highspy not installed: pip install highspy")
-            with _stdout_silenced():  # the banner of the first Highs() goes to fd 1
+            with stdout_silenced():  # the banner of the first Highs() goes to fd 1
                 h = _highspy.Highs()
             for key, value in {**DEFAULT_OPTIONS, **self._options}.items():
                 h.setOptionValue(key, value)
