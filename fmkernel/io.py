@@ -13,7 +13,27 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["dumps_json", "stdout_silenced", "write_atomic", "write_json_atomic"]
+__all__ = [
+    "check_output_path",
+    "dumps_json",
+    "stdout_silenced",
+    "write_atomic",
+    "write_json_atomic",
+]
+
+
+def check_output_path(path: str | os.PathLike[str], *, field: str, what: str) -> None:
+    """Check, before any work, that ``path`` can be an output file: not a directory, and in a
+    directory that exists.  Raises :class:`~fmkernel.errors.InputError` naming ``field``."""
+    from .errors import InputError
+
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{path} is a directory", field=field,
+                         fix=f"give a file name for the {what}")
+    if not p.resolve().parent.is_dir():
+        raise InputError(f"the directory of {path} does not exist", field=field,
+                         fix=f"create it or write the {what} elsewhere")
 
 
 def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:

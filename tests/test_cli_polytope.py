@@ -129,6 +129,15 @@ def test_certificate_into_a_missing_directory(tmp_path):
     assert r.exit_code == 2 and "does not exist" in r.stderr and r.stdout == ""
 
 
+def test_certificate_onto_a_directory(tmp_path):
+    """Checked before solving: the message names the directory, not an internal temp file."""
+    out = tmp_path / "adir"
+    out.mkdir()
+    r = _run("polytope", "check", _write(tmp_path, PROBLEMS), "--certify", "-o", str(out))
+    assert r.exit_code == 2 and "is a directory" in r.stderr and ".tmp" not in r.stderr
+    assert list(out.iterdir()) == []
+
+
 def test_certificate_needs_exact_mode(tmp_path):
     cert = tmp_path / "c.json"
     r = _run("polytope", "check", _write(tmp_path, PROBLEMS), "-o", str(cert))

@@ -8,13 +8,12 @@ certificate_items`; this module only parses, calls and prints.  Exit 0 when the 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import click
 
 from ..errors import FmkernelError, InputError
-from ..io import dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_atomic
 from ..numbers import Mode
 from ..pipeline import PipelineReport, run_pipeline
 from ..plan import load_plan
@@ -132,17 +131,6 @@ def _short(x: str) -> str:
     return "0" if abs(f) < 1e-12 else f"{f:.4g}"
 
 
-def _check_out(path: str | None, field: str) -> None:
-    if path is None:
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{path} is a directory", field=field, fix="give a file name")
-    if not p.resolve().parent.is_dir():
-        raise InputError(f"the directory of {path} does not exist", field=field,
-                         fix="create it or choose another path")
-
-
 def _write(path: str, text: str, field: str) -> None:
     try:
         write_atomic(path, text)
@@ -168,7 +156,8 @@ def register(group: click.Group) -> None:
     def plan_cmd(plan: str, exact: bool, certify: bool, out: str | None, as_json: bool,
                  plot_dir: str | None) -> None:
         """Run the whole pipeline on PLAN: exit 0 verified, 1 not verified, 2 bad input."""
-        _check_out(out, "--output")
+        if out is not None:
+            check_output_path(out, field="--output", what="report")
         if plot_dir is not None:
             from ..plots import prepare_plot_dir
 
@@ -201,7 +190,8 @@ def register(group: click.Group) -> None:
         from ..certificate import build_certificate, check_certificate, dumps_certificate
         from ..pipeline import certificate_items
 
-        _check_out(out, "--output")
+        if out is not None:
+            check_output_path(out, field="--output", what="certificate")
         rep = run_pipeline(load_plan(plan), mode=Mode.EXACT, certify=True)
         js = pipeline_json(rep)
         if not rep.ok:

@@ -21,7 +21,7 @@ import click
 
 from ..certificate import build_certificate, dumps_certificate, lp_item, problem_from_json
 from ..errors import FmkernelError, InputError
-from ..io import dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_atomic
 from ..lp import LPProblem, LPResult, LPStatus
 from ..numbers import Mode, format_number, load_json_exact
 from ..registry import get_registry
@@ -147,9 +147,8 @@ def register(group: click.Group) -> None:
         if cert_path is not None and not exact:
             raise InputError("a certificate needs exact verdicts", field="-o",
                              fix="add --certify, or use an exact backend: --backend cdd-gmp")
-        if cert_path is not None and not (Path(cert_path).resolve().parent.is_dir()):
-            raise InputError(f"the directory of {cert_path} does not exist", field="-o",
-                             fix="create it or write the certificate elsewhere")
+        if cert_path is not None:
+            check_output_path(cert_path, field="-o", what="certificate")
         problems, as_list = read_problems(file, Mode.EXACT if exact else Mode.FLOAT)
         results = check_problems(problems, backend, certify)
         if cert_path is not None:

@@ -13,7 +13,7 @@ from typing import Any
 import click
 
 from ..errors import InputError
-from ..io import dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_atomic
 from ..lattice import (
     Lattice,
     contact_lattice,
@@ -48,17 +48,6 @@ def _ids(asm: Assembly, cp_id: str | None) -> list[str]:
                          source=str(asm.plan.source), field="--critical-point",
                          fix="give one of the plan's critical point ids")
     return [cp_id]
-
-
-def _check_output(path: str, what: str) -> None:
-    """An output path must be a file in an existing directory (checked before computing)."""
-    p = Path(path)
-    if p.is_dir():
-        raise InputError(f"{path} is a directory", field="-o",
-                         fix=f"give a file name for the {what}")
-    if not p.resolve().parent.is_dir():
-        raise InputError(f"the directory of {path} does not exist", field="-o",
-                         fix=f"create it or write the {what} elsewhere")
 
 
 def _radius(value: str | None) -> float | None:
@@ -182,7 +171,7 @@ def register(group: click.Group) -> None:
             raise InputError("-o CERT writes certificates, which only --certify produces",
                              field="-o", fix="add --certify")
         if cert_out is not None:
-            _check_output(cert_out, "certificate")
+            check_output_path(cert_out, field="-o", what="certificate")
         asm, lattices = _lattices(plan, cp_id, mode, cert, r)
         if cert_out is not None:
             write_atomic(cert_out, dumps_json(_combined_certificate([lat for _, lat in lattices])))
@@ -222,7 +211,7 @@ def register(group: click.Group) -> None:
         if suffix not in _IMAGE:
             raise InputError(f"unknown output type {suffix or '(none)'!r}", field="-o",
                              fix="name the file .dot, .gv, .svg, .png or .pdf")
-        _check_output(out, "drawing")
+        check_output_path(out, field="-o", what="drawing")
         asm = load_assembly(load_plan(plan))
         ids = _ids(asm, cp_id)
         if len(ids) != 1:

@@ -8,12 +8,11 @@ fails (an undesired contact possible, a landing outside the extent, ...), 2 on b
 from __future__ import annotations
 
 from fractions import Fraction
-from pathlib import Path
 from typing import Any
 
 import click
 
-from ..io import dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_atomic
 from ..numbers import Mode
 from ..plan import load_plan
 from ..verify import Method, VerifyReport, num, verdict_of, verify_plan
@@ -194,13 +193,7 @@ def register(group: click.Group) -> None:
             raise InputError("--certificate needs --certify", field="--certificate",
                              fix="add --certify")
         if cert_path is not None:
-            cp = Path(cert_path)
-            if cp.is_dir():
-                raise InputError(f"{cert_path} is a directory", field="--certificate",
-                                 fix="give a file name for the certificate")
-            if not cp.resolve().parent.is_dir():
-                raise InputError(f"the directory of {cert_path} does not exist",
-                                 field="--certificate", fix="create it or choose another path")
+            check_output_path(cert_path, field="--certificate", what="certificate")
         mode = Mode.EXACT if (exact or certify) else Mode.FLOAT
         rep = verify_plan(load_plan(plan), mode=mode, method=Method(method), certify=certify,
                           legal=legal)

@@ -6,13 +6,12 @@ one-line message and exit code 2 (through the group's handler), and no output fi
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import click
 
 from ..errors import InputError
-from ..io import dumps_json
+from ..io import check_output_path, dumps_json
 from ..numbers import Mode, format_number
 from ..wrench import (
     Classification,
@@ -86,9 +85,8 @@ def register(group: click.Group) -> None:
         FILE (JSON, or TOML by suffix) gives mu, planar, origin, contacts (point, normal,
         velocity), and optionally extra_vectors, wrenches to classify and radius (for --plot).
         """
-        if plot_path is not None and not Path(plot_path).resolve().parent.is_dir():
-            raise InputError(f"the directory of {plot_path} does not exist", field="--plot",
-                             fix="create it or write the diagram elsewhere")
+        if plot_path is not None:
+            check_output_path(plot_path, field="--plot", what="diagram")
         mode = Mode.EXACT if exact else Mode.FLOAT
         problem = load_wrench_file(file, mode=mode)
         try:
