@@ -19,6 +19,7 @@ __all__ = [
     "stdout_silenced",
     "write_atomic",
     "write_json_atomic",
+    "write_output",
 ]
 
 
@@ -34,6 +35,18 @@ def check_output_path(path: str | os.PathLike[str], *, field: str, what: str) ->
     if not p.resolve().parent.is_dir():
         raise InputError(f"the directory of {path} does not exist", field=field,
                          fix=f"create it or write the {what} elsewhere")
+
+
+def write_output(path: str | os.PathLike[str], data: str | bytes, *, field: str) -> None:
+    """:func:`write_atomic` for a command's output file: a write failure (permissions, full
+    disk) is an :class:`~fmkernel.errors.InputError` naming ``field``, not a traceback."""
+    from .errors import InputError
+
+    try:
+        write_atomic(path, data)
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}", field=field,
+                         fix="choose a writable path") from None
 
 
 def write_atomic(path: str | os.PathLike[str], data: str | bytes) -> None:

@@ -13,7 +13,7 @@ from typing import Any
 import click
 
 from ..errors import FmkernelError, InputError
-from ..io import check_output_path, dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_output
 from ..numbers import Mode
 from ..pipeline import PipelineReport, run_pipeline
 from ..plan import load_plan
@@ -131,14 +131,6 @@ def _short(x: str) -> str:
     return "0" if abs(f) < 1e-12 else f"{f:.4g}"
 
 
-def _write(path: str, text: str, field: str) -> None:
-    try:
-        write_atomic(path, text)
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror}", field=field,
-                         fix="choose a writable path") from None
-
-
 def register(group: click.Group) -> None:
     """Add ``plan`` and ``certify`` to the CLI group."""
 
@@ -171,7 +163,7 @@ def register(group: click.Group) -> None:
 
             write_plots(rep, plot_dir)
         if out is not None:
-            _write(out, text, "--output")
+            write_output(out, text, field="--output")
         click.echo(text if as_json else _text(js), nl=False)
         if not rep.ok:
             raise click.exceptions.Exit(1)
@@ -210,7 +202,7 @@ def register(group: click.Group) -> None:
             bad = chk.failures[0]
             raise InputError(f"the certificate fails its own check at item {bad.id}",
                              fix="report the plan")
-        _write(out, dumps_certificate(cert), "--output")
+        write_output(out, dumps_certificate(cert), field="--output")
         click.echo(_text(js), nl=False)
         kinds: dict[str, int] = {}
         for it in cert["items"]:

@@ -21,7 +21,7 @@ import click
 
 from ..certificate import build_certificate, dumps_certificate, lp_item, problem_from_json
 from ..errors import FmkernelError, InputError
-from ..io import check_output_path, dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_output
 from ..lp import LPProblem, LPResult, LPStatus
 from ..numbers import Mode, format_number, load_json_exact
 from ..registry import get_registry
@@ -160,11 +160,7 @@ def register(group: click.Group) -> None:
                     click.echo(f"fmkernel: warning: problem {i} left out of the certificate: "
                                f"{exc}", err=True)
             if items:
-                try:
-                    write_atomic(cert_path, dumps_certificate(build_certificate(items)))
-                except OSError as exc:
-                    raise InputError(f"cannot write the certificate ({exc})", source=cert_path,
-                                     field="-o") from None
+                write_output(cert_path, dumps_certificate(build_certificate(items)), field="-o")
             else:
                 click.echo("fmkernel: warning: no exact verdict, no certificate written",
                            err=True)

@@ -13,7 +13,7 @@ from typing import Any
 import click
 
 from ..errors import InputError
-from ..io import check_output_path, dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_output
 from ..lattice import (
     Lattice,
     contact_lattice,
@@ -174,7 +174,8 @@ def register(group: click.Group) -> None:
             check_output_path(cert_out, field="-o", what="certificate")
         asm, lattices = _lattices(plan, cp_id, mode, cert, r)
         if cert_out is not None:
-            write_atomic(cert_out, dumps_json(_combined_certificate([lat for _, lat in lattices])))
+            combined = _combined_certificate([lat for _, lat in lattices])
+            write_output(cert_out, dumps_json(combined), field="-o")
         if as_json:
             click.echo(dumps_json(states_report(asm, lattices, mode, cert)), nl=False)
             return

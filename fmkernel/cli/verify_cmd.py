@@ -12,7 +12,7 @@ from typing import Any
 
 import click
 
-from ..io import check_output_path, dumps_json, write_atomic
+from ..io import check_output_path, dumps_json, write_output
 from ..numbers import Mode
 from ..plan import load_plan
 from ..verify import Method, VerifyReport, num, verdict_of, verify_plan
@@ -215,11 +215,7 @@ def register(group: click.Group) -> None:
                                  "report the plan") from None
         out = dumps_json(js) if as_json else _text(js)
         if cert_path is not None and cert_text is not None:
-            try:
-                write_atomic(cert_path, cert_text)
-            except OSError as exc:
-                raise InputError(f"cannot write {cert_path}: {exc.strerror}",
-                                 field="--certificate", fix="choose a writable path") from None
+            write_output(cert_path, cert_text, field="--certificate")
         click.echo(out, nl=False)
         if not rep.ok:
             raise click.exceptions.Exit(1)
