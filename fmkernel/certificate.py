@@ -357,7 +357,7 @@ def _check_header(obj: Any, source: str | None) -> None:
 def _load_builtin_item_kinds() -> None:
     """Import the modules that register fmkernel's own item kinds beyond ``lp-feasibility``
     (imported here, lazily, because they import this module)."""
-    from . import pipeline  # noqa: F401  (registers "wrench-halfspaces")
+    from . import plan_certificate  # noqa: F401  (registers "wrench-halfspaces")
 
 
 def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> CheckReport:

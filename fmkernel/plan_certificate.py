@@ -1,0 +1,498 @@
+"""The certificate of a certified pipeline report (paper §4–7, issue 7): the items
+:func:`certificate_items` writes and the ``"wrench-halfspaces"`` item kind.
+
+:func:`certificate_items` turns a certified :class:`fmkernel.pipeline.PipelineReport` into
+``fmkernel-certificate`` items: the validity witness of every traversed state (from the
+certified lattice), every forward-projection emptiness proof (Farkas vectors of the certified
+projection) and the wrench halfspaces of every sliding state (item kind
+``"wrench-halfspaces"``, registered when this module is imported: its checker ties each
+recorded normal and contact point to the recorded C-surface row ``[N; r × N]`` and re-derives
+η and m_i of eq. (5)–(16) from the recorded points, normals, velocities and μ with rationals).
+Each LP item carries a ``derivation`` from the ``"geometry"`` item's blocks
+(:mod:`fmkernel.certgeom`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .certgeom import check_derivation
+from .certificate import (
+    KIND_GEOMETRY,
+    CertificateFormatError,
+    problem_from_json,
+    problem_to_json,
+    register_item_kind,
+)
+from .errors import FmkernelError, InputError
+from .exactcheck import Check
+from .lattice import Lattice
+from .numbers import Mode, fraction_to_str, parse_exact
+from .polytope import HPolytope
+from .uncertainty import pose_indices
+from .verify import StateWrench
+
+if TYPE_CHECKING:
+    from .pipeline import PipelineReport
+
+__all__ = ["KIND_WRENCH", "certificate_items", "derive_wrench_halfspaces", "wrench_item"]
+
+KIND_WRENCH = "wrench-halfspaces"
+
+
+def _set(st: Sequence[str]) -> str:
+    return "{" + ", ".join(st) + "}"
+
+
+# ---------------------------------------------------------------------------------------------
+# the wrench-halfspaces certificate item
+# ---------------------------------------------------------------------------------------------
+def _cross(a: Sequence[Fraction], b: Sequence[Fraction]) -> list[Fraction]:
+    if len(a) == 2:   # planar (x, z): M = x F_z − z F_x
+        return [a[0] * b[1] - a[1] * b[0]]
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
+    return sum((x * y for x, y in zip(a, b, strict=True)), Fraction(0))
+
+
+def _residual(x: Sequence[Fraction], others: Sequence[Sequence[Fraction]]) -> list[Fraction]:
+    """x minus its orthogonal projection on span(others), by exact Gram–Schmidt."""
+    basis: list[list[Fraction]] = []
+    for o in others:
+        r = list(o)
+        for b in basis:
+            c = _dot(r, b) / _dot(b, b)
+            r = [ri - c * bi for ri, bi in zip(r, b, strict=True)]
+        if any(r):
+            basis.append(r)
+    out = list(x)
+    for b in basis:
+        c = _dot(out, b) / _dot(b, b)
+        out = [oi - c * bi for oi, bi in zip(out, b, strict=True)]
+    return out
+
+
+def derive_wrench_halfspaces(r: Sequence[Sequence[Fraction]], n: Sequence[Sequence[Fraction]],
+                             v: Sequence[Sequence[Fraction]], mu: Fraction
+                             ) -> tuple[list[Fraction], list[list[Fraction]],
+                                        list[list[Fraction]], list[Fraction]]:
+    """η and m_i of paper §7 in rationals, from the contact data as given (not normalized).
+
+    Parameters
+    ----------
+    r, n, v : sequence of k vectors, each of length p (2 planar ``(x, z)``, 3 in 6-dof form)
+        Contact points (relative to the moment origin), unit normals, unit velocities.
+    mu : Fraction
+
+    Returns
+    -------
+    eta : list of Fraction, length d
+        Residual of ``s = [V; W]`` against ``u_1 … u_k`` (eq. (7), (10), (13)).
+    m : list of k lists, length d
+        Residual of ``u_i`` against the other ``u_j`` and s (eq. (15), (16)).
+    U : list of k lists
+        ``u_i = [A_i; B_i]``, ``A_i = −n_i + μ v_i``, ``B_i = r_i × A_i`` (eq. (5)).
+    s : list of Fraction
+        ``[Σ v_i; Σ r_i × v_i]``.
+    """
+    U = []
+    for ri, ni, vi in zip(r, n, v, strict=True):
+        A = [-a + mu * b for a, b in zip(ni, vi, strict=True)]
+        U.append(A + _cross(ri, A))
+    p = len(v[0])
+    V = [sum((vi[j] for vi in v), Fraction(0)) for j in range(p)]
+    Ws = [_cross(ri, vi) for ri, vi in zip(r, v, strict=True)]
+    W = [sum((w[j] for w in Ws), Fraction(0)) for j in range(len(Ws[0]))]
+    s = V + W
+    eta = _residual(s, U)
+    m = [_residual(U[i], [*U[:i], *U[i + 1:], s]) for i in range(len(U))]
+    return eta, m, U, s
+
+
+def _q(x: Any) -> Fraction:
+    """A float as a short rational within 1e-15 relative (the certificate's data)."""
+    f = Fraction(x) if not isinstance(x, float) else Fraction(x).limit_denominator(10**15)
+    return f
+
+
+def _point_on_row(N: Sequence[Fraction], M: Sequence[Fraction], near: Sequence[Fraction]
+                  ) -> list[Fraction]:
+    """The point r with ``r × N = M`` (a C-surface row ``[N; M]``) closest to ``near``:
+    ``r = (N × M) / (N·N) + ((near·N) / (N·N)) N`` (planar: ``M (N_z, −N_x) / (N·N) + …``)."""
+    nn = _dot(N, N)
+    t = _dot(near, N) / nn
+    if len(N) == 2:
+        base = [M[0] * N[1] / nn, -M[0] * N[0] / nn]
+    else:
+        base = [c / nn for c in _cross(N, M)]
+    return [b + t * x for b, x in zip(base, N, strict=True)]
+
+
+def wrench_item(w: StateWrench, ident: str, mu: Any,
+                rows: Sequence[Sequence[Any]]) -> dict[str, Any]:
+    """A ``"wrench-halfspaces"`` item for one sliding state's constraints.
+
+    Parameters
+    ----------
+    w : StateWrench
+        With constraints (float, from :func:`fmkernel.verify.verify_plan`).
+    ident : str
+    mu : number
+        The plan's friction coefficient.
+    rows : sequence of k rows, each of length 2p (3 planar, 6 in 6-dof form)
+        The pose part ``[N_i; M_i]`` of each contact's C-surface row (exact), with
+        ``M_i = r_i × N_i`` for the contact point r_i relative to the reference point.
+
+    The recorded unit normal is ``N_i`` scaled by a rational near ``1/|N_i|`` (so exactly
+    parallel to the row), the recorded point the one on the row's line of action nearest the
+    float contact point, the velocity the float one made exactly tangent; η and m_i are derived
+    from exactly these numbers.
+
+    Raises
+    ------
+    FmkernelError
+        If ``w`` has no constraints, a row is not of the form ``[N; r × N]``, or the derived
+        halfspaces are degenerate.
+    """
+    if w.constraints is None:
+        raise FmkernelError(f"{ident}: no wrench constraints ({w.reason})")
+    st = w.constraints.state
+    p = 2 if st.planar else 3
+    muq = mu if isinstance(mu, Fraction) else Fraction(parse_exact(str(mu)))
+    rec = []
+    for lab, row, rf, vf in zip(w.state, rows, st.r.tolist(), st.v.tolist(), strict=True):
+        R = [Fraction(parse_exact(x)) if not isinstance(x, float) else _q(x) for x in row]
+        N, M = R[:p], R[p:]
+        if _dot(N, N) == 0 or (p == 3 and _dot(N, M) != 0):
+            raise FmkernelError(f"{ident}: the C-surface row of {lab} is not [N; r × N]")
+        scale = Fraction(1 / float(np.sqrt(float(_dot(N, N))))).limit_denominator(10**15)
+        n = [x * scale for x in N]
+        r = _point_on_row(N, M, [_q(x) for x in rf])
+        if max(abs(float(a) - b) for a, b in zip(r, rf, strict=True)) > 1e-9 * (
+                1 + max(abs(b) for b in rf)):
+            raise FmkernelError(f"{ident}: the contact point of {lab} is not on its C-surface "
+                                "row's line of action")
+        vi = [_q(x) for x in vf]
+        c = _dot(n, vi) / _dot(n, n)
+        rec.append((lab, R, r, n, [a - c * b for a, b in zip(vi, n, strict=True)]))
+    eta, m, U, s = derive_wrench_halfspaces([x[2] for x in rec], [x[3] for x in rec],
+                                            [x[4] for x in rec], muq)
+    if _dot(eta, s) <= 0 or any(_dot(mi, ui) <= 0 for mi, ui in zip(m, U, strict=True)):
+        raise FmkernelError(f"{ident}: degenerate wrench halfspaces in rationals")
+    strs = lambda xs: [fraction_to_str(x) for x in xs]  # noqa: E731
+    return {"kind": KIND_WRENCH, "id": ident, "state": list(w.state), "planar": st.planar,
+            "mu": fraction_to_str(muq),
+            "contacts": [{"row": strs(R), "r": strs(r), "normal": strs(n), "velocity": strs(v)}
+                         for _, R, r, n, v in rec],
+            "jamming": {"normal": strs(eta), "offset": "0", "sense": ">="},
+            "maintenance": [{"normal": strs(mi), "offset": "0", "sense": ">"} for mi in m]}
+
+
+def _fracs(x: Any, length: int, where: str, field: str) -> list[Fraction]:
+    if not isinstance(x, list) or len(x) != length:
+        raise CertificateFormatError(f"must be a list of {length} exact numbers", source=where,
+                                     field=field)
+    out = []
+    for t, val in enumerate(x):
+        if isinstance(val, float | bool) or isinstance(val, list | dict):
+            raise CertificateFormatError("must be an exact number", source=where,
+                                         field=f"{field}[{t}]", fix='write "p/q" strings')
+        try:
+            out.append(parse_exact(val))
+        except InputError as exc:
+            raise CertificateFormatError(exc.message, source=where, field=f"{field}[{t}]"
+                                         ) from None
+    return out
+
+
+def _check_wrench_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
+    """Checker of ``"wrench-halfspaces"``: re-derive η, m_i (§7) from the recorded contacts."""
+    allowed = {"kind", "id", "state", "planar", "mu", "contacts", "jamming", "maintenance",
+               "blocks"}
+    extra = sorted(set(item) - allowed)
+    if extra:
+        raise CertificateFormatError(f"unknown field {extra[0]!r}", source=where,
+                                     field=extra[0])
+    planar = item.get("planar")
+    if not isinstance(planar, bool):
+        raise CertificateFormatError("must be true or false", source=where, field="planar")
+    p, d = (2, 3) if planar else (3, 6)
+    mu = _fracs([item.get("mu")], 1, where, "mu")[0]
+    cts = item.get("contacts")
+    if not isinstance(cts, list) or not cts or len(cts) + 1 > d:
+        raise CertificateFormatError(f"must be a list of 1 to {d - 1} contacts", source=where,
+                                     field="contacts")
+    r, n, v, rows = [], [], [], []
+    for i, c in enumerate(cts):
+        if not isinstance(c, Mapping) or set(c) != {"row", "r", "normal", "velocity"}:
+            raise CertificateFormatError('a contact is {"row", "r", "normal", "velocity"}',
+                                         source=where, field=f"contacts[{i}]")
+        rows.append(_fracs(c["row"], d, where, f"contacts[{i}].row"))
+        r.append(_fracs(c["r"], p, where, f"contacts[{i}].r"))
+        n.append(_fracs(c["normal"], p, where, f"contacts[{i}].normal"))
+        v.append(_fracs(c["velocity"], p, where, f"contacts[{i}].velocity"))
+    jam, mnt = item.get("jamming"), item.get("maintenance")
+    if not isinstance(jam, Mapping) or not isinstance(mnt, list) or len(mnt) != len(cts) \
+            or not all(isinstance(h, Mapping) for h in mnt):
+        raise CertificateFormatError("jamming is a halfspace, maintenance one per contact",
+                                     source=where, field="maintenance")
+    claimed = [("jamming", jam, ">=")] + [(f"maintenance[{i}]", h, ">")
+                                          for i, h in enumerate(mnt)]
+    normals = []
+    for name, h, sense in claimed:
+        if h.get("sense") != sense or h.get("offset") not in ("0", 0):
+            return "halfspaces", Check(False, f"{name}.sense", f"{name} must be normal·w "
+                                       f"{sense} 0")
+        normals.append(_fracs(h.get("normal"), d, where, f"{name}.normal"))
+    if mu < 0:
+        return "halfspaces", Check(False, "mu", f"μ = {mu} is negative")
+    for i in range(len(cts)):
+        N, M = rows[i][:p], rows[i][p:]
+        if _cross(n[i], N) != [0] * (d - p) or _dot(n[i], N) <= 0:
+            return "halfspaces", Check(False, f"contacts[{i}].normal",
+                                       "not along the C-surface row's normal N")
+        if _cross(r[i], N) != M:
+            return "halfspaces", Check(False, f"contacts[{i}].r",
+                                       f"r × N = {_cross(r[i], N)}, the row has {M}")
+        if _dot(n[i], v[i]) != 0:
+            return "halfspaces", Check(False, f"contacts[{i}].velocity",
+                                       f"not tangent: n·v = {_dot(n[i], v[i])}")
+    eta, m, U, s = derive_wrench_halfspaces(r, n, v, mu)
+    for (name, _, _), got, want in zip(claimed, normals, [eta, *m], strict=True):
+        for t, (g, w) in enumerate(zip(got, want, strict=True)):
+            if g != w:
+                return "halfspaces", Check(False, f"{name}.normal[{t}]",
+                                           f"recorded {g}, re-derived {w}")
+    if _dot(eta, s) <= 0:
+        return "halfspaces", Check(False, "jamming.normal", "η·[V;W] <= 0: [V;W] lies in S")
+    for i, (mi, ui) in enumerate(zip(m, U, strict=True)):
+        if _dot(mi, ui) <= 0:
+            return "halfspaces", Check(False, f"maintenance[{i}].normal",
+                                       "m_i·u_i <= 0: u_i in the span of the others")
+    return "halfspaces", Check(True)
+
+
+register_item_kind(KIND_WRENCH, _check_wrench_item)
+
+
+# ---------------------------------------------------------------------------------------------
+def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
+    """Every decision the verdict of a certified report rests on, as certificate items.
+
+    * ``lattice/{cp}/{C} in L: valid`` (and ``exact`` when proved): the exact witness of each
+      traversed state C (from :func:`fmkernel.lattice.lattice_certificate`);
+    * ``pnt{k}/{cp}/step{i}/{H}``: the Farkas vector (or witness) of each undesired contact's
+      forward-projection test (:func:`fmkernel.verify.certificate_items`);
+    * ``wrench/pnt{k}/{cp}/{C}``: the §7 halfspaces of each sliding state.
+
+    Raises
+    ------
+    InputError
+        If the report is not certified.
+    """
+    from .lattice import lattice_certificate
+    from .verify import certificate_items as verify_items
+
+    if not report.certify:
+        raise InputError("certificate items need certified mode", fix="run with --certify")
+    items: list[dict[str, Any]] = []
+    geo = _Geometry()
+    done: set[str] = set()
+    for c in report.critical_points:
+        if c.critical_point in done:
+            continue
+        done.add(c.critical_point)
+        keys = {n.key for other in report.critical_points
+                if other.critical_point == c.critical_point for n in other.path.nodes
+                if n is not None}
+        prefixes = [f"{{{','.join(n.contacts)}}} in " for n in c.lattice.states if n.key in keys]
+        for it in lattice_certificate(c.lattice)["items"]:
+            if any(it["id"].startswith(pf) for pf in prefixes):
+                it = {**it, "id": f"lattice/{c.critical_point}/{it['id']}"}
+                items.append(_with_derivation(it, geo, _lattice_derivation(
+                    it, c.lattice, c.critical_point, geo, c.verify.contacts,
+                    len(pose_indices(c.verify.R0.space)) == 3)))
+    for it in verify_items(report.verify):
+        items.append(_with_derivation(it, geo, _projection_derivation(it, report, geo)))
+    mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
+    for c in report.critical_points:
+        space = c.verify.R0.space
+        pidx = pose_indices(space)
+        for w in c.strategy.wrench:
+            if w.constraints is not None:
+                rows = [np.asarray(c.verify.contacts[lab].row, dtype=object)[pidx].tolist()
+                        for lab in w.state]
+                it = wrench_item(w, f"wrench/pnt{c.pnt_index}/{c.critical_point}/"
+                                 f"{_set(w.state)}", mu, rows)
+                names = [_row_block(geo, f"{c.critical_point}/contact/{lab}", it["contacts"][t]
+                                    ["row"]) for t, lab in enumerate(w.state)]
+                if all(n is not None for n in names):
+                    it["blocks"] = names
+                items.append(it)
+    if geo.blocks:
+        used = geo.used()
+        items.insert(0, {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": used,
+                         "contacts": {k: v for k, v in geo.contacts.items() if k in used}})
+    return items
+
+
+# ---------------------------------------------------------------------------------------------
+# derivations: how each LP item's rows are built from the geometry blocks (fmkernel.certgeom)
+# ---------------------------------------------------------------------------------------------
+class _Geometry:
+    """Named geometry blocks in JSON problem form; a name is reused only for equal content."""
+
+    def __init__(self) -> None:
+        self.blocks: dict[str, dict[str, Any]] = {}
+        self.contacts: dict[str, dict[str, Any]] = {}
+        self._used: set[str] = set()
+
+    def add_contact(self, name: str, poly: HPolytope, pc: Any, planar: bool) -> str:
+        """A contact block, with its features when they re-derive its C-surface row."""
+        name = self.add(name, poly)
+        if name not in self.contacts:
+            rec = _features_record(pc, planar)
+            if rec is not None and _surface_ok(rec, self.blocks[name]):
+                self.contacts[name] = rec
+        return name
+
+    def add(self, name: str, poly: HPolytope) -> str:
+        obj = problem_to_json(poly.to_mode(Mode.EXACT).to_lp())
+        k, cand = 1, name
+        while cand in self.blocks and self.blocks[cand] != obj:
+            k += 1
+            cand = f"{name}#{k}"
+        self.blocks[cand] = obj
+        return cand
+
+    def use(self, names: Sequence[str]) -> None:
+        self._used.update(names)
+
+    def used(self) -> dict[str, dict[str, Any]]:
+        return {k: v for k, v in self.blocks.items() if k in self._used}
+
+
+def _row_block(geo: _Geometry, base: str, row: Sequence[str]) -> str | None:
+    """The used contact block named ``base`` (or ``base#k``) whose C-surface row on the pose
+    variables is ``row``."""
+    for name in geo.used():
+        rec = geo.contacts.get(name)
+        if (name == base or name.startswith(base + "#")) and rec is not None:
+            b = geo.blocks[name]
+            coef = dict(zip(b["variables"], b["A_eq"][0], strict=True))
+            if [parse_exact(coef.get(v, "0")) for v in rec["pose"]] == [parse_exact(x)
+                                                                        for x in row]:
+                return name
+    return None
+
+
+def _with_derivation(item: dict[str, Any], geo: _Geometry, der: dict[str, Any] | None
+                     ) -> dict[str, Any]:
+    """The item with its derivation, if the blocks rebuild exactly its recorded problem."""
+    if der is None:
+        return item
+    p = problem_from_json(item["problem"], mode=Mode.EXACT)
+    blocks = {b: problem_from_json(geo.blocks[b], mode=Mode.EXACT) for b in der["blocks"]}
+    if not check_derivation(p, blocks, der).ok:
+        return item
+    geo.use(der["blocks"])
+    out = {**item, "derivation": der}
+    if "tighten" in der:
+        out["derivation"] = {**der, "tighten": {**der["tighten"],
+                                                "delta": fraction_to_str(der["tighten"]["delta"])}}
+    return out
+
+
+def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo: _Geometry,
+                        prim: Mapping[str, Any], planar: bool) -> dict[str, Any] | None:
+    """``valid``: space, L_j, H_i (i ∈ C) — :func:`fmkernel.lattice.region`; ``exact``: the
+    same, then the separation rows of the other contacts in L_j tightened by δ."""
+    head, claim = item["id"].rsplit(": ", 1)
+    st, cell_id = head.split("/", 2)[2].split(" in ", 1)
+    ids = [x for x in st.strip("{}").split(",") if x]
+    cts = {c.id: c for c in lattice.contacts}
+    cells = {c.id: c for c in lattice.cells}
+    if cell_id not in cells or any(i not in cts for i in ids) or claim not in ("valid",
+                                                                              "exact"):
+        return None
+    space = HPolytope(lattice.space, *_no_rows(lattice.space.dim))
+    names = [geo.add(f"{cp}/space", space), geo.add(f"{cp}/cell/{cell_id}",
+                                                  cells[cell_id].polytope)]
+    names += [geo.add_contact(f"{cp}/contact/{i}", cts[i].polytope, prim.get(i), planar)
+              for i in ids]
+    der: dict[str, Any] = {"blocks": names}
+    if claim == "exact":
+        cell = cells[cell_id]
+        rows = [cell.separation[c] for c in cts if c not in ids]
+        m = sum(problem_from_json(geo.blocks[b], mode=Mode.EXACT).m_ub for b in names)
+        p = problem_from_json(item["problem"], mode=Mode.EXACT)
+        if not rows or p.m_ub != m + len(rows):
+            return None
+        cb = problem_from_json(geo.blocks[names[1]], mode=Mode.EXACT)
+        delta = Fraction(cb.b_ub[rows[0]]) - Fraction(p.b_ub[m])
+        der["tighten"] = {"block": names[1], "rows": rows, "delta": delta}
+    return der
+
+
+def _no_rows(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return (np.zeros((0, n), dtype=object), np.zeros(0, dtype=object),
+            np.zeros((0, n), dtype=object), np.zeros(0, dtype=object))
+
+
+def _projection_derivation(item: Mapping[str, Any], report: PipelineReport, geo: _Geometry
+                           ) -> dict[str, Any] | None:
+    """``pnt{k}/{cp}/step{i}/{H}``: the lifted sound forward projection F_i, then H."""
+    parts = item["id"].split("/")
+    k, step, lab = int(parts[0][3:]), int(parts[2][4:]), parts[3]
+    cp = report.verify.critical_points[k]
+    if cp.sound is None:
+        return None
+    F = cp.sound[step].step.F
+    H = cp.undesired(step)[lab]
+    planar = len(pose_indices(cp.R0.space)) == 3
+    return {"blocks": [geo.add(f"pnt{k}/{cp.critical_point}/step{step}/F", F.lifted),
+                       geo.add_contact(f"{cp.critical_point}/contact/{lab}",
+                                       H.to_mode(F.mode), cp.contacts.get(lab), planar)]}
+
+
+#: The feature fields :func:`fmkernel.certgeom.surface_row` reads, per contact type.
+_FEATURE_FIELDS = {
+    "vertex_face": (("position",), ("normal",)), "vertex_edge": (("position",), ("normal",)),
+    "face_vertex": (("normal",), ("position",)), "edge_vertex": (("normal",), ("position",)),
+    "edge_edge": (("p0", "p1", "face_normals"), ("p0", "p1", "face_normals")),
+}
+
+
+def _features_record(pc: Any, planar: bool) -> dict[str, Any] | None:
+    """The certificate record of a primitive contact's features (exact strings), or None."""
+    if pc is None or pc.type not in _FEATURE_FIELDS or pc.mode is not Mode.EXACT:
+        return None
+    strs = lambda xs: [fraction_to_str(Fraction(x)) for x in xs]  # noqa: E731
+    out: dict[str, Any] = {"type": pc.type, "planar": planar,
+                           "reference_point": strs(pc.reference_point),
+                           "pose": [pc.space.names[i] for i in pose_indices(pc.space)]}
+    for side, fields in zip(("moving", "stationary"), _FEATURE_FIELDS[pc.type], strict=True):
+        f = pc.features[side]
+        out[side] = {k: ([strs(v) for v in f[k]] if k == "face_normals" else strs(f[k]))
+                     for k in fields}
+    return out
+
+
+def _surface_ok(rec: Mapping[str, Any], block: Mapping[str, Any]) -> bool:
+    from .certgeom import check_surface_row, surface_row
+
+    feats = {side: {k: ([[parse_exact(x) for x in v] for v in vals] if k == "face_normals"
+                        else [parse_exact(x) for x in vals]) for k, vals in rec[side].items()}
+             for side in ("moving", "stationary")}
+    d = surface_row(rec["type"], feats, [parse_exact(x) for x in rec["reference_point"]],
+                    rec["planar"])
+    if isinstance(d, str) or not block.get("A_eq"):
+        return False
+    row = dict(zip(block["variables"], block["A_eq"][0], strict=True))
+    return check_surface_row(d, [parse_exact(row.get(v, "0")) for v in rec["pose"]])
