@@ -40,6 +40,7 @@ from .numbers import parse_exact
 from .space import Space, Variable
 
 __all__ = [
+    "DEFAULT_MAX_PATHS",
     "RESERVED_TABLES",
     "UNITS",
     "Assembly",
@@ -753,7 +754,10 @@ def _parts(rd: _Reader, value: Any, base_dir: Path, planar: bool) -> tuple[PartS
 # ------------------------------------------------------------------------------------------------
 # [[pnt]] and [uncertainty] (verification stage, paper §6; docs/plan-format.md)
 # ------------------------------------------------------------------------------------------------
-_PNT_KEYS = ("critical_point", "states", "virtual", "start", "velocities", "pose_error")
+_PNT_KEYS = ("critical_point", "states", "virtual", "start", "velocities", "pose_error", "goal",
+             "start_state", "max_paths")
+#: the default ``max_paths`` of the goal form (candidate paths tried by the path search)
+DEFAULT_MAX_PATHS = 24
 _VC_KEYS = ("row", "d", "contact", "offset")
 _UNC_KEYS = ("pose_error", "velocity_error_deg", "velocity_error_rad", "velocity_error", "mu")
 _VTAB_KEYS = ("direction", "angle_deg", "angle_rad")
@@ -794,6 +798,15 @@ class PNTSpec:
     #: this PNT's own R_0 half-widths (else a chained PNT starts from the region the previous
     #: PNT ended in, see docs/verify.md)
     pose_error: tuple[tuple[str, Fraction], ...] | None = None
+    #: the goal form: only the goal contact state is named and ``fmkernel plan`` searches the
+    #: lattice for the path (:mod:`fmkernel.path_search`); ``states``, ``virtual``, ``start``
+    #: and ``velocities`` are then empty
+    goal: tuple[str, ...] | None = None
+    #: the goal form's start state (None: ∅ for the first PNT, else the state the previous PNT
+    #: ends in)
+    start_state: tuple[str, ...] | None = None
+    #: the goal form's limit on the candidate paths tried
+    max_paths: int = DEFAULT_MAX_PATHS
 
 
 @dataclass(frozen=True)
@@ -974,6 +987,14 @@ def _pnts(rd: _Reader, value: Any, planar: bool, cp_ids: Sequence[str] | None
                 if q < 0:
                     raise rd.error(f"{w}.pose_error.{k}", f"negative pose error bound {_show(q)}",
                                    fix="give half-widths >= 0")
+        if "goal" in tab:
+            out.append(_goal_pnt(rd, tab, w, cp, own))
+            continue
+        for key in ("start_state", "max_paths"):
+            if key in tab:
+                raise rd.error(f"{w}.{key}", f"{key} belongs to the goal form",
+                               fix="add goal = [...] (the goal contact state), or remove "
+                                   f"{key}")
         rays = "start" in tab or "velocities" in tab
         if rays and "virtual" in tab:
             raise rd.error(w, "give either virtual constraints or start + velocities, not both",
@@ -1017,8 +1038,50 @@ def _pnts(rd: _Reader, value: Any, planar: bool, cp_ids: Sequence[str] | None
     return tuple(out)
 
 
+def _refs(rd: _Reader, value: Any, where: str, *, empty: bool) -> tuple[str, ...]:
+    if not isinstance(value, list) or (not value and not empty):
+        raise rd.error(where, "expected a non-empty array of contact references" if not empty
+                       else "expected an array of contact references",
+                       fix='e.g. ["P1", "peg.V2 ~ slot.E6"]')
+    refs = tuple(_contact_ref(rd, c, f"{where}[{k}]") for k, c in enumerate(value))
+    for k, r in enumerate(refs):
+        if r in refs[:k]:
+            raise rd.error(f"{where}[{k}]", f"contact {r!r} is named twice",
+                           fix="name each contact of the state once")
+    return refs
+
+
+def _goal_pnt(rd: _Reader, tab: Mapping[str, Any], w: str, cp: str,
+              own: tuple[tuple[str, Fraction], ...] | None) -> PNTSpec:
+    """The goal form of ``[[pnt]]``: ``goal`` (+ ``start_state``, ``max_paths``)."""
+    for key in ("states", "virtual", "start", "velocities"):
+        if key in tab:
+            raise rd.error(f"{w}.{key}", f"give either goal (the path is searched) or {key}, "
+                           "not both", fix=f"remove {key} to let fmkernel plan search the "
+                           "path, or remove goal")
+    goal = _refs(rd, tab["goal"], f"{w}.goal", empty=False)
+    start = None
+    if "start_state" in tab:
+        start = _refs(rd, tab["start_state"], f"{w}.start_state", empty=True)
+    mp = DEFAULT_MAX_PATHS
+    if "max_paths" in tab:
+        raw = tab["max_paths"]
+        if isinstance(raw, bool) or not isinstance(raw, int) or raw < 1:
+            raise rd.error(f"{w}.max_paths", f"max_paths = {raw!r} is not a positive integer",
+                           fix=f"give the number of candidate paths to try, e.g. "
+                               f"max_paths = {DEFAULT_MAX_PATHS}")
+        mp = raw
+    return PNTSpec(cp, pose_error=own, goal=goal, start_state=start, max_paths=mp)
+
+
 def _pnt_toml(p: PNTSpec) -> list[str]:
     out = ["\n[[pnt]]", f"critical_point = {_toml_value(p.critical_point)}"]
+    if p.goal is not None:
+        out.append(f"goal = {_toml_value(list(p.goal))}")
+        if p.start_state is not None:
+            out.append(f"start_state = {_toml_value(list(p.start_state))}")
+        if p.max_paths != DEFAULT_MAX_PATHS:
+            out.append(f"max_paths = {p.max_paths}")
     if p.states:
         out.append(f"states = {_toml_value([list(s) for s in p.states])}")
     if p.start is not None:
