@@ -280,3 +280,80 @@ def test_plot_captions_name_what_each_picture_shows() -> None:
     assert "critical point inrim" in ext.caption("parts-inrim")
     assert "R_i and forward projections F_i of pnt[0] at chamfer" in \
         ext.caption("regions-pnt0-chamfer")
+
+
+# ---------------------------------------------------------------------------------------------
+# The start pages against the current CLI
+# ---------------------------------------------------------------------------------------------
+START_PAGES = ("README.md", "docs/index.md", "docs/installation.md", "docs/tutorial.md",
+               "docs/examples.md", "docs/plan-format.md")
+
+
+def _command_lines(text: str) -> list[str]:
+    """``fmkernel ...`` command lines of a page: inline code spans and indented or fenced code
+    lines (a ``#`` comment cut off)."""
+    snippets = re.findall(r"`([^`\n]+)`", text)
+    snippets += [ln for ln in text.splitlines() if ln.startswith("    ")]
+    out = []
+    for s in snippets:
+        s = s.split("#")[0]
+        for m in re.finditer(r"(?:^|[\s/])fmkernel((?: [^\s;]+)+)", s):
+            out.append(m.group(1).strip())
+    return out
+
+
+def _check_command_line(line: str) -> str | None:
+    """None if ``fmkernel LINE`` names an existing command and only its options, else why not."""
+    words = line.split()
+    cmd: click.Command = main
+    path: list[str] = []
+    while isinstance(cmd, click.Group) and words and not words[0].startswith("-"):
+        if words[0].isupper() or words[0] not in cmd.commands:
+            break
+        path.append(words.pop(0))
+        cmd = cmd.commands[path[-1]]
+    if isinstance(cmd, click.Group) and cmd is not main and not words:
+        return None
+    if cmd is main and words and not words[0].startswith("-"):
+        if re.fullmatch(r"[a-z][a-z-]+", words[0]):
+            return f"no command {words[0]!r}"
+        return None
+    names = {o for p in cmd.params if isinstance(p, click.Option)
+             for o in [*p.opts, *p.secondary_opts]} | {"-h", "--help"}
+    flags = {t for w in words for t in re.split(r"[\[\]|,()]", w)
+             if re.fullmatch(r"--?[a-z][a-z-]*", t)}
+    bad = sorted(flags - names)
+    return f"fmkernel {' '.join(path)}: no option {', '.join(bad)}" if bad else None
+
+
+@pytest.mark.parametrize("page", START_PAGES)
+def test_pages_name_only_commands_and_options_that_exist(page: str) -> None:
+    lines = _command_lines((ROOT / page).read_text(encoding="utf-8"))
+    assert lines, f"{page} names no fmkernel command"
+    stale = [f"`fmkernel {ln}`: {why}" for ln in lines if (why := _check_command_line(ln))]
+    assert not stale, f"{page}: " + "; ".join(stale)
+
+
+def test_the_command_line_check_catches_stale_text() -> None:
+    assert _check_command_line("plan examples/a.toml --plot DIR") is None
+    assert _check_command_line("polytope check --certify -o c.json p.json") is None
+    assert _check_command_line("verify PLAN [--exact|--certify] [--json]") is None
+    assert _check_command_line("plan PLAN --plots DIR") == "fmkernel plan: no option --plots"
+    assert _check_command_line("solve PLAN") == "no command 'solve'"
+    assert _check_command_line("certify PLAN --exact") == "fmkernel certify: no option --exact"
+
+
+def test_readme_sets_up_with_exactly_make_demo_and_make_test() -> None:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Set-up on a fresh machine", 1)[1].split("\n## ", 1)[0]
+    commands = [ln.strip() for ln in section.splitlines() if ln.startswith("    ")]
+    assert commands == ["make demo", "make test"]
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    assert re.search(r"^demo:", makefile, re.M) and re.search(r"^test:", makefile, re.M)
+
+
+def test_the_overview_page_links_every_page() -> None:
+    index = (DOCS / "index.md").read_text(encoding="utf-8")
+    linked = set(re.findall(r"\]\(([\w-]+)\.md\)", index))
+    pages = {p.stem for p in DOCS.glob("*.md")} - {"index"}
+    assert pages <= linked, f"docs/index.md does not link {sorted(pages - linked)}"
