@@ -42,8 +42,8 @@ from .exactcheck import Check
 from .lp import LPProblem
 from .numbers import parse_exact
 
-__all__ = ["Assembled", "assemble", "check_derivation", "check_features", "check_surface_row",
-           "compare", "surface_row", "unused_blocks"]
+__all__ = ["Assembled", "ContactBlock", "assemble", "check_derivation", "check_features",
+           "compare", "derive_contact_block", "unused_blocks"]
 
 
 @dataclass(frozen=True)
@@ -224,151 +224,586 @@ def unused_blocks(blocks: Mapping[str, Any], derivations: Sequence[Mapping[str, 
 
 
 # ---------------------------------------------------------------------------------------------
-# the pose part of a C-surface row from the features (eq. (2), (3); docs/contacts.md)
+# contact blocks re-derived from their features (eq. (1)–(3), the §4 extents, §2 model errors)
 # ---------------------------------------------------------------------------------------------
-def _sub(a: Sequence[Fraction], b: Sequence[Fraction]) -> list[Fraction]:
+#: The symbol that carries the constant clearance offsets (δ = M τ + c·κ, evaluated at κ = 0).
+_KAPPA = "\x00clearance"
+
+
+class _D:
+    """A first-order exact quantity ``v + Σ_k g[k]·k`` (a dual number over named symbols).
+
+    Products and quotients keep the first-order terms only, so evaluating a gap function on
+    ``_D`` values gives its linearization at the critical pose exactly (forward-mode
+    differentiation in rationals; independent of the kernel's sympy Jacobian).
+    """
+
+    __slots__ = ("g", "v")
+
+    def __init__(self, v: Any, g: Mapping[str, Fraction] | None = None) -> None:
+        self.v = Fraction(v)
+        self.g: dict[str, Fraction] = dict(g) if g else {}
+
+    def __add__(self, o: Any) -> _D:
+        o = _dual(o)
+        g = dict(self.g)
+        for k, x in o.g.items():
+            g[k] = g.get(k, Fraction(0)) + x
+        return _D(self.v + o.v, g)
+
+    __radd__ = __add__
+
+    def __neg__(self) -> _D:
+        return _D(-self.v, {k: -x for k, x in self.g.items()})
+
+    def __sub__(self, o: Any) -> _D:
+        return self + (-_dual(o))
+
+    def __rsub__(self, o: Any) -> _D:
+        return _dual(o) - self
+
+    def __mul__(self, o: Any) -> _D:
+        o = _dual(o)
+        g = {k: x * o.v for k, x in self.g.items()}
+        for k, x in o.g.items():
+            g[k] = g.get(k, Fraction(0)) + self.v * x
+        return _D(self.v * o.v, g)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, o: Any) -> _D:
+        o = _dual(o)
+        q = self.v / o.v
+        g = {k: x / o.v for k, x in self.g.items()}
+        for k, x in o.g.items():
+            g[k] = g.get(k, Fraction(0)) - q * x / o.v
+        return _D(q, g)
+
+
+def _dual(x: Any) -> _D:
+    return x if isinstance(x, _D) else _D(x)
+
+
+def _sub(a: Sequence[Any], b: Sequence[Any]) -> list[Any]:
     return [x - y for x, y in zip(a, b, strict=True)]
 
 
-def _dot(a: Sequence[Fraction], b: Sequence[Fraction]) -> Fraction:
-    return sum((x * y for x, y in zip(a, b, strict=True)), Fraction(0))
+def _add(a: Sequence[Any], b: Sequence[Any]) -> list[Any]:
+    return [x + y for x, y in zip(a, b, strict=True)]
 
 
-def _cross(a: Sequence[Fraction], b: Sequence[Fraction]) -> list[Fraction]:
+def _scale(k: Any, a: Sequence[Any]) -> list[Any]:
+    return [k * x for x in a]
+
+
+def _dot(a: Sequence[Any], b: Sequence[Any]) -> Any:
+    out: Any = Fraction(0)
+    for x, y in zip(a, b, strict=True):
+        out = out + x * y
+    return out
+
+
+def _cross(a: Sequence[Any], b: Sequence[Any]) -> list[Any]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _planar(N: Sequence[Fraction], r: Sequence[Fraction]) -> list[Fraction]:
-    """``[N_x, N_z, r_x N_z − r_z N_x]``: planar mode (x–z plane, θ counter-clockwise)."""
-    return [N[0], N[2], r[0] * N[2] - r[2] * N[0]]
+class _Bad(Exception):
+    """A contact record that is malformed or does not re-derive (the message says why)."""
 
 
-def surface_row(kind: str, features: Mapping[str, Any], p: Sequence[Fraction], planar: bool
-                ) -> list[Fraction] | str:
-    """The pose part ``[N; r × N]`` of a primitive contact's linearized C-surface, from the
-    features at the critical pose (world coordinates, reference point ``p``).
+class _Kinematics:
+    """The twist of eq. (1) to first order: a moving point at ``p + x`` goes to
+    ``p + dx + x + δx × x`` (planar, x–z plane, θ counter-clockwise: ``(x − θ z, z + θ x)``)."""
 
-    * ``vertex_face`` / planar ``vertex_edge``: ``N = n`` (the stationary face's outward
-      normal), ``r`` the moving vertex — eq. (2);
-    * ``face_vertex`` / planar ``edge_vertex``: ``[−n; −(q × n)]``, ``n`` the moving face's
-      normal, ``q`` the stationary vertex;
-    * ``edge_edge``: ``N = e1 × e2`` (edge directions ``p1 − p0``) oriented out of the
-      stationary part (positive on the sum of the stationary edge's face normals, else
-      negative on the moving edge's), ``r`` the point of the moving edge line closest to the
-      stationary one — eq. (3).
+    def __init__(self, pose: Sequence[str], planar: bool) -> None:
+        self.planar = planar
+        s = [_D(0, {n: Fraction(1)}) for n in pose]
+        self.d, self.w = (s[:2], s[2:]) if planar else (s[:3], s[3:])
+
+    def rotate(self, v: Sequence[Any]) -> list[Any]:
+        if self.planar:
+            th = self.w[0]
+            return [v[0] - th * v[1], v[1] + th * v[0]]
+        return _add(v, _cross(self.w, v))
+
+    def move(self, x: Sequence[Any]) -> list[Any]:
+        return _add(self.d, self.rotate(x))
+
+
+def _num(x: Any, what: str) -> Fraction:
+    if isinstance(x, float | bool | list | dict) or x is None:
+        raise _Bad(f"{what} is not an exact number")
+    try:
+        return parse_exact(x)
+    except InputError:
+        raise _Bad(f"{what} is not an exact number") from None
+
+
+def _nums(x: Any, n: int, what: str) -> list[Fraction]:
+    if not isinstance(x, list) or len(x) != n:
+        raise _Bad(f"{what} is not a list of {n} exact numbers")
+    return [_num(v, f"{what}[{i}]") for i, v in enumerate(x)]
+
+
+def _unit(x: Any, n: int, what: str) -> list[Fraction]:
+    """A recorded normal: the kernel uses rational *unit* normals, so a rescaled one is an
+    error (``n·n = 1`` exactly)."""
+    v = _nums(x, n, what)
+    if _dot(v, v) != 1:
+        raise _Bad(f"{what} = {[str(c) for c in v]} is not a unit vector (n·n = {_dot(v, v)})")
+    return v
+
+
+def _keys(obj: Any, keys: set[str], what: str) -> Mapping[str, Any]:
+    if not isinstance(obj, Mapping) or set(obj) != keys:
+        raise _Bad(f"{what} must have exactly the fields {sorted(keys)}")
+    return obj
+
+
+def _name(x: Any, what: str, optional: bool = False) -> str | None:
+    if x is None and optional:
+        return None
+    if not isinstance(x, str) or not x:
+        raise _Bad(f"{what} must be a feature name")
+    return x
+
+
+#: (moving, stationary) feature kinds of each re-derived contact type.
+_KINDS = {"vertex_face": ("vertex", "face"), "face_vertex": ("face", "vertex"),
+          "edge_edge": ("edge", "edge"), "vertex_edge": ("vertex", "edge2"),
+          "edge_vertex": ("edge2", "vertex")}
+_FIELDS = {"vertex": {"name", "position"}, "face": {"name", "normal", "plane", "sides"},
+           "edge": {"name", "p0", "p1", "face_normals", "vertices"},
+           "edge2": {"name", "p0", "p1", "normal", "vertices"}}
+_RECORD = {"type", "planar", "reference_point", "pose", "tolerances", "moving", "stationary",
+           "faces", "displaced"}
+
+
+def _feature(obj: Any, kind: str, d: int, what: str) -> dict[str, Any]:
+    f = _keys(obj, _FIELDS[kind], what)
+    out: dict[str, Any] = {"name": _name(f["name"], f"{what}.name")}
+    if kind == "vertex":
+        out["position"] = _nums(f["position"], d, f"{what}.position")
+    elif kind == "face":
+        n = _unit(f["normal"], 3, f"{what}.normal")
+        out["normal"], out["plane"] = n, _num(f["plane"], f"{what}.plane")
+        if not isinstance(f["sides"], list) or not f["sides"]:
+            raise _Bad(f"{what}.sides must be a non-empty list of polygon sides")
+        sides = []
+        for i, sd in enumerate(f["sides"]):
+            w = f"{what}.sides[{i}]"
+            sd = _keys(sd, {"kind", "m", "plane", "moves_with"}, w)
+            m = _nums(sd["m"], 3, f"{w}.m")
+            if max(abs(c) for c in m) != 1:
+                raise _Bad(f"{w}.m is not scaled to max-norm 1")
+            if sd["kind"] == "real" and _dot(m, n) != 0:
+                raise _Bad(f"{w}: a polygon side's barrier normal m must lie in the face (m·n = "
+                           f"{_dot(m, n)})")
+            if sd["kind"] == "cut" and sum(1 for c in m if c != 0) != 1:
+                raise _Bad(f"{w}: an artificial cut is a coordinate plane (m = ±e_axis)")
+            if sd["kind"] not in ("real", "cut"):
+                raise _Bad(f"{w}.kind must be real or cut")
+            sides.append({"m": m, "plane": _num(sd["plane"], f"{w}.plane"),
+                          "moves_with": _name(sd["moves_with"], f"{w}.moves_with", True)})
+        out["sides"] = sides
+    else:
+        p0, p1 = _nums(f["p0"], d, f"{what}.p0"), _nums(f["p1"], d, f"{what}.p1")
+        e = _sub(p1, p0)
+        if not any(e):
+            raise _Bad(f"{what}: zero-length edge")
+        vs = f["vertices"]
+        if not isinstance(vs, list) or len(vs) != 2:
+            raise _Bad(f"{what}.vertices must be [name or null, name or null]")
+        out.update(p0=p0, p1=p1, vertices=[_name(v, f"{what}.vertices", True) for v in vs])
+        if kind == "edge":
+            fn = f["face_normals"]
+            if not isinstance(fn, list) or len(fn) != 2:
+                raise _Bad(f"{what}.face_normals must be the two faces' unit normals")
+            out["face_normals"] = [_unit(v, 3, f"{what}.face_normals[{i}]")
+                                   for i, v in enumerate(fn)]
+            for i, v in enumerate(out["face_normals"]):
+                if _dot(v, e) != 0:
+                    raise _Bad(f"{what}.face_normals[{i}] is not perpendicular to the edge")
+        else:
+            out["normal"] = _unit(f["normal"], 2, f"{what}.normal")
+            if _dot(out["normal"], e) != 0:
+                raise _Bad(f"{what}.normal is not perpendicular to the edge")
+    return out
+
+
+def _solve(G: list[list[Fraction]], B: list[list[Fraction]]) -> list[list[Fraction]]:
+    """``G X = B`` by exact Gauss–Jordan elimination (G square, invertible)."""
+    n = len(G)
+    A = [list(G[i]) + list(B[i]) for i in range(n)]
+    for c in range(n):
+        piv = next((r for r in range(c, n) if A[r][c] != 0), None)
+        if piv is None:
+            raise _Bad("the incident faces' normals are dependent (rank-deficient vertex)")
+        A[c], A[piv] = A[piv], A[c]
+        inv = 1 / A[c][c]
+        A[c] = [x * inv for x in A[c]]
+        for r in range(n):
+            if r != c and A[r][c] != 0:
+                f = A[r][c]
+                A[r] = [x - f * y for x, y in zip(A[r], A[c], strict=True)]
+    return [row[n:] for row in A]
+
+
+def _min_norm(N: list[list[Fraction]], R: list[list[Fraction]]) -> list[list[Fraction]]:
+    """``pinv(N) R`` exactly (:func:`fmkernel.parts.face_offset_displacements`: the
+    minimum-norm displacement of a vertex or edge line meeting every incident face's offset
+    ``n_i · dr = m_i · τ``): ``Nᵀ (N Nᵀ)⁻¹ R`` for at most d faces, else ``(Nᵀ N)⁻¹ Nᵀ R``."""
+    k, d = len(N), len(N[0])
+    Nt = [[N[i][j] for i in range(k)] for j in range(d)]
+
+    def mul(A: list[list[Fraction]], B: list[list[Fraction]]) -> list[list[Fraction]]:
+        return [[_dot(a, [B[r][c] for r in range(len(B))]) for c in range(len(B[0]))]
+                for a in A]
+
+    if k <= d:
+        return mul(Nt, _solve(mul(N, Nt), R))
+    return _solve(mul(Nt, N), mul(Nt, R))
+
+
+class _Errors:
+    """The model errors δ = M τ + c of each feature (§2; ``docs/contacts.md``).
+
+    A face (planar: an edge) is offset by ``m·τ + c`` along its unit normal; a displaced vertex
+    or edge line moves by the minimum-norm displacement meeting its incident faces' offsets."""
+
+    def __init__(self, rec: Mapping[str, Any], d: int, t: int,
+                 ones: frozenset[tuple[str, int]] = frozenset()) -> None:
+        self.d, self.t, self.planar = d, t, d == 2
+        self.recorded: list[str] = []
+        faces = rec["faces"]
+        if not isinstance(faces, Mapping):
+            raise _Bad("faces must be an object")
+        self.faces: dict[str, tuple[list[Fraction], list[Fraction], Fraction]] = {}
+        for name, f in faces.items():
+            w = f"faces.{name}"
+            f = _keys(f, {"normal", "offset", "clearance"}, w)
+            vals = f["offset"] if isinstance(f["offset"], list) else None
+            if vals is None or len(vals) != t:
+                raise _Bad(f"{w}.offset is not a list of {t} exact numbers or nulls")
+            # null: a value the block does not depend on (derive_contact_block proves it)
+            off = [Fraction(int((name, j) in ones)) if v is None else _num(v, f"{w}.offset[{j}]")
+                   for j, v in enumerate(vals)]
+            cl = (Fraction(int((name, t) in ones)) if f["clearance"] is None
+                  else _num(f["clearance"], f"{w}.clearance"))
+            self.faces[name] = (_unit(f["normal"], d, f"{w}.normal"), off, cl)
+        disp = rec["displaced"]
+        if not isinstance(disp, Mapping):
+            raise _Bad("displaced must be an object")
+        self.vectors: dict[str, tuple[list[list[Fraction]], list[Fraction]]] = {}
+        for name, src in disp.items():
+            w = f"displaced.{name}"
+            if isinstance(src, list):
+                if not src or any(s not in self.faces for s in src) or len(set(src)) != len(src):
+                    raise _Bad(f"{w} must list distinct faces of the faces table")
+                N = [self.faces[s][0] for s in src]
+                R = [[*self.faces[s][1], self.faces[s][2]] for s in src]
+                X = _min_norm(N, R)
+                self.vectors[name] = ([row[:t] for row in X], [row[t] for row in X])
+            else:
+                src = _keys(src, {"matrix", "clearance"}, w)
+                M = src["matrix"]
+                if not isinstance(M, list) or len(M) != d:
+                    raise _Bad(f"{w}.matrix must have {d} rows")
+                self.vectors[name] = ([_nums(r, t, f"{w}.matrix[{i}]") for i, r in enumerate(M)],
+                                      _nums(src["clearance"], d, f"{w}.clearance"))
+                self.recorded.append(f"the displacement matrix of {name} (not re-derived from "
+                                     "face offsets)")
+        self.used: set[str] = set()
+
+    def delta(self, feature: str | None, size: int, normal: Sequence[Fraction] | None,
+              tol: Sequence[str]) -> list[_D]:
+        """δ of one error group (size 1: an offset along ``normal``; else a vector), as first
+        order quantities in τ (and κ for the clearance)."""
+        if feature is None:
+            return [_D(0)] * size
+        if feature in self.faces:
+            n, m, c = self.faces[feature]
+            if self.planar:   # a planar edge is a face: its displacement is n ⊗ m
+                M, cv = [[ni * mj for mj in m] for ni in n], [ni * c for ni in n]
+            else:
+                M, cv = [list(m)], [c]
+        elif feature in self.vectors:
+            M, cv = self.vectors[feature]
+        else:
+            return [_D(0)] * size
+        self.used.add(feature)
+        if size == 1 and len(M) != 1:
+            if normal is None:
+                raise _Bad(f"{feature}: a vector displacement where a face offset is needed")
+            M = [[_dot(normal, [row[j] for row in M]) for j in range(self.t)]]
+            cv = [_dot(normal, cv)]
+        elif size != 1 and len(M) == 1:
+            if normal is None:
+                raise _Bad(f"{feature}: a face offset where a displacement vector is needed")
+            M, cv = [[ni * mj for mj in M[0]] for ni in normal], [ni * cv[0] for ni in normal]
+        return [_D(0, {**{tol[j]: M[i][j] for j in range(self.t)}, _KAPPA: cv[i]})
+                for i in range(size)]
+
+
+@dataclass(frozen=True)
+class ContactBlock:
+    """A contact block H_i re-derived from its features (paper §4).
+
+    Attributes
+    ----------
+    variables : tuple of str
+        Pose variables, then the tolerance variables.
+    row : tuple of Fraction
+        The C-surface row N_i (``row · X = rhs``; eq. (2), (3) generalized to τ).
+    rhs : Fraction
+        D_i.
+    extent_A : tuple of tuple of Fraction
+    extent_b : tuple of Fraction
+        The extent rows ``extent_A X <= extent_b``.
+    recorded : tuple of str
+        What was taken as recorded rather than re-derived (explicit displacement matrices).
+    """
+
+    variables: tuple[str, ...]
+    row: tuple[Fraction, ...]
+    rhs: Fraction
+    extent_A: tuple[tuple[Fraction, ...], ...]
+    extent_b: tuple[Fraction, ...]
+    recorded: tuple[str, ...] = ()
+
+
+def _form(h: _D, variables: Sequence[str]) -> tuple[tuple[Fraction, ...], Fraction]:
+    """A linearized function ``h ≈ coef · X + const`` (the clearance folded into const)."""
+    extra = set(h.g) - set(variables) - {_KAPPA}
+    if extra:
+        raise _Bad(f"internal: symbols {sorted(extra)} left over")
+    return (tuple(h.g.get(v, Fraction(0)) for v in variables),
+            h.v + h.g.get(_KAPPA, Fraction(0)))
+
+
+def derive_contact_block(rec: Mapping[str, Any]) -> ContactBlock | str:
+    """Re-derive a contact block from its recorded features, with rationals only.
+
+    The gap ``g`` of each contact type (positive = separated) and its extent conditions
+    ``h >= 0`` are evaluated to first order at the critical pose with exact dual numbers; the
+    model errors are ``δ = M τ + c`` (:class:`_Errors`).  Then ``row · X − rhs`` is the
+    linearized gap and every extent condition gives the row ``−∇h · X <= h(0)``:
+
+    * ``vertex_face``: ``g = (move(r + dr) − f − w n) · n`` (eq. (2): row ``[n; r × n]``, rhs
+      ``−(r − f)·n``), extent ``(q_s + dq − move(r + dr)) · m_s >= 0`` per side of the face's
+      convex piece (barrier plane ``x · m_s = plane_s`` through the polygon side, ``dq`` the
+      side's edge or the vertex an artificial cut goes through);
+    * ``face_vertex``: ``g = (q + dq − move(f + w n)) · R n``, extent
+      ``(move(a_s + da) − q − dq) · R m_s >= 0``;
+    * ``edge_edge``: ``g = (move(r1 + dr1) − r2 − dr2) · (R v1 × v2)`` (eq. (3)), ``v = e /
+      max|e|``, ``v2`` oriented so that ``v1 × v2`` is positive on the sum of the stationary
+      edge's face normals (eq. (3)'s normal out of the stationary part), ``r1``, ``r2`` the
+      closest points of the two lines; extent ``0 <= s_1, s_2 <= 1`` for the segment
+      parameters of the closest points of the moved lines, each end moving with its vertex;
+    * planar ``vertex_edge`` / ``edge_vertex``: the same as vertex–face / face–vertex in the
+      x–z plane, extent ``0 <= t <= 1`` along the edge (each end with its vertex).
 
     Parameters
     ----------
-    kind : str
-    features : mapping
-        ``{"moving": {...}, "stationary": {...}}`` with ``position`` (vertex), ``normal``
-        (face, planar edge), ``p0``, ``p1``, ``face_normals`` (edge); 3-vectors of Fractions.
-    p : sequence of 3 Fraction
-    planar : bool
+    rec : mapping
+        The contact record (``docs/certificates.md``).
 
     Returns
     -------
-    list of Fraction (length 3 planar, 6 spatial), or str
-        The row (up to a positive factor), or why it cannot be derived (another type).
+    ContactBlock, or str
+        The block, or why the record does not re-derive one.
     """
-    mv, st = features["moving"], features["stationary"]
-    if kind in ("vertex_face", "vertex_edge"):
-        N, r = list(st["normal"]), _sub(mv["position"], p)
-    elif kind in ("face_vertex", "edge_vertex"):
-        N, r = [-x for x in mv["normal"]], _sub(st["position"], p)
-    elif kind == "edge_edge" and not planar:
-        a1, e1 = list(mv["p0"]), _sub(mv["p1"], mv["p0"])
-        a2, e2 = list(st["p0"]), _sub(st["p1"], st["p0"])
-        N = _cross(e1, e2)
-        nn = _dot(N, N)
-        if nn == 0:
-            return "the edges are parallel (parallel_edge_edge is not re-derived)"
-        out_s = _dot(N, [sum(c, Fraction(0)) for c in zip(*st["face_normals"], strict=True)])
-        out_m = _dot(N, [sum(c, Fraction(0)) for c in zip(*mv["face_normals"], strict=True)])
-        if out_s < 0 or (out_s == 0 and out_m > 0):
-            N = [-x for x in N]
-        # closest point of the moving line a1 + s e1 to the line a2 + t e2
-        s = _dot(_cross(_sub(a2, a1), e2), _cross(e1, e2)) / nn
-        r = _sub([a + s * e for a, e in zip(a1, e1, strict=True)], p)
-    else:
-        return f"contact type {kind!r} is not re-derived"
-    if not any(N):
-        return "zero normal"
-    return _planar(N, r) if planar else N + _cross(r, N)
-
-
-def check_surface_row(derived: Sequence[Fraction], recorded: Sequence[Fraction]) -> bool:
-    """``recorded`` is a positive multiple of ``derived`` (an equality row may be scaled)."""
-    k = next((i for i, x in enumerate(derived) if x != 0), None)
-    if k is None or recorded[k] == 0:
-        return False
-    c = recorded[k] / derived[k]
-    return c > 0 and all(r == c * d for r, d in zip(recorded, derived, strict=True))
-
-
-def _vec(x: Any, n: int) -> list[Fraction] | None:
-    if not isinstance(x, list) or len(x) != n or any(isinstance(v, float | bool | list | dict)
-                                                      for v in x):
-        return None
     try:
-        return [parse_exact(v) for v in x]
-    except InputError:
-        return None
+        base = _derive(rec)
+        # every null offset is irrelevant: the rows are affine in each offset, so a block
+        # that does not change when one null goes from 0 to 1 does not depend on it
+        for name, f in rec["faces"].items():
+            t = len(rec["tolerances"])
+            nulls = [j for j, v in enumerate(f["offset"]) if v is None]
+            nulls += [t] if f["clearance"] is None else []
+            for j in nulls:
+                if _derive(rec, frozenset({(name, j)})) != base:
+                    what = "clearance" if j == t else f"offset[{j}]"
+                    return f"faces.{name}.{what} is null, but the block depends on it"
+        return base
+    except _Bad as exc:
+        return str(exc)
+    except ZeroDivisionError:
+        return "degenerate geometry (a division by zero)"
+
+
+def _derive(rec: Mapping[str, Any], ones: frozenset[tuple[str, int]] = frozenset()
+            ) -> ContactBlock:
+    rec = _keys(rec, _RECORD, "a contact record")
+    kind = rec["type"]
+    if kind not in _KINDS:
+        raise _Bad(f"contact type {kind!r} is not re-derived")
+    planar = rec["planar"]
+    if planar is not (kind in ("vertex_edge", "edge_vertex")):
+        raise _Bad(f"planar is {planar} for a {kind} contact")
+    d = 2 if planar else 3
+    pose, tol = rec["pose"], rec["tolerances"]
+    want = ("dx", "dz", "dtheta") if planar else ("dx", "dy", "dz", "rx", "ry", "rz")
+    if not isinstance(pose, list) or tuple(pose) != want:
+        raise _Bad(f"pose must be {list(want)}")
+    if not isinstance(tol, list) or not all(isinstance(v, str) and v for v in tol) \
+            or len(set(tol)) != len(tol) or set(tol) & set(pose):
+        raise _Bad("tolerances must be the distinct tolerance variable names")
+    p = _nums(rec["reference_point"], d, "reference_point")
+    mk, sk = _KINDS[kind]
+    mv = _feature(rec["moving"], mk, d, "moving")
+    st = _feature(rec["stationary"], sk, d, "stationary")
+    err = _Errors(rec, d, len(tol), ones)
+    K = _Kinematics(pose, planar)
+    variables = (*pose, *tol)
+
+    def delta(feature: str | None, size: int, normal: Sequence[Fraction] | None = None
+              ) -> list[_D]:
+        return err.delta(feature, size, normal, tol)
+
+    extent: list[_D] = []
+    if kind in ("vertex_face", "vertex_edge"):
+        V, name = mv["position"], mv["name"]
+        r = _sub(V, p)
+        if kind == "vertex_face":
+            n = st["normal"]
+            f = _scale((st["plane"] - _dot(p, n)) / _dot(n, n), n)
+        else:
+            n, f = st["normal"], _sub(st["p0"], p)
+        dr = delta(name, d)
+        X = K.move(_add(r, dr))
+        g = _dot(_sub(X, _add(f, _scale(delta(st["name"], 1, n)[0], n))), n)
+        if kind == "vertex_face":
+            for i, sd in enumerate(st["sides"]):
+                m = sd["m"]
+                if sd["plane"] - _dot(V, m) < 0:
+                    raise _Bad(f"stationary.sides[{i}]: the vertex is outside this side")
+                q = _scale((sd["plane"] - _dot(p, m)) / _dot(m, m), m)
+                extent.append(_dot(_sub(_add(q, delta(sd["moves_with"], 3)), X), m))
+        else:
+            e = _sub(st["p1"], st["p0"])
+            for end, k, a in ((0, 1, st["p0"]), (1, -1, st["p1"])):
+                da = delta(st["vertices"][end], 2) if st["vertices"][end] else \
+                    delta(st["name"], 2, n)
+                t = _dot(_sub(X, _add(_sub(a, p), da)), e) / _dot(e, e)
+                extent.append(k * t)
+    elif kind in ("face_vertex", "edge_vertex"):
+        Q, name = st["position"], st["name"]
+        q = _sub(Q, p)
+        dq = delta(name, d)
+        if kind == "face_vertex":
+            n = mv["normal"]
+            f = _scale((mv["plane"] - _dot(p, n)) / _dot(n, n), n)
+        else:
+            n, f = mv["normal"], _sub(mv["p0"], p)
+        w = delta(mv["name"], 1, n)[0]
+        g = _dot(_sub(_add(q, dq), K.move(_add(f, _scale(w, n)))), K.rotate(n))
+        if kind == "face_vertex":
+            for i, sd in enumerate(mv["sides"]):
+                m = sd["m"]
+                if sd["plane"] - _dot(Q, m) < 0:
+                    raise _Bad(f"moving.sides[{i}]: the vertex is outside this side")
+                a = _scale((sd["plane"] - _dot(p, m)) / _dot(m, m), m)
+                A = K.move(_add(a, delta(sd["moves_with"], 3)))
+                extent.append(_dot(_sub(A, _add(q, dq)), K.rotate(m)))
+        else:
+            e = _sub(mv["p1"], mv["p0"])
+            for end, k, a in ((0, 1, mv["p0"]), (1, -1, mv["p1"])):
+                da = delta(mv["vertices"][end], 2) if mv["vertices"][end] else \
+                    delta(mv["name"], 2, n)
+                t = _dot(_sub(_add(q, dq), K.move(_add(_sub(a, p), da))), K.rotate(e)) \
+                    / _dot(e, e)
+                extent.append(k * t)
+    else:
+        g, extent = _edge_edge(mv, st, p, K, delta)
+    row, const = _form(g, variables)
+    A, b = [], []
+    for h in extent:
+        coef, c = _form(h, variables)
+        A.append(tuple(-x for x in coef))
+        b.append(c)
+    unused = (set(err.faces) | set(err.vectors)) - err.used - {
+        f for src in rec["displaced"].values() if isinstance(src, list) for f in src}
+    if unused:
+        raise _Bad(f"the error table entry {sorted(unused)[0]} is used by no term")
+    return ContactBlock(variables, row, -const, tuple(A), tuple(b), tuple(err.recorded))
+
+
+def _edge_edge(E1: Mapping[str, Any], E2: Mapping[str, Any], p: Sequence[Fraction],
+               K: _Kinematics, delta: Any) -> tuple[_D, list[_D]]:
+    """Eq. (3) and the segment-parameter extent of a crossing edge pair (see
+    :func:`derive_contact_block`)."""
+    a1, e1 = E1["p0"], _sub(E1["p1"], E1["p0"])
+    a2, e2 = E2["p0"], _sub(E2["p1"], E2["p0"])
+    c = _cross(e1, e2)
+    cc = _dot(c, c)
+    if cc == 0:
+        raise _Bad("the edges are parallel (parallel_edge_edge is not re-derived)")
+    s = _dot(_cross(_sub(a2, a1), e2), c) / cc
+    t = _dot(_cross(_sub(a2, a1), e1), c) / cc
+    v1 = _scale(1 / max(abs(x) for x in e1), e1)
+    v2 = _scale(1 / max(abs(x) for x in e2), e2)
+    out = sum((_dot(_cross(v1, v2), n) for n in E2["face_normals"]), Fraction(0))
+    if out < 0:
+        v2 = _scale(-1, v2)
+    r1 = _sub(_add(a1, _scale(s, e1)), p)
+    r2 = _sub(_add(a2, _scale(t, e2)), p)
+    dr1, dr2 = delta(E1["name"], 3), delta(E2["name"], 3)
+    g = _dot(_sub(K.move(_add(r1, dr1)), _add(r2, dr2)), _cross(K.rotate(v1), v2))
+    A1 = K.move(_add(_sub(a1, p), dr1))
+    E1r = K.rotate(e1)
+    w = _sub(_add(_sub(a2, p), dr2), A1)
+    C = _cross(E1r, e2)
+    den = _dot(C, C)
+    s1 = _dot(_cross(w, e2), C) / den
+    s2 = _dot(_cross(w, E1r), C) / den
+    extent = []
+    for sv, E, da, e in ((s1, E1, dr1, e1), (s2, E2, dr2, e2)):
+        for end, k, c0 in ((0, 1, 0), (1, -1, 1)):
+            dv = delta(E["vertices"][end], 3)
+            extent.append(k * (sv + _dot(_sub(da, dv), e) / _dot(e, e) - c0))
+    return g, extent
 
 
 def check_features(name: str, rec: Any, block: LPProblem) -> Check:
-    """Re-derive a contact block's C-surface row from its recorded features.
+    """Re-derive a contact block from its recorded features and require it to equal the
+    recorded block number by number (:func:`derive_contact_block`).
 
     Parameters
     ----------
     name : str
         The block's name (for messages).
     rec : mapping
-        ``{"type", "planar", "reference_point", "pose": [pose variable names], "moving",
-        "stationary"}`` (the fields :func:`surface_row` reads, exact strings).
+        The contact record.
     block : LPProblem
-        The contact block; its first equality row is the C-surface row.
+        The recorded contact block: one equality row (the C-surface), then the extent rows.
 
     Returns
     -------
     Check
-        Fails (``failed = "contacts.<name>"``) if the record is malformed, the type is not
-        re-derived, or the block's row on the pose variables is not a positive multiple of
-        ``[N; r × N]``.
+        ``failed = "contacts.<name>"`` at the first difference or malformed field; on success
+        ``reason`` lists what was taken as recorded (empty when everything re-derives).
     """
     where = f"contacts.{name}"
-    keys = {"type", "planar", "reference_point", "pose", "moving", "stationary"}
-    if not isinstance(rec, Mapping) or set(rec) != keys or not isinstance(rec["planar"], bool) \
-            or not isinstance(rec["pose"], list):
-        return Check(False, where, f"block {name} : a contact record is {sorted(keys)}")
-    p = _vec(rec["reference_point"], 3)
-    feats: dict[str, dict[str, Any]] = {}
-    for side in ("moving", "stationary"):
-        f = rec[side]
-        if not isinstance(f, Mapping):
-            return Check(False, where, f"block {name} : {side} is not an object")
-        feats[side] = {}
-        for k, v in f.items():
-            got = ([_vec(u, 3) for u in v] if k == "face_normals" and isinstance(v, list)
-                   else _vec(v, 3))
-            if got is None or (isinstance(got, list) and None in got):
-                return Check(False, where, f"block {name} : {side}.{k} is not an exact 3-vector")
-            feats[side][k] = got
-    if p is None:
-        return Check(False, where, f"block {name} : reference_point is not an exact 3-vector")
-    try:
-        d = surface_row(str(rec["type"]), feats, p, rec["planar"])
-    except KeyError as exc:
-        return Check(False, where, f"block {name} : feature field {exc} missing")
-    if isinstance(d, str):
-        return Check(False, where, f"block {name} : {d}")
+    got = derive_contact_block(rec)
+    if isinstance(got, str):
+        return Check(False, where, f"block {name} : {got}")
     e = block.exact_view
-    if e.m_eq == 0 or len(rec["pose"]) != len(d):
-        return Check(False, where, f"block {name} : no C-surface row for {len(d)} pose variables")
-    row = dict(zip(e.variables, (_q(a) for a in e.A_eq[0]), strict=True))
-    got = [row.get(v, Fraction(0)) for v in rec["pose"]]
-    if not check_surface_row(d, got):
-        return Check(False, where, f"block {name} : its C-surface row {[str(x) for x in got]} "
-                     f"is not a positive multiple of [N; r x N] = {[str(x) for x in d]} "
-                     "re-derived from the features")
-    return Check(True)
+    if tuple(e.variables) != got.variables:
+        return Check(False, where, f"block {name} : its variables {list(e.variables)} are not "
+                     f"the pose and tolerance variables {list(got.variables)} of the record")
+    if e.m_eq != 1 or e.m_ub != len(got.extent_b):
+        return Check(False, where, f"block {name} : {e.m_eq} equality and {e.m_ub} extent rows, "
+                     f"the features give 1 and {len(got.extent_b)}")
+    rows = [("C-surface row", e.A_eq[0], e.b_eq[0], got.row, got.rhs)]
+    rows += [(f"extent row {k}", e.A_ub[k], e.b_ub[k], got.extent_A[k], got.extent_b[k])
+             for k in range(e.m_ub)]
+    for what, a, b, da, db in rows:
+        for j, v in enumerate(got.variables):
+            if _q(a[j]) != da[j]:
+                return Check(False, where, f"block {name} : {what}, {v}: recorded {_q(a[j])}, "
+                             f"re-derived from the features {da[j]}")
+        if _q(b) != db:
+            return Check(False, where, f"block {name} : {what}, right-hand side: recorded "
+                         f"{_q(b)}, re-derived from the features {db}")
+    return Check(True, None, "; ".join(got.recorded))

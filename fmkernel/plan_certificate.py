@@ -302,7 +302,7 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
     if not report.certify:
         raise InputError("certificate items need certified mode", fix="run with --certify")
     items: list[dict[str, Any]] = []
-    geo = _Geometry()
+    geo = _Geometry(report.plan)
     done: set[str] = set()
     for c in report.critical_points:
         if c.critical_point in done:
@@ -348,17 +348,21 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
 class _Geometry:
     """Named geometry blocks in JSON problem form; a name is reused only for equal content."""
 
-    def __init__(self) -> None:
+    def __init__(self, plan: Any = None) -> None:
         self.blocks: dict[str, dict[str, Any]] = {}
         self.contacts: dict[str, dict[str, Any]] = {}
         self._used: set[str] = set()
+        self._plan = plan
+        self._tables: dict[str, _Tables] = {}
 
-    def add_contact(self, name: str, poly: HPolytope, pc: Any, planar: bool) -> str:
-        """A contact block, with its features when they re-derive its C-surface row."""
+    def add_contact(self, name: str, poly: HPolytope, pc: Any, planar: bool, cp: str) -> str:
+        """A contact block, with the features it is re-derived from (when it is)."""
         name = self.add(name, poly)
-        if name not in self.contacts:
-            rec = _features_record(pc, planar)
-            if rec is not None and _surface_ok(rec, self.blocks[name]):
+        if name not in self.contacts and pc is not None and self._plan is not None:
+            if cp not in self._tables:
+                self._tables[cp] = _Tables(self._plan, cp)
+            rec = contact_record(pc, planar, self._tables[cp], self.blocks[name])
+            if rec is not None:
                 self.contacts[name] = rec
         return name
 
@@ -424,7 +428,7 @@ def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo:
     space = HPolytope(lattice.space, *_no_rows(lattice.space.dim))
     names = [geo.add(f"{cp}/space", space), geo.add(f"{cp}/cell/{cell_id}",
                                                   cells[cell_id].polytope)]
-    names += [geo.add_contact(f"{cp}/contact/{i}", cts[i].polytope, prim.get(i), planar)
+    names += [geo.add_contact(f"{cp}/contact/{i}", cts[i].polytope, prim.get(i), planar, cp)
               for i in ids]
     der: dict[str, Any] = {"blocks": names}
     if claim == "exact":
@@ -458,41 +462,195 @@ def _projection_derivation(item: Mapping[str, Any], report: PipelineReport, geo:
     planar = len(pose_indices(cp.R0.space)) == 3
     return {"blocks": [geo.add(f"pnt{k}/{cp.critical_point}/step{step}/F", F.lifted),
                        geo.add_contact(f"{cp.critical_point}/contact/{lab}",
-                                       H.to_mode(F.mode), cp.contacts.get(lab), planar)]}
+                                       H.to_mode(F.mode), cp.contacts.get(lab), planar,
+                                       cp.critical_point)]}
 
 
-#: The feature fields :func:`fmkernel.certgeom.surface_row` reads, per contact type.
-_FEATURE_FIELDS = {
-    "vertex_face": (("position",), ("normal",)), "vertex_edge": (("position",), ("normal",)),
-    "face_vertex": (("normal",), ("position",)), "edge_vertex": (("normal",), ("position",)),
-    "edge_edge": (("p0", "p1", "face_normals"), ("p0", "p1", "face_normals")),
-}
+def _strs(xs: Any) -> list[str]:
+    return [fraction_to_str(Fraction(x)) for x in xs]
 
 
-def _features_record(pc: Any, planar: bool) -> dict[str, Any] | None:
-    """The certificate record of a primitive contact's features (exact strings), or None."""
-    if pc is None or pc.type not in _FEATURE_FIELDS or pc.mode is not Mode.EXACT:
-        return None
-    strs = lambda xs: [fraction_to_str(Fraction(x)) for x in xs]  # noqa: E731
-    out: dict[str, Any] = {"type": pc.type, "planar": planar,
-                           "reference_point": strs(pc.reference_point),
-                           "pose": [pc.space.names[i] for i in pose_indices(pc.space)]}
-    for side, fields in zip(("moving", "stationary"), _FEATURE_FIELDS[pc.type], strict=True):
-        f = pc.features[side]
-        out[side] = {k: ([strs(v) for v in f[k]] if k == "face_normals" else strs(f[k]))
-                     for k in fields}
+def _xz(v: Any, planar: bool) -> list[Any]:
+    v = list(v)
+    return [v[0], v[2]] if planar and len(v) == 3 else v
+
+
+class _Tables:
+    """The posed parts and the exact model-error tables of one critical point (the data
+    :func:`fmkernel.plan.contacts_at` builds the contacts from)."""
+
+    def __init__(self, plan: Any, cp: str) -> None:
+        from .plan import feature_displacements, load_assembly
+
+        asm = load_assembly(plan)
+        pose = asm.critical_point(cp).pose
+        self.parts = (asm.moving_at(pose), asm.stationary)
+        self.disp, self.clear = feature_displacements(asm, pose, Mode.EXACT)
+
+    def feature(self, name: str) -> tuple[Any, Any]:
+        for part in self.parts:
+            try:
+                return part, part.feature(name)
+            except InputError:
+                continue
+        raise InputError(f"no feature {name}")
+
+
+def _side_records(pc: Any, face_side: str) -> list[dict[str, Any]]:
+    """The barrier planes of the contact's convex face piece, from the contact type's own
+    extent terms (``m``, the side's point, the feature it moves with)."""
+    from .contacts import ContactGeometry, get_contact_type
+
+    ctype = get_contact_type(pc.type)
+    p = np.array([Fraction(x) for x in pc.reference_point], dtype=object)
+    geom = ContactGeometry(pc.features["moving"], pc.features["stationary"], p, Mode.EXACT)
+    pieces = list(ctype.extent(geom))
+    piece = pieces[0] if len(pieces) == 1 else next(x for x in pieces if x.label == pc.piece)
+    key, moves = ("q", "dq") if face_side == "stationary" else ("a", "da")
+    out = []
+    for term in piece.terms:
+        m = [Fraction(x) for x in term.params["m"]]
+        pt = [Fraction(a) + b for a, b in zip(term.params[key], p, strict=True)]
+        b = term.errors.get(moves)
+        out.append({"kind": "cut" if "artificial cut" in term.label else "real", "m": _strs(m),
+                    "plane": fraction_to_str(sum((x * y for x, y in zip(m, pt, strict=True)),
+                                                 Fraction(0))),
+                    "moves_with": None if b is None else b.feature})
     return out
 
 
-def _surface_ok(rec: Mapping[str, Any], block: Mapping[str, Any]) -> bool:
-    from .certgeom import check_surface_row, surface_row
+def _feature_record(pc: Any, side: str, kind: str, planar: bool) -> dict[str, Any]:
+    f = pc.features[side]
+    out: dict[str, Any] = {"name": str(f["name"])}
+    if kind == "vertex":
+        out["position"] = _strs(_xz(f["position"], planar))
+    elif kind == "face":
+        n = [Fraction(x) for x in f["normal"]]
+        out["normal"] = _strs(n)
+        out["plane"] = fraction_to_str(sum((a * Fraction(b) for a, b in zip(n, f["point"],
+                                                                           strict=True)),
+                                           Fraction(0)))
+        out["sides"] = _side_records(pc, side)
+    else:
+        out["p0"], out["p1"] = _strs(_xz(f["p0"], planar)), _strs(_xz(f["p1"], planar))
+        vs = list(f.get("vertices") or [None, None])
+        out["vertices"] = [None if v is None else str(v) for v in vs]
+        if planar:
+            out["normal"] = _strs(_xz(f["normal"], True))
+        else:
+            out["face_normals"] = [_strs(v) for v in f["face_normals"]]
+    return out
 
-    feats = {side: {k: ([[parse_exact(x) for x in v] for v in vals] if k == "face_normals"
-                        else [parse_exact(x) for x in vals]) for k, vals in rec[side].items()}
-             for side in ("moving", "stationary")}
-    d = surface_row(rec["type"], feats, [parse_exact(x) for x in rec["reference_point"]],
-                    rec["planar"])
-    if isinstance(d, str) or not block.get("A_eq"):
-        return False
-    row = dict(zip(block["variables"], block["A_eq"][0], strict=True))
-    return check_surface_row(d, [parse_exact(row.get(v, "0")) for v in rec["pose"]])
+
+#: (moving, stationary) feature kinds per re-derived contact type (fmkernel.certgeom).
+_RECORD_KINDS = {"vertex_face": ("vertex", "face"), "face_vertex": ("face", "vertex"),
+                 "edge_edge": ("edge", "edge"), "vertex_edge": ("vertex", "edge"),
+                 "edge_vertex": ("edge", "vertex")}
+
+
+def _error_tables(rec: dict[str, Any], tables: _Tables, t: int, planar: bool,
+                  explicit: bool) -> None:
+    """Fill ``faces`` (offset, clearance and unit normal of each face — planar: edge — whose
+    offsets move a bound feature) and ``displaced`` (per displaced vertex or edge line: its
+    incident faces, or with ``explicit`` its displacement matrix as the kernel has it)."""
+    from .plan import _exact_normal
+
+    bound: list[str] = []
+    for side in ("moving", "stationary"):
+        f = rec[side]
+        bound.append(f["name"])
+        bound += [v for v in f.get("vertices", []) if v is not None]
+        bound += [sd["moves_with"] for sd in f.get("sides", []) if sd["moves_with"]]
+    faces: dict[str, dict[str, Any]] = {}
+    displaced: dict[str, Any] = {}
+
+    def face(part: Any, name: str) -> None:
+        if name in faces:
+            return
+        n = _xz(_exact_normal(part, name), planar)
+        zero = [Fraction(0)] * t
+        m, c = tables.disp.get(name), tables.clear.get(name)
+        if planar:   # the kernel's tables hold n ⊗ m for an edge
+            n3 = list(_exact_normal(part, name))
+            off = zero if m is None else [sum((n3[i] * Fraction(m[i][j]) for i in range(3)),
+                                              Fraction(0)) for j in range(t)]
+            cl = Fraction(0) if c is None else sum((n3[i] * Fraction(c[i][0]) for i in range(3)),
+                                                   Fraction(0))
+        else:
+            off = zero if m is None else [Fraction(x) for x in m]
+            cl = Fraction(0) if c is None else Fraction(c[0])
+        faces[name] = {"normal": _strs(n), "offset": _strs(off), "clearance": fraction_to_str(cl)}
+
+    for name in dict.fromkeys(bound):
+        if name not in tables.disp and name not in tables.clear:
+            continue
+        part, feat = tables.feature(name)
+        is_face = hasattr(feat, "p0") if planar else hasattr(feat, "polygon")
+        if is_face:
+            face(part, name)
+        elif explicit:
+            m, c = tables.disp.get(name), tables.clear.get(name)
+            rows = [0, 2] if planar else [0, 1, 2]
+            displaced[name] = {
+                "matrix": [_strs([0] * t if m is None else [m[i][j] for j in range(t)])
+                           for i in rows],
+                "clearance": _strs([0 if c is None else c[i][0] for i in rows])}
+        else:
+            inc = list(feat.edges if planar else feat.faces)
+            for fn in inc:
+                face(part, fn)
+            displaced[name] = inc
+    rec["faces"], rec["displaced"] = faces, displaced
+
+
+def contact_record(pc: Any, planar: bool, tables: _Tables, block: Mapping[str, Any]
+                   ) -> dict[str, Any] | None:
+    """The certificate record of a primitive contact's features, from which
+    :func:`fmkernel.certgeom.derive_contact_block` re-derives the whole block; None if the
+    contact type is not re-derived or neither record gives the block (the checker then reports
+    the block as taken as recorded)."""
+    from .certgeom import check_features
+
+    if pc is None or pc.type not in _RECORD_KINDS or pc.mode is not Mode.EXACT:
+        return None
+    t = len(pc.space.names_of_kind("tolerance"))
+    mk, sk = _RECORD_KINDS[pc.type]
+    prob = problem_from_json(block, mode=Mode.EXACT)
+    for explicit in (False, True):
+        try:
+            rec: dict[str, Any] = {
+                "type": pc.type, "planar": planar,
+                "reference_point": _strs(_xz(pc.reference_point, planar)),
+                "pose": [pc.space.names[i] for i in pose_indices(pc.space)],
+                "tolerances": list(pc.space.names_of_kind("tolerance")),
+                "moving": _feature_record(pc, "moving", mk, planar),
+                "stationary": _feature_record(pc, "stationary", sk, planar)}
+            _error_tables(rec, tables, t, planar, explicit)
+        except (InputError, KeyError, StopIteration, TypeError, ValueError):
+            return None
+        if check_features("contact", rec, prob).ok:
+            return _null_irrelevant(rec)
+    return None
+
+
+def _null_irrelevant(rec: dict[str, Any]) -> dict[str, Any]:
+    """Write null for every face offset or clearance the block does not depend on (e.g. the
+    offset of a face that moves a vertex only across the barrier plane it bounds): a number
+    that decides nothing is not a number of the certificate."""
+    from .certgeom import derive_contact_block
+
+    base = derive_contact_block(rec)
+    for f in rec["faces"].values():
+        for key, idx in [("offset", j) for j in range(len(f["offset"]))] + [("clearance", None)]:
+            old = f[key] if idx is None else f[key][idx]
+            new = fraction_to_str(parse_exact(old) + 1)
+            if idx is None:
+                f[key] = new
+            else:
+                f[key][idx] = new
+            same = derive_contact_block(rec) == base
+            if idx is None:
+                f[key] = None if same else old
+            else:
+                f[key][idx] = None if same else old
+    return rec
