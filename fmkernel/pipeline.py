@@ -27,17 +27,28 @@ Everything here is pure; :mod:`fmkernel.cli.plan_cmd` prints.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import InputError
 from .lattice import ContactState, Lattice, contact_lattice
 from .legal import Legal, legal_at
 from .numbers import Mode
-from .plan import Plan, load_assembly
+from .path_search import PathSearch, search_path
+from .plan import Assembly, Plan, load_assembly
 from .plan_certificate import KIND_WRENCH, certificate_items, derive_wrench_halfspaces, wrench_item
-from .verify import CriticalPointReport, StateWrench, VerifyReport, verdict_of, verify_plan
+from .verify import (
+    CriticalPointReport,
+    Method,
+    StateWrench,
+    VerifyReport,
+    step_failures,
+    verify_critical_point,
+    verify_plan,
+)
 
 __all__ = [
     "KIND_WRENCH",
@@ -122,7 +133,9 @@ class Strategy:
 class CriticalPointPipeline:
     """The pipeline's result for one ``[[pnt]]`` (at critical point ``critical_point``).
 
-    ``legal`` and ``lattice`` are shared by the PNTs of one critical point.
+    ``legal`` and ``lattice`` are shared by the PNTs of one critical point.  ``search`` is the
+    path search (:mod:`fmkernel.path_search`) when the ``[[pnt]]`` names only its goal state;
+    ``verify`` is then the chosen candidate's verification.
     """
 
     pnt_index: int
@@ -132,6 +145,7 @@ class CriticalPointPipeline:
     path: PathCheck
     verify: CriticalPointReport
     strategy: Strategy
+    search: PathSearch | None = None
 
     @property
     def ok(self) -> bool:
@@ -141,22 +155,38 @@ class CriticalPointPipeline:
 
 @dataclass(frozen=True, eq=False)
 class PipelineReport:
-    """The whole pipeline over every ``[[pnt]]`` of a plan."""
+    """The whole pipeline over every ``[[pnt]]`` of a plan.
+
+    ``searches`` holds the path search of every goal-form ``[[pnt]]`` run, in order.  When
+    one finds no path that verifies, the pipeline stops there: ``critical_points`` then holds
+    only the PNTs before it (``verify.plan`` is the plan with each searched ``[[pnt]]``
+    replaced by its chosen path's virtual-constraint form).
+    """
 
     plan: Plan
     mode: Mode
     certify: bool
     verify: VerifyReport
     critical_points: tuple[CriticalPointPipeline, ...]
+    searches: tuple[PathSearch, ...] = ()
 
     @property
     def ok(self) -> bool:
-        return self.verify.ok and all(c.path.ok for c in self.critical_points)
+        return (self.verify.ok and all(c.path.ok for c in self.critical_points)
+                and all(s.ok for s in self.searches)
+                and len(self.critical_points) == len(self.plan.pnt))
 
     @property
     def reasons(self) -> tuple[str, ...]:
         """Why the plan does not verify (empty when it does)."""
-        return tuple(r for c in self.critical_points for r in failure_reasons(c))
+        out = [r for c in self.critical_points for r in failure_reasons(c)]
+        for s in self.searches:
+            out.extend(s.reasons())
+        for k in range(len(self.critical_points) + 1, len(self.plan.pnt)):
+            spec = self.plan.pnt[k]
+            out.append(f"pnt[{k}] at {spec.critical_point}: not run (pnt[{k - 1}] has no "
+                       "verified path to start from)")
+        return tuple(out)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -212,20 +242,7 @@ def failure_reasons(c: CriticalPointPipeline) -> tuple[str, ...]:
     """One line per reason the PNT ``c`` fails (path, undesired contacts, extent, …)."""
     head = f"pnt[{c.pnt_index}] at {c.critical_point}"
     out = [f"{head}: {r}" for r in c.path.reasons]
-    for i, s in enumerate(c.verify.sound or ()):
-        for chk in s.contacts:
-            if verdict_of(chk) == "possible":
-                out.append(f"{head} step {i}: undesired contact {chk.label} is possible")
-        for e in s.extent:
-            if not e.ok:
-                out.append(f"{head} step {i}: the landing on {c.verify.pnt.new_contacts[i]} "
-                           f"can leave its extent ({e.label})")
-        if not s.start_clear:
-            out.append(f"{head} step {i}: R_{i} is not clear of contact "
-                       f"{c.verify.pnt.new_contacts[i]}")
-        if not s.step.all_generators_approach:
-            out.append(f"{head} step {i}: some admissible velocity does not approach "
-                       f"{c.verify.pnt.new_contacts[i]}")
+    out += [f"{head} {r}" for r in step_failures(c.verify)]
     return tuple(out)
 
 
@@ -246,8 +263,20 @@ def run_pipeline(plan: Plan, *, mode: Mode = Mode.FLOAT, certify: bool = False,
     ------
     InputError
         Everything :func:`fmkernel.verify.verify_plan` and :func:`fmkernel.legal.legal_at`
-        raise (no ``[[pnt]]``, a contact reference that resolves to nothing, LEGAL empty, …).
+        raise (no ``[[pnt]]``, a contact reference that resolves to nothing, LEGAL empty, …),
+        and, for a ``[[pnt]]`` that names only its goal, what
+        :func:`fmkernel.path_search.search_path` raises (a goal that is not a contact state
+        of the lattice, …).
+
+    Notes
+    -----
+    A ``[[pnt]]`` that names only its goal state gets its path searched
+    (:func:`fmkernel.path_search.search_path`): the first candidate path that verifies is the
+    chosen one, and the PNT then continues as if the plan had given that path with its target
+    poses as virtual constraints.
     """
+    if any(s.goal is not None for s in plan.pnt):
+        return _run_searched(plan, mode=mode, certify=certify, backend=backend)
     rep = verify_plan(plan, mode=mode, certify=certify, backend=backend)
     asm = load_assembly(plan)
     lat_mode = Mode.EXACT if certify else mode
@@ -265,3 +294,58 @@ def run_pipeline(plan: Plan, *, mode: Mode = Mode.FLOAT, certify: bool = False,
         out.append(CriticalPointPipeline(k, cp.critical_point, legal, lat, path, cp,
                                          strategy_of(cp)))
     return PipelineReport(plan, rep.mode, certify, rep, tuple(out))
+
+
+def _lattice(asm: Assembly, cp_id: str, mode: Mode, certify: bool,
+             cache: dict[str, tuple[Legal, Lattice]]) -> tuple[Legal, Lattice]:
+    if cp_id not in cache:
+        legal = legal_at(asm, cp_id, mode, certify)
+        lat = contact_lattice(list(legal.contacts), list(legal.cells), mode=mode,
+                              certify=certify, dimensions=False, critical_point=cp_id)
+        cache[cp_id] = (legal, lat)
+    return cache[cp_id]
+
+
+def _run_searched(plan: Plan, *, mode: Mode, certify: bool, backend: str | None
+                  ) -> PipelineReport:
+    """:func:`run_pipeline` for a plan with goal-form ``[[pnt]]`` entries: PNT by PNT, each
+    goal-form one replaced by the chosen path of its search (§8: each PNT starts where the
+    previous one ended)."""
+    if plan.uncertainty is None:
+        raise InputError("the plan has no [uncertainty] table", source=plan.source,
+                         field="uncertainty",
+                         fix="add [uncertainty] with pose_error and velocity_error_deg")
+    if certify:
+        mode = Mode.EXACT
+    asm = load_assembly(plan)
+    cache: dict[str, tuple[Legal, Lattice]] = {}
+    specs = list(plan.pnt)
+    reports: list[CriticalPointReport] = []
+    searches: list[PathSearch] = []
+    out: list[CriticalPointPipeline] = []
+    for k, spec in enumerate(plan.pnt):
+        legal, lat = _lattice(asm, spec.critical_point, mode, certify, cache)
+        previous = reports[-1] if reports else None
+        search = None
+        if spec.goal is not None:
+            cur = dataclasses.replace(asm, plan=dataclasses.replace(plan, pnt=tuple(specs)))
+            search = search_path(cur, k, lat, mode=mode, certify=certify, backend=backend,
+                                 previous=previous)
+            searches.append(search)
+            chosen = search.chosen
+            if chosen is None:
+                break
+            assert chosen.spec is not None and chosen.report is not None
+            specs[k] = chosen.spec
+            cp = chosen.report
+        else:
+            cur = dataclasses.replace(asm, plan=dataclasses.replace(plan, pnt=tuple(specs)))
+            cp = verify_critical_point(cur, k, mode=mode, certify=certify, backend=backend,
+                                       previous=previous)
+        reports.append(cp)
+        out.append(CriticalPointPipeline(k, spec.critical_point, legal, lat,
+                                         check_path(lat, cp.pnt.states), cp, strategy_of(cp),
+                                         search))
+    concrete = dataclasses.replace(plan, pnt=tuple(specs))
+    vrep = VerifyReport(concrete, mode, Method.SOUND, certify, tuple(reports))
+    return PipelineReport(plan, mode, certify, vrep, tuple(out), tuple(searches))

@@ -35,6 +35,7 @@ from .uncertainty import as_vector, dot, pose_indices
 __all__ = [
     "PNT",
     "first_contact",
+    "pinning_axes",
     "pnt_from_rays",
     "pnt_from_targets",
     "pnt_from_virtual_constraints",
@@ -123,6 +124,26 @@ def _rank(rows: list[np.ndarray], mode: Mode) -> int:
     if mode is Mode.EXACT:
         return int(to_fmpq_mat(A).rank())
     return int(np.linalg.matrix_rank(A, tol=1e-10 * max(1.0, float(np.max(np.abs(A))))))
+
+
+def pinning_axes(normals: Sequence[np.ndarray], n_pose: int, mode: Mode) -> list[int]:
+    """The pose axes that pin a contact state's free dofs (paper §6, fig. 4b).
+
+    Greedily, in pose-variable order, the axes ``e_j`` independent of the state's C-surface
+    normals (pose parts, each shape (n_pose,)) and of the axes chosen before: ``n_pose − k``
+    of them (k the rank of the normals), so that the virtual constraints ``X_j = d_j`` on them
+    together with the C-surfaces fix one pose.
+    """
+    rows = [as_vector(list(r), mode) for r in normals]
+    rank = _rank(rows, mode)
+    out: list[int] = []
+    for j in range(n_pose):
+        e = as_vector([1 if k == j else 0 for k in range(n_pose)], mode)
+        if _rank([*rows, e], mode) > rank:
+            rows.append(e)
+            rank += 1
+            out.append(j)
+    return out
 
 
 def target_pose(space: Space, contacts: Mapping[str, HPolytope], state: Sequence[str],

@@ -85,6 +85,7 @@ __all__ = [
     "legal_cells_met",
     "num",
     "resolve_contact",
+    "step_failures",
     "uncertainty_region",
     "velocity_error",
     "verdict_of",
@@ -276,6 +277,12 @@ def _build_pnt(spec: PNTSpec, i: int, space: Space, contacts: Sequence[Any],
         return tuple(resolve_contact(r, contacts, field=_field(i, f"states[{j}][{k}]")).id
                      for k, r in enumerate(st))
 
+    if spec.goal is not None:
+        raise InputError(f"pnt[{i}] names only its goal state: its path is searched by "
+                         "fmkernel plan, not by the verification stage",
+                         field=_field(i, "goal"),
+                         fix="run fmkernel plan, or give states with virtual constraints or "
+                             "start + velocities")
     states = [ids(st, j) for j, st in enumerate(spec.states)]
     try:
         if spec.start is not None:
@@ -724,6 +731,25 @@ def num(x: Any, mode: Mode) -> str:
     if mode is Mode.EXACT and not isinstance(x, float):
         return format_number(Fraction(x))
     return repr(float(x) + 0.0)
+
+
+def step_failures(cp: CriticalPointReport) -> tuple[str, ...]:
+    """One line per reason the sound verification of ``cp`` fails, step by step, in check
+    order (undesired contacts, landing extent, R_i clear of the new contact, approach)."""
+    out = []
+    for i, s in enumerate(cp.sound or ()):
+        new = cp.pnt.new_contacts[i]
+        for chk in s.contacts:
+            if verdict_of(chk) == "possible":
+                out.append(f"step {i}: undesired contact {chk.label} is possible")
+        for e in s.extent:
+            if not e.ok:
+                out.append(f"step {i}: the landing on {new} can leave its extent ({e.label})")
+        if not s.start_clear:
+            out.append(f"step {i}: R_{i} is not clear of contact {new}")
+        if not s.step.all_generators_approach:
+            out.append(f"step {i}: some admissible velocity does not approach {new}")
+    return tuple(out)
 
 
 def verdict_of(chk: Any) -> str:

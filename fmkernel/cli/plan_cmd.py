@@ -15,16 +15,37 @@ import click
 from ..errors import FmkernelError, InputError
 from ..io import check_output_path, dumps_json, write_output
 from ..numbers import Mode
+from ..path_search import PathSearch
 from ..pipeline import PipelineReport, run_pipeline
 from ..plan import load_plan
 from ..uncertainty import pose_indices
 from ..verify import num
 
-__all__ = ["pipeline_json", "register"]
+__all__ = ["pipeline_json", "register", "search_json"]
 
 
 def _named(names: Sequence[str], x: Any, mode: Mode) -> dict[str, str]:
     return {n: num(q, mode) for n, q in zip(names, x, strict=True)}
+
+
+def search_json(search: PathSearch, pose: Sequence[str], mode: Mode) -> dict[str, Any]:
+    """A path search as JSON: goal, start, every candidate tried with its targets dX_i,
+    velocities v_i and verdict (the first failing check as ``reason``), and ``chosen`` (the
+    index of the candidate that verifies, or null)."""
+    chosen = next((k for k, c in enumerate(search.candidates) if c.ok), None)
+    cands = []
+    for k, c in enumerate(search.candidates):
+        vel = c.velocities
+        cands.append({
+            "index": k, "states": [list(s) for s in c.states], "ok": c.ok,
+            "reason": c.reason,
+            "targets": None if c.targets is None else [_named(pose, t, mode) for t in c.targets],
+            "velocities": None if vel is None else [_named(pose, v, mode) for v in vel]})
+    return {"pnt": search.pnt_index, "critical_point": search.critical_point,
+            "goal": list(search.goal), "start": list(search.start),
+            "max_paths": search.max_paths, "paths": search.paths,
+            "truncated": search.truncated, "chosen": chosen, "ok": search.ok,
+            "candidates": cands}
 
 
 def pipeline_json(rep: PipelineReport) -> dict[str, Any]:
@@ -65,10 +86,42 @@ def pipeline_json(rep: PipelineReport) -> dict[str, Any]:
                            "target": _named(space.names, s.target, mode)} for s in st.steps],
                 "wrench": vcp["wrench"]},
             "verification": {"steps": vcp["steps"], "targets": vcp["targets"]},
+            "search": None if c.search is None else search_json(c.search, pose, mode),
             "ok": c.ok,
         })
+    searches = []
+    for s in rep.searches:
+        run = next((c for c in rep.critical_points if c.search is s), None)
+        if run is not None:
+            sp = run.verify.R0.space
+            names = [sp.names[k] for k in pose_indices(sp)]
+        else:
+            names = list(_pose_names(rep))
+        searches.append(search_json(s, names, mode))
     return {"plan": rep.plan.source, "mode": mode.value, "certified": rep.certify,
-            "ok": rep.ok, "reasons": list(rep.reasons), "critical_points": cps}
+            "ok": rep.ok, "reasons": list(rep.reasons), "critical_points": cps,
+            "searches": searches}
+
+
+def _pose_names(rep: PipelineReport) -> tuple[str, ...]:
+    from ..space import Space
+
+    return Space.pose(planar=rep.plan.planar).names
+
+
+def _search_lines(s: dict[str, Any]) -> list[str]:
+    head = (f"  path search from {_set(s['start'])} to goal {_set(s['goal'])}: "
+            f"{len(s['candidates'])} of {s['paths']}{'+' if s['truncated'] else ''} candidate "
+            f"path(s) tried, " + ("none verifies" if s["chosen"] is None
+                                  else f"candidate {s['chosen']} chosen"))
+    out = [head]
+    for c in s["candidates"]:
+        path = " -> ".join(_set(st) for st in c["states"])
+        out.append(f"    {c['index']}: {path}: " + ("verifies" if c["ok"] else
+                                                   f"rejected: {c['reason']}"))
+        if c["targets"] is not None:
+            out.append("       targets " + " ".join(_fmt(t) for t in c["targets"]))
+    return out
 
 
 def _fmt(d: dict[str, str]) -> str:
@@ -89,6 +142,8 @@ def _text(js: dict[str, Any]) -> str:
                      f"({lat['contact_states']} contact states), {lat['edges']} edges")
         path = " -> ".join(_set(s["contacts"]) + ("" if s["valid"] else " (NOT VALID)")
                            for s in c["path"]["states"])
+        if c.get("search") is not None:
+            lines.extend(_search_lines(c["search"]))
         lines.append(f"  path {path}: " + ("valid, adjacent" if c["path"]["ok"] else "INVALID"))
         st = c["strategy"]
         lines.append(f"  initial target dX_0 {_fmt(st['initial_target'])}")
@@ -109,6 +164,11 @@ def _text(js: dict[str, Any]) -> str:
             for k, h in enumerate(w["maintenance"]):
                 lines.append(f"    maintain contact {k}: {_vec(h['normal'])}·w {h['sense']} "
                              f"{h['offset']}")
+    run = {c["pnt"] for c in js["critical_points"]}
+    for s in js.get("searches", ()):
+        if s["pnt"] not in run:
+            lines.append(f"\npnt[{s['pnt']}] at critical point {s['critical_point']}:")
+            lines.extend(_search_lines(s))
     if js["ok"]:
         lines.append(f"\nVERIFIED: {len(js['critical_points'])} PNT(s)")
     else:
