@@ -55,6 +55,7 @@ from .polytope import HPolytope
 from .space import Space
 
 __all__ = [
+    "THETA_MAX",
     "AxisGroup",
     "Legal",
     "Row",
@@ -63,7 +64,9 @@ __all__ = [
     "contact_states",
     "legal_at",
     "legal_to_json",
+    "moment_arm",
     "neighbourhood",
+    "reach",
 ]
 
 _VERTEX_MOVING = ("vertex_face", "vertex_edge")
@@ -123,6 +126,9 @@ class Legal:
         Feasibility LPs solved to prune partial cells.
     pruned : int
         Partial cells found infeasible.
+    unreached : tuple of str
+        Contacts whose C-surface the neighbourhood box does not meet for every tolerance value
+        (:func:`reach` above ``radius``): they can be "not valid" only because of the box.
     """
 
     contacts: tuple[Contact, ...]
@@ -132,6 +138,7 @@ class Legal:
     arm: float
     lps: int
     pruned: int
+    unreached: tuple[str, ...] = ()
 
 
 # ---------------------------------------------------------------------------------------------
@@ -306,6 +313,11 @@ def _merge_groups(groups: list[AxisGroup], primitive: Sequence[Any]) -> list[Axi
 # neighbourhood
 # ---------------------------------------------------------------------------------------------
 
+#: Largest rotation of the neighbourhood box, rad: ``r / ℓ <= THETA_MAX``.  The second-order
+#: term of the rotation of a point at lever ``ℓ`` is ``ℓ (e^θ − 1 − θ) <= 0.107 r`` there.
+THETA_MAX = 0.2
+
+
 def _nice_floor(r: float) -> float:
     """The largest 1, 2 or 5 × 10^k not above ``r`` (> 0)."""
     k = math.floor(math.log10(r))
@@ -316,9 +328,102 @@ def _nice_floor(r: float) -> float:
     return float(f"{10.0 ** (k - 1):.12g}")
 
 
+def _nice_ceil(r: float) -> float:
+    """The smallest 1, 2 or 5 × 10^k not below ``r`` (> 0), up to a relative 1e-9."""
+    k = math.floor(math.log10(r))
+    for m in (1, 2, 5, 10):
+        v = m * 10.0 ** k
+        if v >= r * (1 - 1e-9):
+            return float(f"{v:.12g}")
+    return float(f"{10.0 ** (k + 1):.12g}")  # pragma: no cover - m = 10 always qualifies
+
+
+def _pose_dims(space: Space) -> tuple[int, int]:
+    planar = "dtheta" in space
+    return (2, 3) if planar else (3, 6)
+
+
+def moment_arm(contacts: Sequence[Contact], space: Space) -> float:
+    """``ℓ``: the largest ratio ‖rotation part‖ / ‖translation part‖ of the C-surface rows
+    (at least 1); rotations of the neighbourhood box are bounded by ``r / ℓ``."""
+    nt, npose = _pose_dims(space)
+    arm = 1.0
+    for c in contacts:
+        row = np.asarray(c.polytope.lift(space).to_mode(Mode.FLOAT).A_eq[0], float)
+        t = float(np.linalg.norm(row[:nt]))
+        if t > 0:
+            arm = max(arm, float(np.linalg.norm(row[nt:npose])) / t)
+    return arm
+
+
+def _worst(a: np.ndarray, lo: Sequence[Any], hi: Sequence[Any], j0: int, n: int,
+           sign: int) -> float:
+    """``max`` (sign +1) or ``-min`` (sign −1) of ``a[j0:n]·τ`` over the tolerance box."""
+    worst = 0.0
+    for j in range(j0, n):
+        if a[j] == 0:
+            continue
+        if lo[j] is None or hi[j] is None:
+            return math.inf
+        worst += max(sign * a[j] * lo[j], sign * a[j] * hi[j])
+    return worst
+
+
+def reach(contacts: Sequence[Contact], space: Space, arm: float | None = None) -> list[float]:
+    """How far each contact's C-surface is from the critical pose, in the box's norm.
+
+    Parameters
+    ----------
+    contacts : sequence of Contact
+    space : Space
+        Pose variables first, then the tolerance variables.
+    arm : float, optional
+        ``ℓ`` (default :func:`moment_arm`).
+
+    Returns
+    -------
+    list of float
+        Per contact, the largest over the tolerance box of the smallest ``r`` whose box
+        ``|dx_j| <= r``, ``|δ_j| <= r/ℓ`` meets the C-surface ``N·X = D`` (eq. (2), (3)):
+        ``max_τ |D − N_τ·τ| / (‖N_dx‖₁ + ‖N_δ‖₁/ℓ)``.  0 for a contact made at the critical
+        pose for every tolerance value; ``inf`` for a row with no pose part.
+    """
+    nt, npose = _pose_dims(space)
+    arm = moment_arm(contacts, space) if arm is None else arm
+    lo, hi = space.bounds(Mode.FLOAT)
+    out: list[float] = []
+    for c in contacts:
+        H = c.polytope.lift(space).to_mode(Mode.FLOAT)
+        a = np.asarray(H.A_eq[0], float)
+        b = float(H.b_eq[0])
+        w = float(np.abs(a[:nt]).sum() + np.abs(a[nt:npose]).sum() / arm)
+        far = max(b + _worst(a, lo, hi, npose, space.dim, -1),
+                  -b + _worst(a, lo, hi, npose, space.dim, 1), 0.0)
+        out.append(far / w if w > 0 else (0.0 if far == 0 else math.inf))
+    return out
+
+
 def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9,
                   radius: float | None = None) -> tuple[float, float, list[tuple[int, int]]]:
     """Radius ``r``, moment arm ``ℓ`` and the extent rows that can be violated in the box.
+
+    The automatic radius (DESIGN §5, docs/legal.md) is
+
+        r = min( max(r_slack, r_reach), r_max )
+
+    * ``r_slack``: half the largest radius within which every extent row that is slack at the
+      critical point (over the whole tolerance box) stays slack, rounded down to 1, 2 or
+      5 × 10^k (1 if no row is slack) — the old rule, kept as a floor;
+    * ``r_reach``: twice the largest :func:`reach` of the contacts, rounded up to 1, 2 or
+      5 × 10^k: the box meets every contact's C-surface for every tolerance value, with room
+      past it (a contact whose C-surface lies in a clearance gap, e.g. a hole wall receding by
+      ``dc``, can be made inside the box);
+    * ``r_max = ⌊THETA_MAX · ℓ⌋`` (rounded down to 1, 2 or 5 × 10^k): rotations stay within
+      ``THETA_MAX = 0.2`` rad, where the second-order term of the rotation of a point at lever
+      ``ℓ``, ``ℓ (e^θ − 1 − θ)``, is at most 0.107 r.  A contact whose reach exceeds ``r``
+      is not reached (:attr:`Legal.unreached`).
+
+    The rounding makes float and exact mode share ``r``.
 
     Parameters
     ----------
@@ -327,49 +432,39 @@ def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9,
         Pose variables first (3 translations and 3 rotations, or ``dx dz dtheta`` planar).
     tol : float
     radius : float, optional
-        Use this ``r`` instead of the automatic one (half the radius within which every extent
-        row slack at the critical point stays slack, rounded down to 1, 2 or 5 × 10^k).
+        Use this ``r`` instead of the automatic one.
 
     Returns
     -------
     r : float
         Translation radius (rotation radius ``r / ℓ``).
     arm : float
-        ``ℓ``: the largest ratio ‖rotation part‖ / ‖translation part‖ of the C-surface rows
-        (at least 1).
+        ``ℓ`` (:func:`moment_arm`).
     tight : list of (contact index, extent row index)
         Extent rows whose slack can vanish somewhere in the box (pose within ``r``, ``r/ℓ``,
         tolerances within their bounds): the candidates for "past the extent" cells.
     """
-    planar = "dtheta" in space
-    nt = 2 if planar else 3
-    npose = 3 if planar else 6
+    nt, npose = _pose_dims(space)
     lo, hi = space.bounds(Mode.FLOAT)
-    arm = 1.0
-    for c in contacts:
-        row = np.asarray(c.polytope.lift(space).to_mode(Mode.FLOAT).A_eq[0], float)
-        t = float(np.linalg.norm(row[:nt]))
-        if t > 0:
-            arm = max(arm, float(np.linalg.norm(row[nt:npose])) / t)
+    arm = moment_arm(contacts, space)
     radii: list[float] = []
     rows: list[tuple[int, int, float, float]] = []
     for i, c in enumerate(contacts):
         H = c.polytope.lift(space).to_mode(Mode.FLOAT)
         for k in range(H.A_ub.shape[0]):
             a = np.asarray(H.A_ub[k], float)
-            worst = 0.0
-            for j in range(npose, space.dim):
-                cand = [a[j] * v for v in (lo[j], hi[j]) if v is not None]
-                if len(cand) < 2 and a[j] != 0:
-                    worst = math.inf
-                    break
-                worst += max(cand) if cand else 0.0
-            slack = float(H.b_ub[k]) - worst
+            slack = float(H.b_ub[k]) - _worst(a, lo, hi, npose, space.dim, 1)
             w = float(np.abs(a[:nt]).sum() + np.abs(a[nt:npose]).sum() / arm)
             rows.append((i, k, slack, w))
             if slack > tol * (1.0 + abs(float(H.b_ub[k]))) and w > 0:
                 radii.append(slack / w)
-    r = radius if radius is not None else (_nice_floor(min(radii) / 2) if radii else 1.0)
+    if radius is not None:
+        r = radius
+    else:
+        r_slack = _nice_floor(min(radii) / 2) if radii else 1.0
+        far = [d for d in reach(contacts, space, arm) if math.isfinite(d)]
+        r_reach = _nice_ceil(2 * max(far)) if far and max(far) > tol else 0.0
+        r = min(max(r_slack, r_reach), _nice_floor(THETA_MAX * arm))
     tight = [(i, k) for i, k, slack, w in rows if slack - r * w <= tol * (1.0 + abs(slack))]
     return r, arm, tight
 
@@ -570,7 +665,9 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
         if bad:
             raise InputError(f"LEGAL construction gave unsound separation rows: {bad}",
                              fix="report this plan (a contact type with an unusual extent)")
-    return Legal(contacts, tuple(cells), tuple(groups), r, arm, bld.lps, bld.pruned)
+    far = reach(contacts, space, arm)
+    unreached = tuple(c.id for c, d in zip(contacts, far, strict=True) if d > r * (1 + 1e-9))
+    return Legal(contacts, tuple(cells), tuple(groups), r, arm, bld.lps, bld.pruned, unreached)
 
 
 def contact_states(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
@@ -603,8 +700,9 @@ def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
              certify: bool = False, radius: float | None = None) -> Legal:
     """LEGAL at one critical point of a plan (what :func:`contact_states` builds on).
 
-    Contacts in rationals (and pruning LPs exact) in exact and certified mode; ``radius``
-    overrides the neighbourhood radius (:func:`neighbourhood`).
+    Contacts in rationals (and pruning LPs exact) in exact and certified mode.  The
+    neighbourhood radius is ``radius`` if given, else the critical point's ``legal_radius``
+    from the plan file, else the automatic one (:func:`neighbourhood`).
 
     Raises
     ------
@@ -617,6 +715,10 @@ def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
     geo_mode = Mode.EXACT if (mode is Mode.EXACT or certify) else Mode.FLOAT
     primitive = contacts_at(asm, critical_point_id, geo_mode)
     cp = asm.critical_point(critical_point_id)
+    if radius is None:
+        spec = next((c for c in asm.plan.critical_points if c.id == critical_point_id), None)
+        if spec is not None and spec.legal_radius is not None:
+            radius = float(spec.legal_radius)
     legal = build_legal(primitive, asm.plan.space(), mode=geo_mode,
                         exact_prune=geo_mode is Mode.EXACT, radius=radius,
                         parts=(asm.moving_at(cp.pose), asm.stationary))
@@ -636,4 +738,5 @@ def legal_to_json(legal: Legal) -> dict[str, Any]:
             "groups": [{"axes": [[ids[i] for i in ax] for ax in g.axes],
                         "idle": [ids[i] for i in g.idle], "reason": g.reason}
                        for g in legal.groups],
-            "cells": len(legal.cells), "lps": legal.lps, "pruned": legal.pruned}
+            "cells": len(legal.cells), "lps": legal.lps, "pruned": legal.pruned,
+            "unreached": list(legal.unreached)}

@@ -87,7 +87,7 @@ _PART_KEYS = ("role", "file", "scale", "units", "repair", "generator", "pose")
 _POSE_KEYS = ("translation", "rotation")
 _ROT_KEYS = ("axis", "angle_deg", "angle_rad", "quaternion", "matrix")
 _TRAJ_KEYS = ("poses",)
-_CP_KEYS = ("id", "pose", "at")
+_CP_KEYS = ("id", "pose", "at", "legal_radius")
 _CLEAR_KEYS = ("features", "dc")
 _TOL_KEYS = ("name", "bound", "displaces")
 _DISP_KEYS = ("feature", "offset", "direction")
@@ -206,11 +206,14 @@ class PartSpec:
 @dataclass(frozen=True)
 class CriticalPointSpec:
     """One ``[[critical_points]]`` entry: an ``id`` and either a ``pose`` of the moving part or a
-    trajectory parameter ``at`` (0 = first pose, 1.5 = half-way between poses 1 and 2)."""
+    trajectory parameter ``at`` (0 = first pose, 1.5 = half-way between poses 1 and 2).
+    ``legal_radius`` (> 0, plan length units), when given, replaces the automatic translation
+    radius of LEGAL's neighbourhood box (:func:`fmkernel.legal.neighbourhood`)."""
 
     id: str
     pose: Pose | None = None
     at: Fraction | None = None
+    legal_radius: Fraction | None = None
 
 
 @dataclass(frozen=True)
@@ -1209,9 +1212,19 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
             if ("pose" in c) == ("at" in c):
                 raise rd.error(where, "a critical point needs exactly one of pose or at",
                                fix="give pose = {translation = [...]} or at = <trajectory index>")
+            legal_radius = None
+            if "legal_radius" in c:
+                legal_radius = _num(rd, c["legal_radius"], f"{where}.legal_radius")
+                if legal_radius <= 0:
+                    raise rd.error(f"{where}.legal_radius",
+                                   f"legal_radius = {_show(legal_radius)} is not positive",
+                                   fix="give LEGAL's neighbourhood radius in plan length units, "
+                                   "e.g. legal_radius = 0.1, or drop the key for the automatic "
+                                   "one")
             if "pose" in c:
                 cps.append(CriticalPointSpec(id=cid, pose=_pose(rd, c["pose"], f"{where}.pose",
-                                                                planar)))
+                                                                planar),
+                                             legal_radius=legal_radius))
             else:
                 at = _num(rd, c["at"], f"{where}.at")
                 if not trajectory:
@@ -1221,7 +1234,7 @@ def loads_plan(text: str, *, source: str = "<plan>", base_dir: str | Path | None
                     raise rd.error(f"{where}.at", f"at = {_show(at)} is outside the trajectory "
                                    f"(0 .. {len(trajectory) - 1})",
                                    fix="give a pose index or parameter within the trajectory")
-                cps.append(CriticalPointSpec(id=cid, at=at))
+                cps.append(CriticalPointSpec(id=cid, at=at, legal_radius=legal_radius))
     else:
         raise rd.error("critical_points", "expected [[critical_points]] tables or \"auto\"",
                        fix='add [[critical_points]] with id and pose, or critical_points = "auto"')
@@ -1439,6 +1452,8 @@ def dumps_plan(plan: Plan) -> str:
         else:
             assert c.at is not None
             out.append(f"at = {_toml_value(c.at)}")
+        if c.legal_radius is not None:
+            out.append(f"legal_radius = {_toml_value(c.legal_radius)}")
     for cl in plan.clearances:
         out.append("\n[[clearances]]")
         out.append(f"features = {_toml_value(list(cl.features))}")

@@ -19,16 +19,20 @@ Hand derivations:
 
 from __future__ import annotations
 
+import json
+from fractions import Fraction
 from itertools import combinations
 from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
+from fmkernel.cli import main
 from fmkernel.lattice import Lattice, check_cells, contact_lattice
-from fmkernel.legal import build_legal, contact_states, neighbourhood
+from fmkernel.legal import build_legal, contact_states, legal_at, neighbourhood, reach
 from fmkernel.numbers import Mode
-from fmkernel.plan import contacts_at, load_plan, loads_plan
+from fmkernel.plan import contacts_at, dumps_plan, load_plan, loads_plan
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -200,3 +204,118 @@ def test_mouth_states_by_hand() -> None:
     corner = lat.state(("P1", "P2", "P5", "P6"))
     assert corner is not None and corner.exact and corner.dimension == 2
     assert len(exact) == 7   # ∅, the four pairs above, the two corners on corners
+
+
+# ---------------------------------------------------------------------------------------------
+# the neighbourhood radius: reaching contacts in a clearance gap; the plan key legal_radius
+# ---------------------------------------------------------------------------------------------
+
+WALLS = EXAMPLES / "box_peg_rim_walls.toml"
+
+
+def walls_text(**replace: str) -> str:
+    text = WALLS.read_text()
+    for old, new in replace.items():
+        assert text.count(old) >= 1, old
+        text = text.replace(old, new)
+    return text
+
+
+def test_walls_neighbourhood_reaches_every_wall_contact_by_hand() -> None:
+    """examples/box_peg_rim_walls.toml at "inrim": the 10 mm peg half-way into the 10 mm hole,
+    walls at ±(5.05 − τ).  Every contact's gap is ±(translation) ± 5·(rotations) − τ + 0.05:
+    vertex–wall rows have translation part 1 and one rotation coefficient 5, edge–rim-edge rows
+    two (the crossing 5 above the base): ℓ = ‖(5, 5)‖ = 5√2.  Over |τ| <= 0.02 the right-hand
+    side −0.05 + τ is at most 0.07 from 0; in the box norm ``‖N_dx‖₁ + ‖N_δ‖₁/ℓ`` a vertex row
+    weighs 1 + 1/√2 and an edge row 1 + √2: reaches 0.07/(1 + 1/√2) = 0.0410 and
+    0.07/(1 + √2) = 0.0290.  Twice the largest, rounded up to 1/2/5·10^k: r = 0.1 (below the
+    cap 0.2·5√2 = 1.41 → 1); the old slack rule gave 0.005, which reaches none of them."""
+    plan = load_plan(WALLS)
+    legal = legal_at(plan, "inrim")
+    assert len(legal.contacts) == 16
+    assert legal.arm == pytest.approx(5 * np.sqrt(2))
+    far = dict(zip([c.id for c in legal.contacts], reach(legal.contacts, plan.space()),
+                   strict=True))
+    vertex = 0.07 / (1 + 1 / np.sqrt(2))
+    edge = 0.07 / (1 + np.sqrt(2))
+    for pc in contacts_at(plan, "inrim"):
+        want = vertex if pc.type == "vertex_face" else edge
+        assert far[pc.id] == pytest.approx(want, rel=1e-12), pc.id
+    assert legal.radius == 0.1 and legal.unreached == ()
+    assert legal_at(plan, "inrim", Mode.EXACT).radius == 0.1
+    small = legal_at(plan, "inrim", radius=0.005)
+    assert set(small.unreached) == set(far)
+
+
+def test_walls_states_by_hand() -> None:
+    """The wall contacts are states now.  P11 (E3 on the x− rim edge) alone: dx = −0.05 + τ_x
+    with the rotations keeping the rest off — exact.  The whole x− side on the wall, {P1, P3,
+    P9, P11}: dx = −0.05 + τ_x, rz = ry = 0 — exact (the other walls 0.05 − τ away).  Opposite
+    walls, {P1, P6}: the gaps dx + 5 rz − τ_x + 0.05 and −dx − 5 rz − τ_x + 0.05 sum to
+    0.1 − 2τ_x > 0 for |τ_x| <= 0.02: invalid.  With the old radius 0.005 no contact is valid."""
+    plan = load_plan(WALLS)
+    ids = {(pc.moving, pc.stationary): pc.id for pc in contacts_at(plan, "inrim")}
+    assert ids[("peg.E3", "block.E6")] == "P11" and ids[("peg.V4", "block.F8")] == "P6"
+    lat = contact_states(plan, "inrim", dimensions=False)
+    valid, exact = keys(lat), keys(lat, exact=True)
+    assert frozenset(["P11"]) in exact
+    assert frozenset(["P1", "P3", "P9", "P11"]) in exact
+    assert frozenset(["P1", "P6"]) not in valid
+    legal = legal_at(plan, "inrim", radius=0.005)
+    small = contact_lattice(list(legal.contacts), list(legal.cells), dimensions=False)
+    assert keys(small) == {frozenset()}
+
+
+def test_walls_example_verdict_by_hand() -> None:
+    """The PNT of examples/box_peg_rim_walls.toml (header): E3 meets the rim edge first iff
+    rz > 0 and ry < 0 over the start box — verified; rz = 0.00005 (within its 0.0001 error)
+    lets E0 meet it first (P9), ry = +0.0002 (error 0.0003) lets the base vertex V2 touch the
+    wall first (P3, gap difference 5 ry).  With legal_radius = 0.005 (the old automatic radius)
+    {P11} is not a valid state and the path is rejected."""
+    from fmkernel.pipeline import run_pipeline
+
+    rep = run_pipeline(load_plan(WALLS), mode=Mode.EXACT)
+    assert rep.ok, rep.reasons
+    cases = [({"{row = {rz = 1}, d = 0.001}": "{row = {rz = 1}, d = 0.00005}"},
+              "pnt[0] at inrim step 0: undesired contact P9 is possible"),
+             ({"{row = {ry = 1}, d = -0.003}": "{row = {ry = 1}, d = 0.0002}"},
+              "pnt[0] at inrim step 0: undesired contact P3 is possible"),
+             ({"at = 1\n": "at = 1\nlegal_radius = 0.005\n"},
+              "pnt[0] at inrim: state C_1 = {P11} is not a valid contact state of the lattice")]
+    for rep_, reason in cases:
+        rep = run_pipeline(loads_plan(walls_text(**rep_), source="walls.toml"), mode=Mode.FLOAT)
+        assert not rep.ok and list(rep.reasons) == [reason]
+
+
+def test_legal_radius_key_is_read_and_round_trips() -> None:
+    plan = loads_plan(walls_text(**{"at = 1\n": "at = 1\nlegal_radius = 0.02\n"}),
+                      source="walls.toml", base_dir=EXAMPLES)
+    assert plan.critical_points[0].legal_radius == Fraction(1, 50)
+    assert legal_at(plan, "inrim").radius == 0.02
+    assert legal_at(plan, "inrim", radius=0.1).radius == 0.1     # an explicit radius wins
+    again = loads_plan(dumps_plan(plan), source="again.toml")
+    assert again.critical_points[0].legal_radius == Fraction(1, 50)
+    assert load_plan(WALLS).critical_points[0].legal_radius is None
+
+
+def test_states_radius_overrides_the_plan_key(tmp_path: Path) -> None:
+    f = tmp_path / "walls.toml"
+    f.write_text(walls_text(**{"at = 1\n": "at = 1\nlegal_radius = 0.005\n"}))
+    r = CliRunner().invoke(main, ["states", str(f), "--json"])
+    assert r.exit_code == 0, r.output
+    leg = json.loads(r.stdout[r.stdout.index("{"):])["critical_points"][0]["legal"]
+    assert leg["neighbourhood"]["translation"] == 0.005 and len(leg["unreached"]) == 16
+    r = CliRunner().invoke(main, ["states", str(f), "--json", "--radius", "0.1"])
+    leg = json.loads(r.stdout[r.stdout.index("{"):])["critical_points"][0]["legal"]
+    assert leg["neighbourhood"]["translation"] == 0.1 and leg["unreached"] == []
+
+
+@pytest.mark.parametrize("value", ["0", "-0.1", '"abc"', "true", "nan", '"1/0"', "[0.1]"])
+def test_bad_legal_radius_exits_2_naming_the_field(tmp_path: Path, value: str) -> None:
+    f = tmp_path / "bad.toml"
+    f.write_text(walls_text(**{"at = 1\n": f"at = 1\nlegal_radius = {value}\n"}))
+    for cmd in ("states", "plan"):
+        r = CliRunner().invoke(main, [cmd, str(f)])
+        assert r.exit_code == 2, (value, r.output)
+        assert "critical_points[0].legal_radius" in r.stderr, r.stderr
+        assert "Traceback" not in r.output and len(r.stderr.strip().splitlines()) == 1
