@@ -42,8 +42,10 @@ from .exactcheck import Check
 from .lp import LPProblem
 from .numbers import parse_exact
 
-__all__ = ["Assembled", "ContactBlock", "assemble", "check_derivation", "check_features",
-           "compare", "derive_contact_block", "unused_blocks"]
+__all__ = ["SECTIONS", "Assembled", "ContactBlock", "Poly", "assemble", "check_derivation",
+           "check_features", "check_geometry", "compare", "derive_cell", "derive_contact_block",
+           "derive_projection", "derive_region", "poly_difference", "poly_of",
+           "referenced_blocks", "unused_blocks"]
 
 
 @dataclass(frozen=True)
@@ -807,3 +809,362 @@ def check_features(name: str, rec: Any, block: LPProblem) -> Check:
             return Check(False, where, f"block {name} : {what}, right-hand side: recorded "
                          f"{_q(b)}, re-derived from the features {db}")
     return Check(True, None, "; ".join(got.recorded))
+
+
+# ---------------------------------------------------------------------------------------------
+# LEGAL cells, the start region R_0 and the lifted forward projections F_i
+# ---------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Poly:
+    """A derived block (exact rationals), compared number by number with the recorded one.
+
+    Attributes
+    ----------
+    variables : tuple of str, length n
+    lower, upper : tuple of (Fraction or None), length n
+    A_eq, A_ub : tuple of tuple of Fraction, shapes (m_eq, n), (m_ub, n)
+    b_eq, b_ub : tuple of Fraction
+    """
+
+    variables: tuple[str, ...]
+    lower: tuple[Fraction | None, ...]
+    upper: tuple[Fraction | None, ...]
+    A_eq: tuple[tuple[Fraction, ...], ...]
+    b_eq: tuple[Fraction, ...]
+    A_ub: tuple[tuple[Fraction, ...], ...]
+    b_ub: tuple[Fraction, ...]
+
+
+def poly_of(problem: LPProblem) -> Poly:
+    """A recorded block as a :class:`Poly`."""
+    e = problem.exact_view
+    q = lambda rows: tuple(tuple(_q(a) for a in r) for r in rows)  # noqa: E731
+    return Poly(tuple(e.variables), tuple(None if x is None else _q(x) for x in e.lower),
+                tuple(None if x is None else _q(x) for x in e.upper), q(e.A_eq),
+                tuple(_q(x) for x in e.b_eq), q(e.A_ub), tuple(_q(x) for x in e.b_ub))
+
+
+def poly_difference(recorded: Poly, derived: Poly) -> str | None:
+    """The first number in which two blocks differ (a one-line description), or None."""
+    if recorded.variables != derived.variables:
+        return f"variables: recorded {list(recorded.variables)}, derived {list(derived.variables)}"
+    for side in ("lower", "upper"):
+        for j, (g, w) in enumerate(zip(getattr(recorded, side), getattr(derived, side),
+                                       strict=True)):
+            if g != w:
+                return f"{side}[{j}] ({recorded.variables[j]}): recorded {g}, derived {w}"
+    for A, b in (("A_eq", "b_eq"), ("A_ub", "b_ub")):
+        ra, da = getattr(recorded, A), getattr(derived, A)
+        if len(ra) != len(da):
+            return f"{A}: {len(ra)} recorded rows, {len(da)} derived"
+        for i, (rr, dr) in enumerate(zip(ra, da, strict=True)):
+            for j, (g, w) in enumerate(zip(rr, dr, strict=True)):
+                if g != w:
+                    return f"{A}[{i}][{j}] ({recorded.variables[j]}): recorded {g}, derived {w}"
+            if getattr(recorded, b)[i] != getattr(derived, b)[i]:
+                return (f"{b}[{i}]: recorded {getattr(recorded, b)[i]}, derived "
+                        f"{getattr(derived, b)[i]}")
+    return None
+
+
+def _pose_names(variables: Sequence[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(translation, rotation) pose variables of a space (planar: ``dx dz``, ``dtheta``)."""
+    if "dtheta" in variables:
+        return ("dx", "dz"), ("dtheta",)
+    return ("dx", "dy", "dz"), ("rx", "ry", "rz")
+
+
+def _lift_row(row: Sequence[Fraction], names: Sequence[str], onto: Sequence[str]
+              ) -> tuple[Fraction, ...]:
+    if set(names) - set(onto):
+        raise _Bad(f"a row over {sorted(set(names) - set(onto))} does not lift onto "
+                   f"{list(onto)}")
+    coef = dict(zip(names, row, strict=True))
+    return tuple(coef.get(v, Fraction(0)) for v in onto)
+
+
+def _sign(x: Any, what: str) -> int:
+    if isinstance(x, bool) or x not in (1, -1):
+        raise _Bad(f"{what} must be 1 or -1")
+    return int(x)
+
+
+def _block(blocks: Mapping[str, Poly], name: Any, what: str) -> Poly:
+    if not isinstance(name, str) or name not in blocks:
+        raise _Bad(f"{what} names no block of the geometry ({name!r})")
+    return blocks[name]
+
+
+def derive_cell(rec: Any, cell: Poly, blocks: Mapping[str, Poly]) -> Poly | str:
+    """A LEGAL cell L_j (paper §4, :mod:`fmkernel.legal`) from the origin of each row.
+
+    ``rec = {"radius": r, "arm": ℓ, "eq": [...], "ub": [...]}``; each row's origin is
+    ``{"box": var, "sign": ±1}`` (the neighbourhood box ``±var <= r`` for a translation,
+    ``<= r/ℓ`` for a rotation) or ``{"of": contact block, "eq"|"ub": k, "sign": ±1}`` (``±``
+    the k-th row of that block with its right-hand side: ``−1`` on the C-surface row is the
+    separated side, ``+1`` the penetrating side, ``−1`` on an extent row is past that extent).
+    The variables and bounds are the cell's own (tied to the other blocks by the derivations).
+    """
+    try:
+        r = _keys(rec, {"radius", "arm", "eq", "ub"}, "a cell record")
+        radius, arm = _num(r["radius"], "radius"), _num(r["arm"], "arm")
+        if radius <= 0 or arm <= 0:
+            raise _Bad("radius and arm must be positive")
+        trans, rot = _pose_names(cell.variables)
+        out: dict[str, list[tuple[tuple[Fraction, ...], Fraction]]] = {}
+        for side in ("eq", "ub"):
+            rows = r[side]
+            if not isinstance(rows, list):
+                raise _Bad(f"{side} must be a list of row origins")
+            out[side] = []
+            for i, o in enumerate(rows):
+                w = f"{side}[{i}]"
+                if isinstance(o, Mapping) and "box" in o:
+                    o = _keys(o, {"box", "sign"}, w)
+                    s, v = _sign(o["sign"], f"{w}.sign"), o["box"]
+                    if v not in trans + rot or v not in cell.variables:
+                        raise _Bad(f"{w}: the neighbourhood box bounds pose variables only")
+                    a = tuple(Fraction(s if u == v else 0) for u in cell.variables)
+                    out[side].append((a, radius if v in trans else radius / arm))
+                    continue
+                which = "eq" if isinstance(o, Mapping) and "eq" in o else "ub"
+                o = _keys(o, {"of", which, "sign"}, w)
+                s, b = _sign(o["sign"], f"{w}.sign"), _block(blocks, o["of"], f"{w}.of")
+                k = o[which]
+                A, rhs = (b.A_eq, b.b_eq) if which == "eq" else (b.A_ub, b.b_ub)
+                if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(A):
+                    raise _Bad(f"{w}.{which} is not a row index of block {o['of']}")
+                a = _lift_row(A[k], b.variables, cell.variables)
+                out[side].append((tuple(s * x for x in a), s * rhs[k]))
+    except _Bad as exc:
+        return str(exc)
+    return Poly(cell.variables, cell.lower, cell.upper, tuple(a for a, _ in out["eq"]),
+                tuple(b for _, b in out["eq"]), tuple(a for a, _ in out["ub"]),
+                tuple(b for _, b in out["ub"]))
+
+
+def derive_region(rec: Any, region: Poly, blocks: Mapping[str, Poly]) -> Poly | str:
+    """The start region R_0 of paper §6 (:func:`fmkernel.uncertainty.initial_region`, then
+    :func:`fmkernel.verify.uncertainty_region`): the box ``|X_pose − dX_0| <= h`` and the
+    tolerance bounds ``lower_k <= τ_k <= upper_k`` as rows, then the rows of the contact
+    blocks of the initial state C_0 in order.
+
+    ``rec = {"center": dX_0, "half_widths": h, "contacts": [block names]}`` (pose order).
+    """
+    try:
+        r = _keys(rec, {"center", "half_widths", "contacts"}, "a region record")
+        trans, rot = _pose_names(region.variables)
+        pose = [v for v in region.variables if v in trans + rot]
+        c = _nums(r["center"], len(pose), "center")
+        h = _nums(r["half_widths"], len(pose), "half_widths")
+        if any(x < 0 for x in h):
+            raise _Bad("half_widths must be non-negative")
+        n = len(region.variables)
+        A: list[tuple[Fraction, ...]] = []
+        b: list[Fraction] = []
+
+        def unit(j: int, s: int) -> tuple[Fraction, ...]:
+            return tuple(Fraction(s if i == j else 0) for i in range(n))
+
+        for k, v in enumerate(pose):
+            j = region.variables.index(v)
+            A += [unit(j, 1), unit(j, -1)]
+            b += [c[k] + h[k], -c[k] + h[k]]
+        for j, v in enumerate(region.variables):
+            if v in pose:
+                continue
+            lo, hi = region.lower[j], region.upper[j]
+            if lo is None or hi is None:
+                raise _Bad(f"tolerance variable {v} needs both bounds")
+            A += [unit(j, 1), unit(j, -1)]
+            b += [hi, -lo]
+        Ae: list[tuple[Fraction, ...]] = []
+        be: list[Fraction] = []
+        if not isinstance(r["contacts"], list):
+            raise _Bad("contacts must be a list of block names")
+        for i, name in enumerate(r["contacts"]):
+            blk = _block(blocks, name, f"contacts[{i}]")
+            Ae += [_lift_row(a, blk.variables, region.variables) for a in blk.A_eq]
+            be += list(blk.b_eq)
+        for name in r["contacts"]:
+            blk = blocks[name]
+            A += [_lift_row(a, blk.variables, region.variables) for a in blk.A_ub]
+            b += list(blk.b_ub)
+    except _Bad as exc:
+        return str(exc)
+    return Poly(region.variables, region.lower, region.upper, tuple(Ae), tuple(be), tuple(A),
+                tuple(b))
+
+
+def _target(blocks: Mapping[str, Poly], name: Any, velocity: Sequence[Fraction],
+            pose: Sequence[str], onto: Sequence[str]) -> tuple[tuple[Fraction, ...], Fraction]:
+    """The new contact's C-surface row ``σ N · y <= σ D`` lifted onto ``onto``, oriented so that
+    ``σ N · v > 0`` for the command velocity (the motion approaches the contact)."""
+    blk = _block(blocks, name, "target")
+    if len(blk.A_eq) != 1:
+        raise _Bad(f"target block {name} has {len(blk.A_eq)} equality rows, not one C-surface")
+    N = _lift_row(blk.A_eq[0], blk.variables, onto)
+    nv = _dot([N[onto.index(v)] for v in pose], velocity)
+    if nv == 0:
+        raise _Bad("the command velocity is parallel to the target's C-surface")
+    s = 1 if nv > 0 else -1
+    return tuple(s * x for x in N), s * blk.b_eq[0]
+
+
+def derive_projection(rec: Any, blocks: Mapping[str, Poly],
+                      records: Mapping[str, Any]) -> Poly | str:
+    """The lifted sound forward projection F_i of DESIGN §6 (:func:`fmkernel.sound_proj.
+    sound_step`) from its start region and the recorded velocity cone K_i.
+
+    ``rec = {"start", "step", "target", "velocity", "generators"}``: ``start`` names R_i —
+    a block, or the F_{i−1} block of another projection record, whose landing set R_i = F_{i−1}
+    ∩ {σN·y = σD} is used —, ``step`` = i, ``target`` the new contact's block, ``velocity``
+    the command velocity v_i and ``generators`` the cone generators k_j (pose order).  Over
+    the variables of R_i, then ``s<i>.<pose>`` and ``lam<i>_<j> >= 0``:
+
+        R_i's rows with their pose columns moved to s;     y_pose − s_pose − Σ_j lam_j k_j = 0;
+        σ N · y <= σ D (before the new contact);           the space's pose bounds on s.
+    """
+    try:
+        r = _keys(rec, {"start", "step", "target", "velocity", "generators"},
+                  "a projection record")
+        i = r["step"]
+        if isinstance(i, bool) or not isinstance(i, int) or i < 0:
+            raise _Bad("step must be a step index")
+        start = _block(blocks, r["start"], "start")
+        if r["start"] in records:   # R_i is the landing set of the previous projection
+            prev = records[r["start"]]
+            if not isinstance(prev, Mapping):
+                raise _Bad("start: malformed projection record")
+            trans, rot = _pose_names(start.variables)
+            ppose = [v for v in start.variables if v in trans + rot]
+            pv = _nums(prev.get("velocity"), len(ppose), "start.velocity")
+            a, d = _target(blocks, prev.get("target"), pv, ppose, start.variables)
+            start = Poly(start.variables, start.lower, start.upper, (*start.A_eq, a),
+                         (*start.b_eq, d), start.A_ub, start.b_ub)
+        trans, rot = _pose_names(start.variables)
+        pose = [v for v in start.variables if v in trans + rot]
+        pidx = [start.variables.index(v) for v in pose]
+        v = _nums(r["velocity"], len(pose), "velocity")
+        G = r["generators"]
+        if not isinstance(G, list) or not G:
+            raise _Bad("generators must be a non-empty list")
+        K = [_nums(g, len(pose), f"generators[{j}]") for j, g in enumerate(G)]
+        n_old, n_p, n_l = len(start.variables), len(pose), len(K)
+        variables = (*start.variables, *(f"s{i}.{x}" for x in pose),
+                     *(f"lam{i}_{j}" for j in range(n_l)))
+        m = len(variables)
+
+        def widen(row: Sequence[Fraction]) -> tuple[Fraction, ...]:
+            out = list(row) + [Fraction(0)] * (n_p + n_l)
+            for k, c in enumerate(pidx):
+                out[n_old + k], out[c] = row[c], Fraction(0)
+            return tuple(out)
+
+        motion = []
+        for k, c in enumerate(pidx):
+            row = [Fraction(0)] * m
+            row[c], row[n_old + k] = Fraction(1), Fraction(-1)
+            for j in range(n_l):
+                row[n_old + n_p + j] = -K[j][k]
+            motion.append(tuple(row))
+        N, D = _target(blocks, r["target"], v, pose, start.variables)
+        A_ub = [widen(a) for a in start.A_ub] + [tuple(N) + (Fraction(0),) * (n_p + n_l)]
+        b_ub = [*start.b_ub, D]
+        for k, c in enumerate(pidx):
+            for s, val in ((1, start.upper[c]), (-1, start.lower[c])):
+                if val is not None:
+                    row = [Fraction(0)] * m
+                    row[n_old + k] = Fraction(s)
+                    A_ub.append(tuple(row))
+                    b_ub.append(s * val)
+    except _Bad as exc:
+        return str(exc)
+    return Poly(variables, (*start.lower, *(None,) * n_p, *(Fraction(0),) * n_l),
+                (*start.upper, *(None,) * (n_p + n_l)),
+                tuple(widen(a) for a in start.A_eq) + tuple(motion),
+                (*start.b_eq, *(Fraction(0),) * n_p), tuple(A_ub), tuple(b_ub))
+
+
+#: The geometry item's record sections: how each block is re-derived.
+SECTIONS = ("contacts", "cells", "regions", "projections")
+
+
+def referenced_blocks(item: Mapping[str, Any]) -> set[str]:
+    """Blocks a record of the geometry item builds on (used, so not "unused")."""
+    out: set[str] = set()
+    for section in SECTIONS:
+        recs = item.get(section)
+        if not isinstance(recs, Mapping):
+            continue
+        for rec in recs.values():
+            if not isinstance(rec, Mapping):
+                continue
+            if section == "cells":
+                out |= {o["of"] for side in ("eq", "ub") for o in rec.get(side) or []
+                        if isinstance(o, Mapping) and isinstance(o.get("of"), str)}
+            elif section == "regions" and isinstance(rec.get("contacts"), list):
+                out |= {x for x in rec["contacts"] if isinstance(x, str)}
+            elif section == "projections":
+                out |= {x for x in (rec.get("start"), rec.get("target")) if isinstance(x, str)}
+    return out
+
+
+def check_geometry(item: Mapping[str, Any], blocks: Mapping[str, LPProblem]
+                   ) -> tuple[Check, tuple[str, ...]]:
+    """Re-derive every block that has a record and require it to equal the recorded block.
+
+    Parameters
+    ----------
+    item : mapping
+        The geometry item: ``blocks`` and the record sections :data:`SECTIONS`.
+    blocks : mapping of str to LPProblem
+        Its blocks, parsed exactly.
+
+    Returns
+    -------
+    check : Check
+        ``failed = "<section>.<block>"`` at the first block that does not re-derive.
+    recorded : tuple of str
+        What the checker takes as recorded, one line each: blocks with rows but no record, the
+        velocity cones of the projections, displacement matrices given explicitly.
+    """
+    polys = {k: poly_of(b) for k, b in blocks.items()}
+    notes: list[str] = []
+    seen: dict[str, str] = {}
+    projections = item.get("projections") or {}
+    for section in SECTIONS:
+        recs = item.get(section, {})
+        if not isinstance(recs, Mapping):
+            return Check(False, section, f"{section} must be an object"), ()
+        for name, rec in recs.items():
+            where = f"{section}.{name}"
+            if name not in blocks:
+                return Check(False, where, f"block {name} : no such block"), ()
+            if name in seen:
+                return Check(False, where, f"block {name} : also a {seen[name]} record"), ()
+            seen[name] = section
+            if section == "contacts":
+                chk = check_features(name, rec, blocks[name])
+                if not chk.ok:
+                    return chk, ()
+                if chk.reason:
+                    notes.append(f"{name}: {chk.reason}")
+                continue
+            if section == "cells":
+                got = derive_cell(rec, polys[name], polys)
+            elif section == "regions":
+                got = derive_region(rec, polys[name], polys)
+            else:
+                got = derive_projection(rec, polys, projections)
+                notes.append(f"{name}: the velocity cone K (generators) and the command "
+                             "velocity")
+            if isinstance(got, str):
+                return Check(False, where, f"block {name} : {got}"), ()
+            diff = poly_difference(polys[name], got)
+            if diff is not None:
+                return Check(False, where, f"block {name} : {diff}"), ()
+    for name, b in blocks.items():
+        if name not in seen and (b.m_eq or b.m_ub):
+            notes.append(f"block {name} (no record: its rows)")
+    return Check(True), tuple(notes)

@@ -423,10 +423,12 @@ def _geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | None]:
                                      field="items")
     where = f"geometry item ({geo[0].get('id')})"
     blocks = geo[0].get("blocks")
-    if set(geo[0]) - {"kind", "id", "blocks", "contacts", "note"} or not isinstance(
-            blocks, Mapping) or not isinstance(geo[0].get("contacts", {}), Mapping):
-        raise CertificateFormatError('a geometry item is {"kind", "id", "blocks", "contacts"}',
-                                     source=where, field="blocks")
+    if set(geo[0]) - {"kind", "id", "blocks", "contacts", "cells", "regions", "projections",
+                      "note"} or not isinstance(blocks, Mapping) or not isinstance(
+                          geo[0].get("contacts", {}), Mapping):
+        raise CertificateFormatError('a geometry item is {"kind", "id", "blocks", "contacts", '
+                                     '"cells", "regions", "projections"}', source=where,
+                                     field="blocks")
     return ({name: problem_from_json(b, mode=Mode.EXACT, source=f"{where}: block {name}",
                                      error=CertificateFormatError)
              for name, b in blocks.items()}, where)
@@ -497,27 +499,29 @@ def _check_item_rows(items: Sequence[Any], item: Mapping[str, Any], where: str) 
 
 def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, where: str
                          ) -> ItemReport:
-    """The geometry item holds iff every block is used by some item's derivation and every
-    contact record re-derives its block's C-surface row (:func:`certgeom.check_features`)."""
-    from .certgeom import check_features, unused_blocks
+    """The geometry item holds iff every block is used by some item's derivation or record,
+    and every block with a record re-derives (:func:`certgeom.check_geometry`); on success the
+    reason lists what is taken as recorded."""
+    from .certgeom import SECTIONS, check_geometry, referenced_blocks, unused_blocks
 
     blocks, _ = _geometry(items)
     ders = [it["derivation"] for it in items if isinstance(it, Mapping)
             and isinstance(it.get("derivation"), Mapping)]
-    unused = unused_blocks(blocks, ders)
+    refs = referenced_blocks(item)
+    unused = [b for b in unused_blocks(blocks, ders) if b not in refs]
     ident = str(item["id"])
     if unused:
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, f"blocks.{unused[0]}",
                           f"block {unused[0]!r} is used by no item, so its numbers are "
                           "checked by nothing")
-    for name, rec in item.get("contacts", {}).items():
-        if name not in blocks:
-            return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, f"contacts.{name}",
-                              f"block {name} : no such block")
-        chk = check_features(name, rec, blocks[name])
-        if not chk.ok:
-            return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, chk.failed, chk.reason)
-    return ItemReport(k, ident, KIND_GEOMETRY, "blocks", True)
+    if any(not isinstance(item.get(s, {}), Mapping) for s in SECTIONS):
+        raise CertificateFormatError("the record sections are objects", source=where,
+                                     field="contacts")
+    chk, recorded = check_geometry(item, blocks)
+    if not chk.ok:
+        return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, chk.failed, chk.reason)
+    note = ("taken as recorded: " + "; ".join(recorded)) if recorded else ""
+    return ItemReport(k, ident, KIND_GEOMETRY, "blocks", True, None, note)
 
 
 def _exact_list(values: Any, n: int, where: str, field: str) -> list[Fraction]:

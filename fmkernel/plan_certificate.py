@@ -336,9 +336,7 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
                     it["blocks"] = names
                 items.append(it)
     if geo.blocks:
-        used = geo.used()
-        items.insert(0, {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": used,
-                         "contacts": {k: v for k, v in geo.contacts.items() if k in used}})
+        items.insert(0, geo.item())
     return items
 
 
@@ -346,14 +344,19 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
 # derivations: how each LP item's rows are built from the geometry blocks (fmkernel.certgeom)
 # ---------------------------------------------------------------------------------------------
 class _Geometry:
-    """Named geometry blocks in JSON problem form; a name is reused only for equal content."""
+    """Named geometry blocks in JSON problem form; a name is reused only for equal content.
+    ``records`` holds, per section of :data:`fmkernel.certgeom.SECTIONS`, the record each block
+    is re-derived from (a record is kept only if the checker re-derives its block from it)."""
 
     def __init__(self, plan: Any = None) -> None:
         self.blocks: dict[str, dict[str, Any]] = {}
         self.contacts: dict[str, dict[str, Any]] = {}
+        self.records: dict[str, dict[str, dict[str, Any]]] = {
+            "contacts": self.contacts, "cells": {}, "regions": {}, "projections": {}}
         self._used: set[str] = set()
         self._plan = plan
         self._tables: dict[str, _Tables] = {}
+        self._polys: dict[str, Any] = {}
 
     def add_contact(self, name: str, poly: HPolytope, pc: Any, planar: bool, cp: str) -> str:
         """A contact block, with the features it is re-derived from (when it is)."""
@@ -375,11 +378,140 @@ class _Geometry:
         self.blocks[cand] = obj
         return cand
 
+    def poly(self, name: str) -> Any:
+        from .certgeom import poly_of
+
+        if name not in self._polys:
+            self._polys[name] = poly_of(problem_from_json(self.blocks[name], mode=Mode.EXACT))
+        return self._polys[name]
+
+    def record(self, section: str, name: str, rec: dict[str, Any] | None) -> None:
+        """Keep ``rec`` for block ``name`` if the checker re-derives the block from it."""
+        from .certgeom import derive_cell, derive_projection, derive_region, poly_difference
+
+        if rec is None or name in self.records[section]:
+            return
+        polys = {k: self.poly(k) for k in self.blocks}
+        if section == "cells":
+            got = derive_cell(rec, polys[name], polys)
+        elif section == "regions":
+            got = derive_region(rec, polys[name], polys)
+        else:
+            got = derive_projection(rec, polys, self.records["projections"])
+        if not isinstance(got, str) and poly_difference(polys[name], got) is None:
+            self.records[section][name] = rec
+
     def use(self, names: Sequence[str]) -> None:
         self._used.update(names)
 
     def used(self) -> dict[str, dict[str, Any]]:
-        return {k: v for k, v in self.blocks.items() if k in self._used}
+        """The used blocks and every block a record of a used block builds on."""
+        from .certgeom import referenced_blocks
+
+        names = set(self._used)
+        while True:
+            more = set().union(*[referenced_blocks({sec: {n: r}})
+                                 for sec, recs in self.records.items()
+                                 for n, r in recs.items() if n in names])
+            if more <= names:
+                break
+            names |= more
+        return {k: v for k, v in self.blocks.items() if k in names}
+
+    def item(self) -> dict[str, Any]:
+        """The ``"geometry"`` item of the used blocks and their records."""
+        used = self.used()
+        out: dict[str, Any] = {"kind": KIND_GEOMETRY, "id": "geometry", "blocks": used}
+        for sec, recs in self.records.items():
+            kept = {k: v for k, v in recs.items() if k in used}
+            if kept or sec == "contacts":
+                out[sec] = kept
+        return out
+
+
+def _cell_record(geo: _Geometry, name: str, cell: Any, contacts: Mapping[str, Any],
+                 prim: Mapping[str, Any], planar: bool, cp: str) -> dict[str, Any] | None:
+    """The origin of every row of a LEGAL cell (its labels name the contact; the numbers say
+    which row of that contact's block, with which sign), or None."""
+    from .certgeom import _pose_names
+
+    blk = geo.blocks[name]
+    variables = blk["variables"]
+    if blk["A_eq"]:
+        return None
+    trans, rot = _pose_names(variables)
+    labels = cell.polytope.labels_ub or ()
+    origins: list[dict[str, Any]] = []
+    radius = rot_bound = None
+    for i, (a_s, b_s) in enumerate(zip(blk["A_ub"], blk["b_ub"], strict=True)):
+        a, b = [parse_exact(x) for x in a_s], parse_exact(b_s)
+        lab = labels[i] if i < len(labels) else ""
+        nz = [j for j, x in enumerate(a) if x != 0]
+        if lab.startswith("neighbourhood:") and len(nz) == 1 and abs(a[nz[0]]) == 1:
+            v = variables[nz[0]]
+            origins.append({"box": v, "sign": int(a[nz[0]])})
+            if v in trans:
+                radius = b
+            elif v in rot:
+                rot_bound = b
+            continue
+        cid = lab.split(" ", 1)[0]
+        if cid not in contacts:
+            return None
+        bn = geo.add_contact(f"{cp}/contact/{cid}", contacts[cid].polytope, prim.get(cid),
+                             planar, cp)
+        cb = geo.blocks[bn]
+        found = None
+        for which, rows, rhs in (("eq", cb["A_eq"], cb["b_eq"]), ("ub", cb["A_ub"], cb["b_ub"])):
+            for k, (r, d) in enumerate(zip(rows, rhs, strict=True)):
+                coef = dict(zip(cb["variables"], r, strict=True))
+                lifted = [parse_exact(coef.get(v, "0")) for v in variables]
+                for sg in (-1, 1):
+                    if found is None and [sg * x for x in lifted] == a and sg * parse_exact(d) == b:
+                        found = {"of": bn, which: k, "sign": sg}
+        if found is None:
+            return None
+        origins.append(found)
+    if radius is None or rot_bound is None or rot_bound == 0:
+        return None
+    return {"radius": fraction_to_str(radius), "arm": fraction_to_str(radius / rot_bound),
+            "eq": [], "ub": origins}
+
+
+def _projection_block(geo: _Geometry, report: PipelineReport, k: int, step: int) -> str:
+    """The block of F_step of pnt k, with its projection record (and, for step 0, the start
+    region R_0's block and record)."""
+    cp = report.verify.critical_points[k]
+    assert cp.sound is not None
+    st = cp.sound[step].step
+    planar = len(pose_indices(cp.R0.space)) == 3
+    name = geo.add(f"pnt{k}/{cp.critical_point}/step{step}/F", st.F.lifted)
+    if step > 0:
+        start = _projection_block(geo, report, k, step - 1)
+    elif isinstance(cp.R0, HPolytope):
+        start = geo.add(f"pnt{k}/{cp.critical_point}/R0", cp.R0)
+        n = len(pose_indices(cp.R0.space))
+        b = [Fraction(x) for x in cp.R0.to_mode(Mode.EXACT).b_ub]
+        if len(b) >= 2 * n:
+            names = [geo.add_contact(f"{cp.critical_point}/contact/{lab}",
+                                     cp.contacts[lab].polytope(), cp.contacts[lab], planar,
+                                     cp.critical_point) for lab in cp.pnt.states[0]]
+            geo.record("regions", start, {
+                "center": _strs([(b[2 * j] - b[2 * j + 1]) / 2 for j in range(n)]),
+                "half_widths": _strs([(b[2 * j] + b[2 * j + 1]) / 2 for j in range(n)]),
+                "contacts": names})
+    else:
+        start = geo.add(f"pnt{k}/{cp.critical_point}/R0", cp.R0.lifted)
+    lab = cp.pnt.new_contacts[step]
+    target = geo.add_contact(f"{cp.critical_point}/contact/{lab}", cp.contacts[lab].polytope(),
+                             cp.contacts[lab], planar, cp.critical_point)
+    pidx = pose_indices(cp.R0.space)
+    v = np.asarray(st.cone.v, dtype=object)
+    G = np.asarray(st.cone.generators, dtype=object)
+    geo.record("projections", name, {
+        "start": start, "step": step, "target": target, "velocity": _strs(v[pidx]),
+        "generators": [_strs(row[pidx]) for row in G]})
+    return name
 
 
 def _row_block(geo: _Geometry, base: str, row: Sequence[str]) -> str | None:
@@ -428,6 +560,8 @@ def _lattice_derivation(item: Mapping[str, Any], lattice: Lattice, cp: str, geo:
     space = HPolytope(lattice.space, *_no_rows(lattice.space.dim))
     names = [geo.add(f"{cp}/space", space), geo.add(f"{cp}/cell/{cell_id}",
                                                   cells[cell_id].polytope)]
+    geo.record("cells", names[1], _cell_record(geo, names[1], cells[cell_id], cts, prim, planar,
+                                               cp))
     names += [geo.add_contact(f"{cp}/contact/{i}", cts[i].polytope, prim.get(i), planar, cp)
               for i in ids]
     der: dict[str, Any] = {"blocks": names}
@@ -460,7 +594,7 @@ def _projection_derivation(item: Mapping[str, Any], report: PipelineReport, geo:
     F = cp.sound[step].step.F
     H = cp.undesired(step)[lab]
     planar = len(pose_indices(cp.R0.space)) == 3
-    return {"blocks": [geo.add(f"pnt{k}/{cp.critical_point}/step{step}/F", F.lifted),
+    return {"blocks": [_projection_block(geo, report, k, step),
                        geo.add_contact(f"{cp.critical_point}/contact/{lab}",
                                        H.to_mode(F.mode), cp.contacts.get(lab), planar,
                                        cp.critical_point)]}

@@ -31,7 +31,8 @@ def register(group: click.Group) -> None:
             click.echo(dumps_json(report.to_json()), nl=False)
         else:
             for it in report.items:
-                state = "ok" if it.ok else f"FAILED at {it.failed}: {it.reason}"
+                state = (("ok" + (f" ({it.reason})" if it.reason else "")) if it.ok
+                         else f"FAILED at {it.failed}: {it.reason}")
                 click.echo(f"item {it.index} ({it.id}, {it.kind}, {it.verdict}): {state}")
             n = len(report.items)
             if report.valid:
