@@ -999,14 +999,15 @@ def derive_region(rec: Any, region: Poly, blocks: Mapping[str, Poly]) -> Poly | 
 def _target(blocks: Mapping[str, Poly], name: Any, velocity: Sequence[Fraction],
             pose: Sequence[str], onto: Sequence[str]) -> tuple[tuple[Fraction, ...], Fraction]:
     """The new contact's C-surface row ``σ N · y <= σ D`` lifted onto ``onto``, oriented so that
-    ``σ N · v > 0`` for the command velocity (the motion approaches the contact)."""
+    ``σ N · v > 0`` for ``v`` the sum of the cone generators (the motion approaches the
+    contact)."""
     blk = _block(blocks, name, "target")
     if len(blk.A_eq) != 1:
         raise _Bad(f"target block {name} has {len(blk.A_eq)} equality rows, not one C-surface")
     N = _lift_row(blk.A_eq[0], blk.variables, onto)
     nv = _dot([N[onto.index(v)] for v in pose], velocity)
     if nv == 0:
-        raise _Bad("the command velocity is parallel to the target's C-surface")
+        raise _Bad("the velocity cone's axis is parallel to the target's C-surface")
     s = 1 if nv > 0 else -1
     return tuple(s * x for x in N), s * blk.b_eq[0]
 
@@ -1016,18 +1017,17 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
     """The lifted sound forward projection F_i of DESIGN §6 (:func:`fmkernel.sound_proj.
     sound_step`) from its start region and the recorded velocity cone K_i.
 
-    ``rec = {"start", "step", "target", "velocity", "generators"}``: ``start`` names R_i —
-    a block, or the F_{i−1} block of another projection record, whose landing set R_i = F_{i−1}
-    ∩ {σN·y = σD} is used —, ``step`` = i, ``target`` the new contact's block, ``velocity``
-    the command velocity v_i and ``generators`` the cone generators k_j (pose order).  Over
-    the variables of R_i, then ``s<i>.<pose>`` and ``lam<i>_<j> >= 0``:
+    ``rec = {"start", "step", "target", "generators"}``: ``start`` names R_i — a block, or the
+    F_{i−1} block of another projection record, whose landing set R_i = F_{i−1} ∩ {σN·y = σD}
+    is used —, ``step`` = i, ``target`` the new contact's block and ``generators`` the cone
+    generators k_j (pose order; the target row is oriented by their sum).  Over the variables
+    of R_i, then ``s<i>.<pose>`` and ``lam<i>_<j> >= 0``:
 
         R_i's rows with their pose columns moved to s;     y_pose − s_pose − Σ_j lam_j k_j = 0;
         σ N · y <= σ D (before the new contact);           the space's pose bounds on s.
     """
     try:
-        r = _keys(rec, {"start", "step", "target", "velocity", "generators"},
-                  "a projection record")
+        r = _keys(rec, {"start", "step", "target", "generators"}, "a projection record")
         i = r["step"]
         if isinstance(i, bool) or not isinstance(i, int) or i < 0:
             raise _Bad("step must be a step index")
@@ -1038,18 +1038,22 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
                 raise _Bad("start: malformed projection record")
             trans, rot = _pose_names(start.variables)
             ppose = [v for v in start.variables if v in trans + rot]
-            pv = _nums(prev.get("velocity"), len(ppose), "start.velocity")
+            pg = prev.get("generators")
+            if not isinstance(pg, list) or not pg:
+                raise _Bad("start: the previous projection has no generators")
+            pv = [sum(c, Fraction(0)) for c in zip(*[_nums(g, len(ppose), "start.generators")
+                                                     for g in pg], strict=True)]
             a, d = _target(blocks, prev.get("target"), pv, ppose, start.variables)
             start = Poly(start.variables, start.lower, start.upper, (*start.A_eq, a),
                          (*start.b_eq, d), start.A_ub, start.b_ub)
         trans, rot = _pose_names(start.variables)
         pose = [v for v in start.variables if v in trans + rot]
         pidx = [start.variables.index(v) for v in pose]
-        v = _nums(r["velocity"], len(pose), "velocity")
         G = r["generators"]
         if not isinstance(G, list) or not G:
             raise _Bad("generators must be a non-empty list")
         K = [_nums(g, len(pose), f"generators[{j}]") for j, g in enumerate(G)]
+        v = [sum(c, Fraction(0)) for c in zip(*K, strict=True)]
         n_old, n_p, n_l = len(start.variables), len(pose), len(K)
         variables = (*start.variables, *(f"s{i}.{x}" for x in pose),
                      *(f"lam{i}_{j}" for j in range(n_l)))
@@ -1157,8 +1161,7 @@ def check_geometry(item: Mapping[str, Any], blocks: Mapping[str, LPProblem]
                 got = derive_region(rec, polys[name], polys)
             else:
                 got = derive_projection(rec, polys, projections)
-                notes.append(f"{name}: the velocity cone K (generators) and the command "
-                             "velocity")
+                notes.append(f"{name}: the generators of the velocity cone K")
             if isinstance(got, str):
                 return Check(False, where, f"block {name} : {got}"), ()
             diff = poly_difference(polys[name], got)

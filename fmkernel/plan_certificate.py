@@ -506,11 +506,9 @@ def _projection_block(geo: _Geometry, report: PipelineReport, k: int, step: int)
     target = geo.add_contact(f"{cp.critical_point}/contact/{lab}", cp.contacts[lab].polytope(),
                              cp.contacts[lab], planar, cp.critical_point)
     pidx = pose_indices(cp.R0.space)
-    v = np.asarray(st.cone.v, dtype=object)
     G = np.asarray(st.cone.generators, dtype=object)
-    geo.record("projections", name, {
-        "start": start, "step": step, "target": target, "velocity": _strs(v[pidx]),
-        "generators": [_strs(row[pidx]) for row in G]})
+    geo.record("projections", name, {"start": start, "step": step, "target": target,
+                                     "generators": [_strs(row[pidx]) for row in G]})
     return name
 
 
