@@ -57,7 +57,7 @@ from .lattice import Cell, Contact, Lattice
 from .lp import LPProblem, LPStatus, solve
 from .numbers import Mode
 from .plan import Assembly, PNTSpec, VirtualConstraintSpec, contacts_at
-from .pnt import pinning_axes
+from .pnt import pinning_axes, target_pose
 from .uncertainty import as_vector, dot, pose_indices
 from .verify import (
     CriticalPointReport,
@@ -73,6 +73,7 @@ __all__ = [
     "approach_pose",
     "candidate_paths",
     "in_free_space",
+    "pinned_target",
     "robust_target",
     "search_path",
 ]
@@ -358,7 +359,11 @@ def approach_pose(lattice: Lattice, first: str, target: np.ndarray, widths: np.n
         raise InputError(f"no approach pose: R_0 has no extent along contact {first}'s normal",
                          field="pose_error", fix="give the pose error bounds")
     lam = -2 * w / dot(ap, u)                   # a · (target + λ u) = b − 2 w
-    x0 = target + u * lam
+    step = u * lam
+    grid = as_vector([_round(q, mode) for q in step], mode)
+    if dot(a[pidx], grid) < 0:                  # the rounded offset still backs off
+        step = grid
+    x0 = target + step
     if not in_free_space(lattice, x0, mode):
         raise InputError(f"the approach pose {[float(q) for q in x0]} (backed off contact "
                          f"{first}) is not in free space: it makes or penetrates a contact")
@@ -390,20 +395,47 @@ def _round(x: Any, mode: Mode) -> Fraction:
     return Fraction(round(q / GRID)) * GRID
 
 
-def _virtual(lattice: Lattice, state: Sequence[str], pose: np.ndarray, mode: Mode, *,
-             rounded: bool) -> tuple[VirtualConstraintSpec, ...]:
-    """Virtual constraints ``X_j = dX_j`` on the pose axes the state's contacts leave free."""
+def _axes(lattice: Lattice, state: Sequence[str], mode: Mode) -> list[int]:
     space = lattice.space
     pidx = pose_indices(space)
     by_id = {c.id: c for c in lattice.contacts}
     normals = [as_vector(by_id[c].polytope.to_mode(mode).lift(space).A_eq[0], mode)[pidx]
                for c in state]
-    out = []
-    for k in pinning_axes(normals, len(pidx), mode):
-        d = _round(pose[k], mode) if rounded else (
-            Fraction(pose[k]) if mode is Mode.EXACT else Fraction(float(pose[k])))
-        out.append(VirtualConstraintSpec(row=((space.names[pidx[k]], Fraction(1)),), d=d))
-    return tuple(out)
+    return pinning_axes(normals, len(pidx), mode)
+
+
+def _exact(q: Any, mode: Mode) -> Fraction:
+    return Fraction(q) if mode is Mode.EXACT else Fraction(float(q))
+
+
+def _virtual(lattice: Lattice, state: Sequence[str], pose: np.ndarray, mode: Mode
+             ) -> tuple[VirtualConstraintSpec, ...]:
+    """Virtual constraints ``X_j = dX_j`` on the pose axes the state's contacts leave free
+    (:func:`fmkernel.pnt.pinning_axes`), with the pose's values."""
+    names = lattice.space.names
+    pidx = pose_indices(lattice.space)
+    return tuple(VirtualConstraintSpec(row=((names[pidx[k]], Fraction(1)),),
+                                       d=_exact(pose[k], mode))
+                 for k in _axes(lattice, state, mode))
+
+
+def pinned_target(lattice: Lattice, state: Sequence[str], pose: np.ndarray, *,
+                  mode: Mode) -> np.ndarray:
+    """The target pose the plan records: ``pose`` with its free coordinates (the pinning axes)
+    rounded to :data:`GRID` and the others solved from the state's C-surfaces
+    (:func:`fmkernel.pnt.target_pose`); ``pose`` itself, re-solved, when the rounded pose
+    leaves a contact's extent.  Shape (n_pose,)."""
+    space = lattice.space
+    names = space.names
+    pidx = pose_indices(space)
+    polys = {c.id: c.polytope.to_mode(mode) for c in lattice.contacts}
+    axes = _axes(lattice, state, mode)
+    try:
+        virt = [({names[pidx[k]]: 1}, _round(pose[k], mode)) for k in axes]
+        return target_pose(space, polys, state, virt, mode=mode)
+    except InputError:
+        virt = [({names[pidx[k]]: 1}, _exact(pose[k], mode)) for k in axes]
+        return target_pose(space, polys, state, virt, mode=mode)
 
 
 def _widths(asm: Assembly, spec: PNTSpec, lattice: Lattice, mode: Mode) -> np.ndarray:
@@ -520,7 +552,8 @@ def search_path(asm: Assembly, index: int, lattice: Lattice, *, mode: Mode,
         key = frozenset(st)
         if key not in targets:
             try:
-                targets[key] = robust_target(lattice, st, widths, mode=mode, backend=backend)
+                x = robust_target(lattice, st, widths, mode=mode, backend=backend)
+                targets[key] = pinned_target(lattice, st, x, mode=mode)
             except InputError as e:
                 targets[key] = e.message
         t = targets[key]
@@ -565,23 +598,18 @@ def _verify(asm: Assembly, index: int, lattice: Lattice, path: Sequence[tuple[st
             previous: CriticalPointReport | None) -> Candidate:
     pl = asm.plan
     spec = pl.pnt[index]
-    last: InputError | None = None
-    for rounded in (True, False):
-        virt = tuple(_virtual(lattice, st, x, mode, rounded=rounded)
-                     for st, x in zip(path, poses, strict=True))
-        concrete = dataclasses.replace(spec, goal=None, start_state=None,
-                                       states=tuple(tuple(s) for s in path), virtual=virt)
-        pnts = list(pl.pnt)
-        pnts[index] = concrete
-        a2 = dataclasses.replace(asm, plan=dataclasses.replace(pl, pnt=tuple(pnts)))
-        try:
-            rep = verify_critical_point(a2, index, mode=mode, certify=certify,
-                                        backend=backend, previous=previous)
-        except InputError as e:
-            last = e
-            continue
-        fails = step_failures(rep)
-        return Candidate(tuple(path), rep.pnt.targets, not fails, fails[0] if fails else "",
-                         concrete, rep)
-    assert last is not None
-    return Candidate(tuple(path), tuple(poses), False, f"the PNT cannot be built: {last.message}")
+    virt = tuple(_virtual(lattice, st, x, mode) for st, x in zip(path, poses, strict=True))
+    concrete = dataclasses.replace(spec, goal=None, start_state=None,
+                                   states=tuple(tuple(s) for s in path), virtual=virt)
+    pnts = list(pl.pnt)
+    pnts[index] = concrete
+    a2 = dataclasses.replace(asm, plan=dataclasses.replace(pl, pnt=tuple(pnts)))
+    try:
+        rep = verify_critical_point(a2, index, mode=mode, certify=certify, backend=backend,
+                                    previous=previous)
+    except InputError as e:
+        return Candidate(tuple(path), tuple(poses), False,
+                         f"the PNT cannot be built: {e.message}", concrete)
+    fails = step_failures(rep)
+    return Candidate(tuple(path), rep.pnt.targets, not fails, fails[0] if fails else "",
+                     concrete, rep)
