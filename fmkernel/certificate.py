@@ -381,6 +381,14 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
     """
     _check_header(obj, source)
     _load_builtin_item_kinds()
+    _GEOMETRY_CACHE.clear()
+    try:
+        return _check_items(obj, source)
+    finally:
+        _GEOMETRY_CACHE.clear()
+
+
+def _check_items(obj: Mapping[str, Any], source: str | None) -> CheckReport:
     reports: list[ItemReport] = []
     seen: set[str] = set()
     for k, item in enumerate(obj["items"]):
@@ -413,8 +421,19 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
 # --------------------------------------------------------------------------------------------
 # geometry blocks and derivations (fmkernel.certgeom)
 # --------------------------------------------------------------------------------------------
+#: The parsed geometry of the certificate being checked (cleared by check_certificate).
+_GEOMETRY_CACHE: dict[int, tuple[dict[str, LPProblem], str | None]] = {}
+
+
 def _geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | None]:
-    """The blocks of the certificate's (single) geometry item, parsed exactly."""
+    """The blocks of the certificate's (single) geometry item, parsed exactly (once per
+    check)."""
+    if id(items) not in _GEOMETRY_CACHE:
+        _GEOMETRY_CACHE[id(items)] = _parse_geometry(items)
+    return _GEOMETRY_CACHE[id(items)]
+
+
+def _parse_geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | None]:
     geo = [it for it in items if isinstance(it, Mapping) and it.get("kind") == KIND_GEOMETRY]
     if not geo:
         return {}, None
