@@ -362,3 +362,41 @@ def test_goal_form_round_trips_through_dumps_plan() -> None:
     assert spec.goal == ("peg.V2 ~ slot.E6", "peg.E1 ~ slot.V5")
     assert spec.start_state == () and spec.max_paths == 3
     assert loads_plan(dumps_plan(again), source="y.toml", base_dir=GOAL.parent).pnt == again.pnt
+
+
+# ---------------------------------------------------------------------------------------------
+# 3-D: the box peg at the rim, goal {P2, P3}
+# ---------------------------------------------------------------------------------------------
+BOX_GOAL = ROOT / "examples" / "box_peg_rim_goal.toml"
+# C-surfaces at the rim (fmkernel contacts --exact), gaps g = row · X (rhs 0):
+BOX_ROWS = {                      # dx dy dz rx ry rz
+    "P1": [0, 0, 1, 5, 5, 0],     # peg.V2 on the rim face block.F5
+    "P2": [0, 0, 1, -5, -5, 0],   # peg.V4
+    "P3": [0, 0, 1, 5, -5, 0],    # peg.V6
+    "P4": [0, 0, 1, 2, 5, 0],     # peg.E1 across the rim edge block.E13
+    "P5": [0, 0, 1, -5, -2, 0],   # peg.E4 across block.E18
+}
+
+
+def test_box_goal_example_float_and_certified() -> None:
+    """Two candidates ({P2} first, then {P3} first); the first verifies in both modes.  By hand
+    from the rows above: dX_1 lies on P2 only (g2 = 0, the others > 0), dX_2 on P2 and P3;
+    dX_0 is dX_1 raised in dz by 2w = 2 (0.01 + 5 · 0.002 + 5 · 0.002) = 0.06, the R_0 box's
+    reach along P2's row (pose errors dz 0.01, rx = ry 0.002)."""
+    got = {}
+    for flag in (None, "--certify"):
+        code, out = _run("plan", str(BOX_GOAL), "--json", *([flag] if flag else []))
+        assert code == 0, out
+        s = json.loads(out)["searches"][0]
+        assert s["paths"] == 2 and s["chosen"] == 0
+        assert s["candidates"][0]["states"] == [[], ["P2"], ["P2", "P3"]]
+        names = ("dx", "dy", "dz", "rx", "ry", "rz")
+        X = [np.array([float(F(t[n])) for n in names]) for t in s["candidates"][0]["targets"]]
+        g = {c: [float(np.dot(r, x)) for x in X] for c, r in BOX_ROWS.items()}
+        assert abs(g["P2"][1]) < 1e-12 and abs(g["P2"][2]) < 1e-12 and abs(g["P3"][2]) < 1e-12
+        assert all(g[c][1] > 1e-3 for c in ("P1", "P3", "P4", "P5"))
+        assert all(g[c][0] > 1e-3 for c in BOX_ROWS)          # dX_0 in free space
+        assert np.allclose(X[0] - X[1], [0, 0, 0.06, 0, 0, 0], atol=1e-12)
+        got[flag] = X
+    assert all(np.allclose(a, b, atol=1e-9) for a, b in zip(got[None], got["--certify"],
+                                                            strict=True))
