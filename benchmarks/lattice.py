@@ -269,6 +269,7 @@ def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat
         "states": sum(s.valid for s in lat.states), "exact": len(lat.contact_states),
         "verdicts": verdicts, "naive_lps": n_lps, "naive_s": t_naive,
         "float_lps": lat.stats.lattice_lps, "float_inferred": lat.stats.inferred,
+        "float_discarded": lat.stats.discarded,
         "float_s": t_float, "agree_float": (fv, fe) == (nv, ne),
     }
     if certified:

@@ -90,7 +90,7 @@ from typing import Any, Protocol
 import flint
 import numpy as np
 
-from .dimension import RANK_RTOL, affine_hulls, matrix_rank
+from .dimension import RANK_RTOL, affine_hulls
 from .errors import FmkernelError, InputError
 from .io import write_atomic
 from .lp import Farkas, LPProblem, LPResult, LPStatus, solve
@@ -429,6 +429,10 @@ class LPStats:
     disagreements : list of str
         Certified mode: the ``(C, cell)`` verdicts where the float answer differed from the
         exact proof (the exact answer is the one kept: exact wins).
+    discarded : int
+        Hot path: verdicts of pairs decided ahead of their level (counted in ``lattice_lps``
+        or ``inferred``) that are no candidates in their cell (a singleton invalid there), so
+        ``lattice_lps + inferred = verdicts + discarded``.
     """
 
     lattice_lps: int = 0
@@ -444,6 +448,7 @@ class LPStats:
     point_certified: int = 0
     motzkin_certified: int = 0
     disagreements: list[str] = field(default_factory=list)
+    discarded: int = 0
 
     @property
     def total(self) -> int:
@@ -1327,12 +1332,11 @@ class _FloatRows:
     def __init__(self, contacts: Sequence[Contact], cells: Sequence[Cell], space: Space) -> None:
         n = space.dim
         self.n = n
-        self.contact_rows: list[tuple[np.ndarray, np.ndarray]] = []
-        for c in contacts:
-            H = c.polytope.lift(space).to_mode(Mode.FLOAT)
-            A = np.concatenate([H.A_eq, -H.A_eq, H.A_ub], axis=0).astype(float)
-            b = np.concatenate([H.b_eq, -H.b_eq, H.b_ub]).astype(float)
-            self.contact_rows.append((np.concatenate([A, np.zeros((A.shape[0], 1))], axis=1), b))
+        self.lifted = [c.polytope.lift(space).to_mode(Mode.FLOAT) for c in contacts]
+        self._contact_rows: list[tuple[np.ndarray, np.ndarray]] | None = None
+        lo, hi = space.bounds(Mode.FLOAT)
+        self.lo = np.array([-np.inf if v is None else float(v) for v in lo])
+        self.hi = np.array([np.inf if v is None else float(v) for v in hi])
         self.sep: list[tuple[np.ndarray, np.ndarray]] = []
         for cell in cells:
             P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
@@ -1345,89 +1349,185 @@ class _FloatRows:
             self.sep.append((np.concatenate([B, scale[:, None]], axis=1),
                              np.asarray(P.b_ub[idx], dtype=float).reshape(len(idx))))
 
+    @property
+    def contact_rows(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per contact ``(A, b)`` over ``space + t``: ``±`` its C-surface and its extents."""
+        if self._contact_rows is None:
+            self._contact_rows = []
+            for H in self.lifted:
+                A = np.concatenate([H.A_eq, -H.A_eq, H.A_ub], axis=0).astype(float)
+                b = np.concatenate([H.b_eq, -H.b_eq, H.b_ub]).astype(float)
+                self._contact_rows.append(
+                    (np.concatenate([A, np.zeros((A.shape[0], 1))], axis=1), b))
+        return self._contact_rows
+
     def hot_model(self, contacts: Sequence[Contact], cell: Cell, j: int, space: Space) -> Any:
         """The :class:`fmkernel.lpbatch.HotCellModel` of cell ``j`` (every contact's rows)."""
         from .lpbatch import HotCellModel
 
         P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
-        lo, hi = space.bounds(Mode.FLOAT)
-        lo_a = np.array([-np.inf if v is None else float(v) for v in lo])
-        hi_a = np.array([np.inf if v is None else float(v) for v in hi])
-        surf, ext = [], []
-        for c in contacts:
-            H = c.polytope.lift(space).to_mode(Mode.FLOAT)
-            surf.append((np.asarray(H.A_eq[0], float), float(H.b_eq[0])))
-            ext.append((np.asarray(H.A_ub, float).reshape(-1, self.n),
-                        np.asarray(H.b_ub, float)))
         n = self.n
+        surf = [(np.asarray(H.A_eq[0], float), float(H.b_eq[0])) for H in self.lifted]
+        ext = [(np.asarray(H.A_ub, float).reshape(-1, n), np.asarray(H.b_ub, float))
+               for H in self.lifted]
         return HotCellModel(np.asarray(P.A_eq, float).reshape(-1, n), np.asarray(P.b_eq, float),
                             np.asarray(P.A_ub, float).reshape(-1, n), np.asarray(P.b_ub, float),
-                            lo_a, hi_a, surf, ext, self.sep[j])
+                            self.lo, self.hi, surf, ext, self.sep[j])
 
     def block(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
         """Extra rows over ``space + t`` for C in cell j: ``±`` C-surfaces, extents, slacks."""
         inside = sorted(C)
-        others = [k for k in range(len(self.contact_rows)) if k not in C]
+        others = [k for k in range(len(self.lifted)) if k not in C]
         B, d = self.sep[j]
         rows = [self.contact_rows[i][0] for i in inside] + [B[others]]
         rhs = [self.contact_rows[i][1] for i in inside] + [d[others]]
         return np.concatenate(rows, axis=0), np.concatenate(rhs)
 
 
-@dataclass(frozen=True, eq=False)
-class _Known:
-    """What the hot path knows about a valid (C, cell): a witness and a non-exactness support.
+@dataclass(eq=False)
+class _CellFacts:
+    """What the hot solves of one cell have shown, as contact bitmasks (bit ``k`` = contact k).
 
-    ``x`` is a point of the region, ``T`` the contacts made at ``x`` (``T ⊇ C``), and ``Z``
-    (None when C is exact or unknown) contacts whose separation rows are implicit equalities
-    of the region ``R(C)``: the slack rows with a positive dual at an optimum with ``t* = 0``
-    (complementary slackness: such a row is tight at every optimum, and the optima are all of
-    ``R(C) × {0}``).  A row tight on all of ``R(C)`` is tight on ``R(D) ⊆ R(C)`` for every
-    ``D ⊇ C``, so every valid ``D ⊇ C`` that leaves out some contact of ``Z`` is not exact.
+    * points: every optimum ``x`` of a solve in the cell, with ``T(x)`` (contacts made at
+      ``x``), ``S(x)`` (contacts whose normalized separation slack exceeds
+      ``FLOAT_SLACK_TOL``) and the slacks themselves;
+    * supports: ``(C, Z)`` for every solve with ``t* = 0`` whose optimal duals put weight on
+      the separation rows ``Z`` (implicit equalities of ``R(C)``, see :class:`_Known`);
+    * exact: sets proved exact by one point (``T(x) ∪ S(x)`` = every contact).
+
+    The inference lemmas (each an exact consequence of what the points and duals show; the
+    float tolerance enters only through ``T`` and ``S``):
+
+    1. *validity*: a point with ``C ⊆ T(x)`` lies in ``R(C)``, so C is valid.
+    2. *union (midpoint) lemma*: if points ``x_1 … x_k`` with ``C ⊆ T(x_i)`` have
+       ``∪ S(x_i) ⊇ [N] ∖ C``, their average lies in ``R(C)`` (convex) and keeps every
+       ``l ∉ C`` strictly separated (strict at some ``x_i``, ``<=`` at the others, as every
+       separation row is a row of the cell): C is exact.  With two exact witnesses of C and D
+       this is "the exact sets of one cell are closed under intersection".
+    3. *support lemma*: a support ``(C', Z')`` with ``C' ⊆ C`` and ``Z' ⊄ C``: some
+       ``l ∈ Z' ∖ C`` has ``a_l x = b_l`` on ``R(C') ⊇ R(C)``, so no point of ``R(C)``
+       separates it strictly: C is not exact.
     """
 
-    T: frozenset[int]
-    x: np.ndarray
-    Z: frozenset[int] | None
+    N: int
+    T: list[int] = field(default_factory=list)
+    S: list[int] = field(default_factory=list)
+    xs: list[np.ndarray] = field(default_factory=list)
+    slacks: list[np.ndarray] = field(default_factory=list)
+    zC: list[int] = field(default_factory=list)
+    zZ: list[int] = field(default_factory=list)
+    exact: dict[int, tuple[np.ndarray, float]] = field(default_factory=dict)
+    _buf: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def _push(self, name: str, k: int, value: int) -> None:
+        """Append ``value`` at position ``k`` of the growable mask array ``name``."""
+        a = self._buf.get(name)
+        if a is None or k >= a.shape[0]:
+            b = np.zeros(max(16, 2 * k + 2), dtype=np.int64 if self.N <= 62 else object)
+            if a is not None:
+                b[:k] = a[:k]
+            self._buf[name] = a = b
+        a[k] = value
+
+    def add_point(self, x: np.ndarray, Tm: int, slack: np.ndarray) -> int:
+        Sm = _mask(k for k, s in enumerate(slack.tolist()) if s > FLOAT_SLACK_TOL)
+        k = len(self.T)
+        self._push("T", k, Tm)
+        self._push("S", k, Sm)
+        self.T.append(Tm)
+        self.S.append(Sm)
+        self.xs.append(x)
+        self.slacks.append(slack)
+        full = (1 << self.N) - 1
+        if (Tm | Sm) == full and Tm not in self.exact:
+            rest = slack[[k for k in range(self.N) if not Tm >> k & 1]]
+            self.exact[Tm] = (x, min(float(rest.min()), 1.0) if rest.size else 1.0)
+        return Sm
+
+    def add_support(self, Cm: int, Zm: int) -> None:
+        k = len(self.zC)
+        self._push("zC", k, Cm)
+        self._push("zZ", k, Zm)
+        self.zC.append(Cm)
+        self.zZ.append(Zm)
+
+    def covering(self, c: int) -> list[int]:
+        """Indices of the points with ``C ⊆ T(x)`` (lemma 1)."""
+        k = len(self.T)
+        if k < _SMALL:
+            return [i for i, t in enumerate(self.T) if t & c == c]
+        T = self._buf["T"][:k]
+        out: list[int] = np.flatnonzero((T & c) == c).tolist()
+        return out
+
+    def not_exact(self, c: int) -> bool:
+        """Lemma 3: some support ``(C', Z')`` with ``C' ⊆ C``, ``Z' ⊄ C``."""
+        k = len(self.zC)
+        if k < _SMALL:
+            return any(zc & c == zc and zz & ~c for zc, zz in zip(self.zC, self.zZ,
+                                                                    strict=True))
+        zc, zz = self._buf["zC"][:k], self._buf["zZ"][:k]
+        return bool(np.any(((zc & c) == zc) & ((zz & ~c) != 0)))
+
+    def union_witness(self, c: int, idx: list[int]) -> tuple[np.ndarray, float] | None:
+        """Lemma 2 over the points ``idx`` (all with ``C ⊆ T``): the average of one point per
+        contact ``l ∉ C`` (the one with the largest slack), and its smallest normalized slack
+        over ``l ∉ C``; None when the points do not cover every ``l ∉ C``."""
+        full = (1 << self.N) - 1
+        cover = c
+        for i in idx:
+            cover |= self.S[i]
+            if cover == full:
+                break
+        if cover != full or c == full:
+            return None
+        rest = [k for k in range(self.N) if not c >> k & 1]
+        sl = np.array([self.slacks[i][rest] for i in idx])
+        pick = sorted({idx[k] for k in np.argmax(sl, axis=0).tolist()})
+        x = np.mean([self.xs[i] for i in pick], axis=0)
+        s = np.mean([self.slacks[i][rest] for i in pick], axis=0)
+        return x, float(s.min())
 
 
-def _infer(C: frozenset[int], cell: Cell, know: dict[frozenset[int], _Known],
-           exact_known: Mapping[frozenset[int], tuple[np.ndarray, float]],
-           not_exact: bool = True) -> Verdict | None:
+#: Below this many points (supports) a cell's lemma checks loop in Python, above in numpy.
+_SMALL = 48
+
+
+def _mask(items: Iterable[int]) -> int:
+    m = 0
+    for i in items:
+        m |= 1 << i
+    return m
+
+
+def _infer(c: int, cell: Cell, facts: _CellFacts, not_exact: bool = True) -> Verdict | None:
     """A float verdict for (C, cell) without an LP, from earlier solves in the cell, or None.
 
-    * exact: an earlier optimum ``x`` made exactly the contacts C and kept every other one
-      strictly separated (``exact_known``);
-    * valid and not exact: the witness of some ``C − {k}`` makes every contact of C, and some
-      ``C − {k}`` has an implicitly tight separation row of a contact not in C (``Z ⊄ C``);
-      skipped when ``not_exact`` is False (certified mode: a solve gives the duals whose
-      Motzkin vector proves the verdict, far cheaper than proving an inferred one).
+    ``c`` is C's bitmask.  In order (lemmas of :class:`_CellFacts`):
+
+    * exact: one earlier optimum made exactly the contacts C and kept every other one
+      strictly separated;
+    * no point with ``C ⊆ T(x)`` is known: None (validity needs the LP);
+    * valid and not exact (lemma 3; skipped when ``not_exact`` is False: certified mode, where
+      a solve gives the duals whose Motzkin vector proves the verdict);
+    * exact by the union lemma (lemma 2), when the averaged point's smallest normalized slack
+      exceeds ``FLOAT_SLACK_TOL`` (so ``t* >`` that too).
     """
-    hit = exact_known.get(C)
+    hit = facts.exact.get(c)
     if hit is not None:
-        know[C] = _Known(C, hit[0], None)
         return Verdict(cell.id, True, True, hit[1], hit[0])
-    if not not_exact:
+    idx = facts.covering(c)
+    if not idx:
         return None
-    wit: _Known | None = None
-    Z: frozenset[int] | None = None
-    for k in C:
-        kn = know.get(C - {k})
-        if kn is None:
-            continue
-        if wit is None and C <= kn.T:
-            wit = kn
-        if Z is None and kn.Z is not None and not kn.Z <= C:
-            Z = kn.Z - C
-        if wit is not None and Z is not None:
-            know[C] = _Known(wit.T, wit.x, Z)
-            return Verdict(cell.id, True, False, 0.0, wit.x)
+    if not_exact and facts.not_exact(c):
+        return Verdict(cell.id, True, False, 0.0, facts.xs[idx[0]])
+    u = facts.union_witness(c, idx)
+    if u is not None and u[1] > FLOAT_SLACK_TOL:
+        return Verdict(cell.id, True, True, min(u[1], 1.0), u[0])
     return None
 
 
-def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
-                  know: dict[frozenset[int], _Known],
-                  exact_known: dict[frozenset[int], tuple[np.ndarray, float]],
+def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts: _CellFacts,
                   stats: LPStats, n: int,
                   fallback: Callable[[frozenset[int]], LPResult],
                   rays: dict[frozenset[int], LPResult] | None = None,
@@ -1435,12 +1535,13 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
                   ) -> list[Verdict]:
     """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
 
-    Every optimum ``x`` also records "exactly ``T(x)``" when every contact not made at ``x``
-    is strictly separated there (a verdict for a later level, with no LP).
+    Every optimum ``x`` is recorded in ``facts`` (its ``T(x)``, ``S(x)``, and at ``t* = 0``
+    the support of the slack rows' duals) for the later verdicts of the cell.
     """
     out: list[Verdict] = []
     for C in sets:
-        v = _infer(C, cell, know, exact_known, duals is None)
+        c = _mask(C)
+        v = _infer(c, cell, facts, duals is None)
         if v is not None:
             stats.inferred += 1
             out.append(v)
@@ -1464,26 +1565,150 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell,
             r = replace(r, status=LPStatus.OPTIMAL, x=w[:n], t=float(w[n]), slack_duals=None)
         x, t = r.x, r.t
         T, slack = model.touching(x)
-        T = T | C
+        facts.add_point(x, _mask(T) | c, slack)
         exact = t > FLOAT_SLACK_TOL
-        Z: frozenset[int] | None = None
-        # Z only at a clean t* = 0: complementary slackness makes each positive-dual row an
-        # implicit equality of R(C) when the optima are R(C) × {0}; a tiny positive t* would
-        # only bound the smallest of those slacks
+        # a support only at a clean t* = 0: complementary slackness makes each positive-dual
+        # row an implicit equality of R(C) when the optima are R(C) × {0}; a tiny positive t*
+        # would only bound the smallest of those slacks
         if not exact and r.slack_duals is not None and t <= 1e-3 * FLOAT_SLACK_TOL:
             dz = np.abs(r.slack_duals)
             sup = np.flatnonzero(dz > 1e-9 * max(float(dz.max(initial=0.0)), 1e-300))
-            Z = frozenset(sup.tolist()) - C or None
-        know[C] = _Known(T, x, Z)
+            zm = _mask(sup.tolist()) & ~c
+            if zm:
+                facts.add_support(c, zm)
         if duals is not None and not exact and r.slack_duals is not None:
             duals[C] = model.duals()      # certified mode: read while they are current
-        if T not in exact_known:
-            rest = [k for k in range(len(slack)) if k not in T]
-            tw = float(slack[rest].min()) if rest else 1.0
-            if tw > FLOAT_SLACK_TOL:
-                exact_known[T] = (x, min(tw, 1.0))
         out.append(Verdict(cell.id, True, exact, t, x))
     return out
+
+
+@dataclass(eq=False)
+class _CellProofs:
+    """Certified hot path: the exact proofs found so far in one cell, for reuse (lemmas of
+    :func:`_certify_reused`)."""
+
+    #: proved points of the cell: (mask T, witness); the point is in ``R(T)`` exactly
+    points: list[tuple[int, np.ndarray]] = field(default_factory=list)
+    #: proved exact witnesses: mask C -> (witness, δ) with every ``l ∉ C`` separated by >= δ
+    exact: dict[int, tuple[np.ndarray, Fraction]] = field(default_factory=dict)
+    #: proved Motzkin vectors of _hom_from_blocks(C): (mask C, mask of z's support, Farkas)
+    motzkin: list[tuple[int, int, Farkas]] = field(default_factory=list)
+
+
+@dataclass(frozen=True, eq=False)
+class _CertContext:
+    """What the certified hot path of one cell needs (exact data, runner, proofs so far)."""
+
+    pool: _BinaryPool
+    cts_exact: Sequence[Contact]
+    cell_exact: Cell
+    exact_cells: Sequence[HPolytope]
+    exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
+    run: _Runner
+    proofs: _CellProofs
+
+
+class _HotCell:
+    """One cell on the hot path: its model, its facts, and the verdicts decided so far."""
+
+    def __init__(self, model: Any, cell: Cell, j: int, facts: _CellFacts, stats: LPStats, n: int,
+                 fallback: Callable[[frozenset[int]], LPResult],
+                 cert: _CertContext | None) -> None:
+        self.model, self.cell, self.j, self.facts = model, cell, j, facts
+        self.stats, self.n, self.fallback, self.cert = stats, n, fallback, cert
+        self.ahead: dict[frozenset[int], Verdict] = {}
+
+    def infer_invalid(self, C: frozenset[int]) -> None:
+        """C is invalid by the current dual ray (it uses no row of a contact outside C):
+        the verdict with no LP (certified: that ray, mapped onto C's region rows)."""
+        self.stats.inferred += 1
+        v = Verdict(self.cell.id, False, False)
+        ctx = self.cert
+        if ctx is not None:
+            ray = _hot_farkas(self.model, C, LPResult(LPStatus.INFEASIBLE, backend="highs-hot"))
+            v = _certify_hot(v, C, self.j, ray, None, ctx.pool, ctx.cts_exact, ctx.cell_exact,
+                             ctx.exact_cells, ctx.exact_blocks, ctx.run, self.stats)
+        self.ahead[C] = v
+
+    def decide(self, sets: Sequence[frozenset[int]]) -> None:
+        """Float verdicts of ``sets`` (in order), each proved at once in certified mode."""
+        if not sets:
+            return
+        ctx = self.cert
+        rays: dict[frozenset[int], LPResult] | None = None if ctx is None else {}
+        dus: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = (
+            None if ctx is None else {})
+        hv = _hot_verdicts(self.model, sets, self.cell, self.facts, self.stats, self.n,
+                           self.fallback, rays, dus)
+        for C, v in zip(sets, hv, strict=True):
+            if ctx is not None:
+                assert rays is not None and dus is not None
+                hd = dus.get(C)
+                v = _certify_hot(v, C, self.j, rays.get(C),
+                                 None if hd is None else (self.model, *hd), ctx.pool,
+                                 ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
+                                 ctx.exact_blocks, ctx.run, self.stats)
+            self.ahead[C] = v
+
+
+#: Placeholder verdict: "not shown invalid" (a singleton not decided yet).
+_VALID = Verdict("", True, False)
+
+
+def _pairs_ahead(hc: _HotCell) -> None:
+    """Decide the pairs of one cell before its singletons and ∅ (into ``hc.ahead``).
+
+    A valid pair's witness makes both its contacts, so the singletons are valid with no LP
+    (lemma 1 of :class:`_CellFacts`), and with the union lemma (lemma 2) an exact singleton
+    (∅) usually follows from two exact pairs (singletons) that contain it: the singletons and
+    ∅ are decided after the pairs, mostly without an LP.  A pair found invalid has its
+    singletons decided at once (unless a point already shows them valid); a singleton invalid
+    in the cell removes its other pairs here (they are no candidates: a superset of an invalid
+    set is not tested), and a pair decided ahead that is no candidate after all is dropped
+    (``LPStats.discarded``).
+    """
+    N = hc.facts.N
+    dead: set[int] = set()
+
+    def decide(C: frozenset[int]) -> Verdict:
+        hc.decide([C])
+        return hc.ahead[C]
+
+    for a in range(N):
+        for b in range(a + 1, N):
+            if a in dead or b in dead:
+                continue
+            if decide(frozenset((a, b))).valid:
+                continue
+            # the pair's dual ray: if it uses the rows of one contact only (or none), that
+            # singleton (or ∅) is infeasible by the same ray, with no LP
+            used = hc.model.ray_contacts()
+            if used is not None and not used:
+                for s in range(N):
+                    if frozenset((s,)) not in hc.ahead:
+                        hc.infer_invalid(frozenset((s,)))
+                hc.infer_invalid(frozenset())
+                return
+            for s in (a, b):
+                S1 = frozenset((s,))
+                if S1 in hc.ahead or hc.facts.covering(1 << s):
+                    continue
+                if used is not None and used <= S1:
+                    hc.infer_invalid(S1)
+                elif decide(S1).valid:
+                    continue
+                dead.add(s)
+            seen = 0
+            for t in hc.facts.T:
+                seen |= t
+            if len(dead) > seen.bit_count():
+                # a sparse cell (more contacts shown invalid than valid): the remaining
+                # singletons first, so that no pair of an invalid contact costs an LP
+                hc.decide([frozenset((s,)) for s in range(N)
+                           if frozenset((s,)) not in hc.ahead and not hc.facts.covering(1 << s)])
+                dead |= {s for s in range(N) if not hc.ahead.get(frozenset((s,)), _VALID).valid}
+    hc.decide([frozenset((s,)) for s in range(N) if frozenset((s,)) not in hc.ahead])
+    hc.decide([frozenset()])
 
 
 def _hot_farkas(model: Any, C: frozenset[int], r: LPResult) -> LPResult:
@@ -1511,6 +1736,16 @@ def _hot_result(r: Any) -> LPResult:
         return LPResult(LPStatus.OPTIMAL, witness=np.append(r.x, r.t), objective=-r.t,
                         backend="highs-hot", native_status=r.message)
     return LPResult(r.status, backend="highs-hot", native_status=r.message, message=r.message)
+
+
+def _cold(run: _Runner, cts: Sequence[Contact], cell: Cell, space: Space
+          ) -> Callable[[frozenset[int]], LPResult]:
+    """One cold solve of the max-slack LP of (C, cell) (the hot model's last resort)."""
+    def cold(C: frozenset[int]) -> LPResult:
+        return run.backend.solve(max_slack_problem(
+            [cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C], cell,
+            space))
+    return cold
 
 
 def _cell_base(cell: Cell, space: Space) -> LPProblem:
@@ -1568,10 +1803,8 @@ def contact_lattice(
         exact_cells = [_exact_cell(c, space) for c in cls_exact]
         exact_blocks = [_exact_block(c, space) for c in cts_exact]
 
-    hot: dict[int, Any] = {}
+    hot: dict[int, _HotCell] = {}
     cell_index = {c.id: k for k, c in enumerate(cls_)}
-    know: dict[int, dict[frozenset[int], _Known]] = {}
-    exact_known: dict[int, dict[frozenset[int], tuple[np.ndarray, float]]] = {}
     verdicts: dict[frozenset[int], list[Verdict]] = {}
     valid_cells: dict[frozenset[int], set[int]] = {}
     level: dict[frozenset[int], set[int]] = {frozenset(): set(range(len(cls_)))}
@@ -1585,35 +1818,28 @@ def contact_lattice(
         got: dict[frozenset[int], list[Verdict]] = {C: [] for C in level}
         for j, sets in sorted(per_cell.items()):
             cell = cls_[j]
+            if stats.batched == "hot":
+                if j not in hot:
+                    ctx = None if not certify else _CertContext(
+                        pool, cts_exact, cls_exact[j], exact_cells, exact_blocks, run,
+                        _CellProofs())
+                    hot[j] = _HotCell(rows.hot_model(cts, cell, j, space), cell, j,
+                                      _CellFacts(len(cts)), stats, n,
+                                      _cold(run, cts, cell, space), ctx)
+                    if len(cts) >= 2:
+                        _pairs_ahead(hot[j])
+                hc = hot[j]
+                hc.decide([C for C in sets if C not in hc.ahead])
+                for C in sets:
+                    got[C].append(hc.ahead.pop(C))
+                continue
             members = [([cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C])
                        for C in sets]
-            blocks = [] if stats.batched == "hot" else [rows.block(C, j) for C in sets]
+            blocks = [rows.block(C, j) for C in sets]
 
             def full(k: int, m: list[Any] = members, ce: Cell = cell) -> LPProblem:
                 return max_slack_problem(m[k][0], m[k][1], ce, space)
 
-            if stats.batched == "hot":
-                if j not in hot:
-                    hot[j] = rows.hot_model(cts, cell, j, space)
-                def cold(C: frozenset[int], ce: Cell = cell) -> LPResult:
-                    return run.backend.solve(max_slack_problem(
-                        [cts[i] for i in sorted(C)], [c for k, c in enumerate(cts) if k not in C],
-                        ce, space))
-
-                rays: dict[frozenset[int], LPResult] | None = {} if certify else None
-                dus: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = (
-                    {} if certify else None)
-                hv = _hot_verdicts(hot[j], sets, cell, know.setdefault(j, {}),
-                                   exact_known.setdefault(j, {}), stats, space.dim, cold, rays,
-                                   dus)
-                for C, v in zip(sets, hv, strict=True):
-                    if certify:
-                        hd = (dus or {}).get(C)
-                        v = _certify_hot(v, C, j, (rays or {}).get(C),
-                                         None if hd is None else (hot[j], *hd), pool, cts_exact,
-                                         cls_exact[j], exact_cells, exact_blocks, run, stats)
-                    got[C].append(v)
-                continue
             if cell.id not in bases:
                 bases[cell.id] = _cell_base(cell, space)
             results = run.max_slack(bases[cell.id], blocks, full)
@@ -1670,6 +1896,8 @@ def contact_lattice(
                 nxt[D] = cand
         level = nxt
 
+    # the pairs solved ahead that were no candidates in their cell
+    stats.discarded = sum(len(h.ahead) for h in hot.values())
     keys = sorted(valid_cells, key=lambda C: (len(C), sorted(C)))
     dim_cts = cts_exact if certify else cts
     dim_cells = {c.id: c for c in (cls_exact if certify else cls_)}
@@ -1707,12 +1935,21 @@ def contact_lattice(
 def _ranks(normals: np.ndarray, keys: Sequence[frozenset[int]]) -> list[int]:
     """``rank(N_C)`` for every set (``normals`` of shape (N, n), the C-surface rows).
 
-    Exact rows: :func:`fmkernel.dimension.matrix_rank` per set.  Float rows: the same rule
+    Exact rows: the rational rank per set (rows scaled to integers once, ``flint.fmpz_mat``
+    rank, as :func:`fmkernel.dimension.matrix_rank`).  Float rows: the same rule
     (rows scaled to unit max-norm, singular values above ``RANK_RTOL`` times the largest),
     with one stacked SVD per set size instead of one per set.
     """
     if normals.dtype == object:
-        return [matrix_rank(normals[sorted(C)], Mode.EXACT) for C in keys]
+        # each row scaled to integers once; the rank of integer rows is the rational rank
+        ints = []
+        for row in normals:
+            fr = [Fraction(v) for v in row]
+            den = math.lcm(*(v.denominator for v in fr))
+            ints.append([int(v * den) for v in fr])
+        ncol = normals.shape[1]
+        return [int(flint.fmpz_mat(len(C), ncol, [v for i in sorted(C) for v in ints[i]]).rank())
+                if C else 0 for C in keys]
     out = [0] * len(keys)
     by_size: dict[int, list[int]] = {}
     for k, C in enumerate(keys):
@@ -1720,6 +1957,10 @@ def _ranks(normals: np.ndarray, keys: Sequence[frozenset[int]]) -> list[int]:
     scaled = normals / np.abs(normals).max(axis=1, keepdims=True)
     for size, ks in by_size.items():
         if size == 0:
+            continue
+        if size == 1:       # one non-zero row (a C-surface): rank 1
+            for k in ks:
+                out[k] = 1
             continue
         idx = np.array([sorted(keys[k]) for k in ks], dtype=np.int64)
         sv = np.linalg.svd(scaled[idx], compute_uv=False)

@@ -46,6 +46,9 @@ def available() -> bool:
     return _highspy is not None
 
 
+#: True once a ``Highs()`` of this process has printed HiGHS' one-time banner (silenced).
+_BANNER_SHOWN = False
+
 #: Options of the hot model: no output, no presolve (it would discard the basis), one thread.
 _OPTIONS: dict[str, Any] = {"output_flag": False, "presolve": "off", "threads": 1}
 
@@ -151,8 +154,13 @@ class HotCellModel:
         self.hi = np.concatenate([np.asarray(hi, float), [1.0]])
         cost = np.zeros(n + 1)
         cost[n] = -1.0
-        with stdout_silenced():  # the first Highs() of a process prints a banner on fd 1
+        global _BANNER_SHOWN
+        if _BANNER_SHOWN:
             h = _highspy.Highs()
+        else:
+            with stdout_silenced():  # the first Highs() of a process prints a banner on fd 1
+                h = _highspy.Highs()
+            _BANNER_SHOWN = True
         for k, v in _OPTIONS.items():
             h.setOptionValue(k, v)
         rows, cols = A.shape
@@ -162,8 +170,7 @@ class HotCellModel:
         h.passModel(cols, rows, len(value), 2, 1, 0.0, cost, self.lo, self.hi, row_lo, row_hi,
                     start, index, value, np.zeros(cols, dtype=np.int32))
         self.h: Any = h
-        self._switch = [{flag: self._rows_of_build(i, flag) for flag in (False, True)}
-                        for i in range(N)]
+        self._switch: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.current: frozenset[int] = frozenset()
         self.solves = 0
         self.retries = 0
@@ -171,7 +178,10 @@ class HotCellModel:
     # -- switching ----------------------------------------------------------------------------
     def _rows_of(self, i: int, in_c: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Row indices of contact ``i`` and their bounds when ``i ∈ C`` (``in_c``) or not."""
-        return self._switch[i][in_c]
+        got = self._switch.get((i, in_c))
+        if got is None:
+            got = self._switch[i, in_c] = self._rows_of_build(i, in_c)
+        return got
 
     def _rows_of_build(self, i: int, in_c: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         surf = self.i_surf + i
@@ -195,7 +205,7 @@ class HotCellModel:
         if not diff:
             return
         for i in diff:
-            idx, lo, hi = self._switch[i][i in C]
+            idx, lo, hi = self._rows_of(i, i in C)
             self.h.changeRowsBounds(len(idx), idx, lo, hi)
         self.current = C
 
@@ -254,6 +264,25 @@ class HotCellModel:
         (``c = Aᵀ y + z`` for ``minimize −t``), one entry per model row / column."""
         sol = self.h.getSolution()
         return (np.array(sol.row_dual, dtype=float), np.array(sol.col_dual, dtype=float))
+
+    def ray_contacts(self, rtol: float = 1e-9) -> frozenset[int] | None:
+        """Contacts whose C-surface or extent rows carry weight in the last solve's dual ray
+        (relative to its largest entry), or None when HiGHS has no ray.
+
+        When the ray of an infeasible ``C`` uses the rows of ``K ⊂ C`` only (besides the cell's
+        rows), it is a Farkas ray of ``K`` as well: ``K`` is infeasible too.
+        """
+        ray = self.dual_ray()
+        if ray is None or not np.all(np.isfinite(ray)):
+            return None
+        w = np.abs(ray)
+        top = float(w.max(initial=0.0))
+        if not top > 0.0:
+            return None
+        on = w > rtol * top
+        out = {i for i in range(self.N)
+               if on[self.i_surf + i] or bool(on[self.ext_rows[i]].any())}
+        return frozenset(out)
 
     def dual_ray(self) -> np.ndarray | None:
         """HiGHS' dual ray of the last (infeasible) solve, one entry per row, or None."""

@@ -283,8 +283,15 @@ def test_slot_lattice_by_hand() -> None:
     dims = {s.key: (s.rank_dimension, s.dimension) for s in lat.states if s.valid}
     for key, (rank_d, true_d) in dims.items():
         assert rank_d == true_d == 4 - len(key)
-    # LPs by hand: ∅, 4 singletons, 6 pairs; {c1,c3,c4} and {c2,c3,c4} pruned ({c3,c4} invalid)
-    assert lat.stats.lattice_lps == 11
+    # verdicts by hand: ∅, 4 singletons, 6 pairs; {c1,c3,c4} and {c2,c3,c4} pruned ({c3,c4}
+    # invalid).  LPs by hand (pairs first): the 6 pairs; {c1,c2} is invalid and no point shows
+    # c1 or c2 valid yet, so {c1} and {c2} are solved at once (2 LPs); when {c3,c4} is found
+    # invalid, the witnesses of {c1,c3}, {c1,c4} already make c3 and c4.  No LP for {c3}: the
+    # exact witnesses of {c1,c3} and {c2,c3} separate {c2,c4} and {c1,c4} strictly, so their
+    # midpoint separates c1, c2, c4 (union lemma); {c4} likewise, ∅ from any two singletons'
+    # or pairs' witnesses.  8 LPs, 3 inferred verdicts.
+    assert lat.stats.lattice_lps == 8
+    assert lat.stats.inferred == 3
     assert lat.stats.pruned == 2
     assert lat.stats.batched == "hot"
 
@@ -438,7 +445,15 @@ def test_comb_lp_count_and_pruning() -> None:
     valid = {s.key for s in lat.states if s.valid}
     assert valid == {frozenset()} | {frozenset({f"l{i}"}) for i in range(12)}
     assert all(s.exact for s in lat.states if s.valid)
-    assert lat.stats.lattice_lps == 11 + 12 * 11 + 11 == 154
+    # verdicts by hand: 11 for ∅, 12·11 for the singletons, 11 for the only pairs sharing a
+    # cell ({l_j, l_j+1} in K_j); the hot path may decide a pair ahead of its level that is no
+    # candidate after all (discarded), and infers some verdicts; it never needs more LPs than
+    # the one-LP-per-verdict count
+    verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
+                + sum(len(s.verdicts) for s in lat.invalid))
+    assert verdicts == 11 + 12 * 11 + 11 == 154
+    assert lat.stats.lattice_lps + lat.stats.inferred == verdicts + lat.stats.discarded
+    assert lat.stats.lattice_lps <= 154
     assert lat.stats.lattice_lps < (2 ** 12) * 11 / 100
     # pairs: 66 candidates formed, 55 of them pruned without an LP (no common cell)
     assert lat.stats.pruned == 55
@@ -911,7 +926,7 @@ def test_hot_path_inferred_verdicts_against_brute_force() -> None:
         assert lattice_map(lat) == brute_force(cts, cells), seed
         verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
                     + sum(len(s.verdicts) for s in lat.invalid))
-        assert lat.stats.lattice_lps + lat.stats.inferred == verdicts
+        assert lat.stats.lattice_lps + lat.stats.inferred == verdicts + lat.stats.discarded
         inferred += lat.stats.inferred
         # the per-problem path (no inference, one cold solve each) gives the same lattice
         exact = contact_lattice(cts, cells, mode=Mode.EXACT, dimensions=False)

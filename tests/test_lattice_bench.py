@@ -20,7 +20,8 @@ def test_box_split_cells_naive_float_certified_agree() -> None:
     row = bench.run("box", cts, cells, repeat=1)
     assert row["agree_float"]
     assert row["naive_lps"] == row["verdicts"]           # naive: one LP per (C, cell)
-    assert row["float_lps"] + row["float_inferred"] == row["verdicts"]
+    # every verdict solved or inferred, plus the pairs decided ahead that were no candidates
+    assert row["float_lps"] + row["float_inferred"] == row["verdicts"] + row["float_discarded"]
     assert row["float_lps"] < row["naive_lps"]
     assert row["float_s"] < row["naive_s"]
     # the lattice is closed under subsets (ground truth of the apriori enumeration)
@@ -41,7 +42,8 @@ def test_prism_subset_naive_and_float_agree() -> None:
     assert {frozenset(pos[i] for i in s.contacts) for s in lat.states if s.exact} == set(exact)
     verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
                 + sum(len(s.verdicts) for s in lat.invalid))
-    assert lps == verdicts == lat.stats.lattice_lps + lat.stats.inferred
+    assert lps == verdicts == (lat.stats.lattice_lps + lat.stats.inferred
+                               - lat.stats.discarded)
 
 
 def test_certified_split_box_reports_every_overturned_float_verdict() -> None:
