@@ -25,13 +25,15 @@ the path and leaves the third to the existing verification
    solver, the iterated midpoint of the poses keeping scale s*/2 (coordinate by coordinate:
    the midpoint of its range, fixed, then the next).  The pose is recorded as ``n_pose − k``
    virtual constraints on pose axes (paper §6, fig. 4b: the imaginary faces that pin the dofs
-   the state's contacts leave free), each value rounded to 1e-6 (kept exact when rounding
-   leaves the region), so float, exact and certified runs build the same PNT.
+   the state's contacts leave free), each value rounded to 1e-6 and the other coordinates
+   solved from the C-surfaces (:func:`pinned_target`; unrounded when rounding leaves an
+   extent), so float, exact and certified runs build the same PNT.
 3. **The approach pose** (:func:`approach_pose`).  When the path starts in free space (§6: "the
    initial target pose dX_0 serves as the approach position in free space"), dX_0 is the first
    contact state's target moved back along the translation part of the first contact's
    normal, to the linearized gap ``2 w`` where ``w`` is the reach of the R_0 box along that
-   normal: R_0 then clears the first contact by its own width.  A PNT that continues the
+   normal (the offset rounded to 1e-6): R_0 then clears the first contact by its own width.
+   dX_0 must lie in free space (:func:`in_free_space`).  A PNT that continues the
    previous one (§8, the global transit; no own ``pose_error``) starts from the previous
    PNT's last target pose, carried to this critical point.
 4. **Command velocities** ``v_i = dX_{i+1} − dX_i`` (§6, fig. 5a), tangent to C_i because both
@@ -366,7 +368,8 @@ def approach_pose(lattice: Lattice, first: str, target: np.ndarray, widths: np.n
     x0 = target + step
     if not in_free_space(lattice, x0, mode):
         raise InputError(f"the approach pose {[float(q) for q in x0]} (backed off contact "
-                         f"{first}) is not in free space: it makes or penetrates a contact")
+                         f"{first}) is not in free space: it makes or penetrates a contact, "
+                         "or lies outside LEGAL's neighbourhood box")
     return x0
 
 
