@@ -234,6 +234,103 @@ class BoxRim(Example):
     pose_cols = slice(0, 6)
 
 
+class BoxWalls(BoxRim):
+    """examples/box_peg_rim_walls.toml at "inrim": the clearance-free 10 mm peg half-way into
+    the 10 mm hole, peg [-5,5]²×[-5,15] (reference point c = (0, 0, −5)), walls at ±(5.05 − τ).
+
+    Every contact lies 0.05 − τ from the critical pose (the case the old neighbourhood radius
+    0.005 never reached).  Samples cover the whole neighbourhood box r = 0.1, |δ| <= r/ℓ =
+    0.0141 (translations ±0.09, rotations ±0.004).  The hand gaps: a base vertex against a wall
+    ``x = ∓w`` (outward normal ±e) is ``±p·e + w``; a vertical peg edge against the rim edge of
+    that wall (at ``z = 0``, along the other axis) is the distance along ``m = d1 × d2``
+    oriented into the hole.  Extent margins: a base vertex is inside its wall face by ``w' −
+    |p'|`` (``p'`` its coordinate along the wall, ``w'`` the other walls' position; 5 from the
+    face's bottom and top), a crossing inside the rim edge by ``w' − |u|`` (``u`` its
+    parameter along the edge) and inside the peg edge by ``min(t, 20 − t)``."""
+
+    c = np.array([0.0, 0.0, -5.0])
+    snap_fraction = 0.12     # of 16 contacts: most larger sets need opposite walls
+    min_decided = 0.7        # 16 contacts, each with its band e(X)
+
+    def __init__(self) -> None:
+        Example.__init__(self, "box_peg_rim_walls.toml", "inrim")
+        self.peg = box_piece([-5, -5, -5], [5, 5, 15])
+        pts = [np.array([sx * 5, sy * 5, z], float) for sx in (-1, 1) for sy in (-1, 1)
+               for z in (-5, 0)]
+        self.rho = float(max(np.linalg.norm(p - self.c) for p in pts))
+
+    def _walls(self, X: np.ndarray) -> np.ndarray:
+        return np.c_[5.05 - X[:, 6], 5.05 - X[:, 7]]          # (N, 2): w_x, w_y
+
+    def _edge_pair(self, pc, X: np.ndarray):
+        """Moved peg edge (q1, d1), rim edge (q2, d2), its axis k (wall normal axis) and
+        the unit normal m into the hole."""
+        R, _ = self.rigid(X)
+        w = self._walls(X)
+        mv, st = pc.features["moving"], pc.features["stationary"]
+        p0, p1 = np.asarray(mv["p0"], float), np.asarray(mv["p1"], float)
+        s0, s1 = np.asarray(st["p0"], float), np.asarray(st["p1"], float)
+        k = 0 if abs(s1[0] - s0[0]) < 1e-12 else 1             # rim edge at x = ±w_x or y = ±w_y
+        sign = float(np.sign(s0[k]))
+        q2 = np.zeros((X.shape[0], 3))
+        q2[:, k] = sign * w[:, k]
+        d2 = np.zeros(3)
+        d2[1 - k] = 1.0
+        d1 = np.einsum("nij,j->ni", R, p1 - p0) / np.linalg.norm(p1 - p0)
+        q1 = self.move(p0, X)
+        m = np.cross(d1, d2)
+        m = m * np.sign(-sign * m[:, k:k + 1]) / np.linalg.norm(m, axis=1, keepdims=True)
+        return q1, d1, q2, d2, k, m
+
+    def true_gaps(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        w = self._walls(X)
+        for pc in self.primitive:
+            if pc.type == "vertex_face":
+                p = self.move(np.asarray(pc.features["moving"]["position"], float), X)
+                n = np.asarray(pc.features["stationary"]["normal"], float)
+                k = int(np.argmax(np.abs(n)))
+                out[pc.id] = n[k] * p[:, k] + w[:, k]
+            else:
+                assert pc.type == "edge_edge"
+                q1, _, q2, _, _, m = self._edge_pair(pc, X)
+                out[pc.id] = np.einsum("ni,ni->n", q1 - q2, m)
+        return out
+
+    def extent_margin(self, X: np.ndarray) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        w = self._walls(X)
+        for pc in self.primitive:
+            if pc.type == "vertex_face":
+                p = self.move(np.asarray(pc.features["moving"]["position"], float), X)
+                n = np.asarray(pc.features["stationary"]["normal"], float)
+                j = 1 - int(np.argmax(np.abs(n)))
+                out[pc.id] = np.minimum(w[:, j] - np.abs(p[:, j]),
+                                        np.minimum(-p[:, 2], p[:, 2] + 20))
+            else:
+                q1, d1, q2, d2, k, _ = self._edge_pair(pc, X)
+                # closest points q1 + t d1, q2 + u d2 of the two lines (d2 a unit axis)
+                r = q1 - q2
+                b = d1 @ d2
+                e = r @ d2
+                f = np.einsum("ni,ni->n", d1, r)
+                den = 1 - b ** 2
+                t = (b * e - f) / den
+                u = (e - b * f) / den
+                out[pc.id] = np.minimum(w[:, 1 - k] - np.abs(u), np.minimum(t, 20 - t))
+        return out
+
+    def bound(self, X: np.ndarray) -> np.ndarray:
+        th = np.linalg.norm(X[:, 3:6], axis=1)
+        dq = 0.05 + np.abs(X[:, 6:8]).max(axis=1)       # clearance + tolerance
+        lever = np.linalg.norm(X[:, 0:3], axis=1) + th * self.rho + dq
+        return self.rho * (np.expm1(th) - th) + lever * 2 * th / (1 - th)
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return np.c_[rng.uniform(-0.09, 0.09, (n, 3)), rng.uniform(-0.004, 0.004, (n, 3)),
+                     rng.uniform(-0.02, 0.02, (n, 2))]
+
+
 CENTRES = {"rim": (0.5, 0.0), "inside": (0.0, -0.75), "mouth": (0.0, 0.0), "bottom": (0.0, -2.0)}
 EXTRA = {"mouth": "at = 2", "bottom": "pose = {translation = [0, -2]}"}
 
@@ -353,12 +450,13 @@ _CACHE: dict[str, BoxRim | PlanarSlot] = {}
 
 def example(name: str) -> BoxRim | PlanarSlot:
     if name not in _CACHE:
-        _CACHE[name] = BoxRim() if name == "box-rim" else PlanarSlot(name.split("-")[1])
+        _CACHE[name] = (BoxRim() if name == "box-rim" else BoxWalls() if name == "box-walls"
+                        else PlanarSlot(name.split("-")[1]))
     return _CACHE[name]
 
 
 NAMES = ["box-rim", "slot-rim", "slot-inside"]
-ALL = [*NAMES, "slot-mouth", "slot-bottom"]
+ALL = [*NAMES, "slot-mouth", "slot-bottom", "box-walls"]
 
 
 def test_mouth_legal_is_a_union_of_the_four_rim_assignments() -> None:
@@ -405,7 +503,7 @@ def test_sampled_poses_against_legal(name: str) -> None:
           f"{bad_free.sum() + bad_overlap.sum()}")
     assert bad_free.sum() == 0, X[bad_free][:3]
     assert bad_overlap.sum() == 0, X[bad_overlap][:3]
-    assert decided.sum() >= 0.85 * N_SAMPLES
+    assert decided.sum() >= getattr(ex, "min_decided", 0.85) * N_SAMPLES
     assert (decided & free).sum() >= 500 and (decided & ~free).sum() >= 500
 
 
@@ -441,20 +539,16 @@ def test_the_comparison_catches_a_wrong_legal() -> None:
     assert bad.sum() > 50
 
 
-@pytest.mark.parametrize("name", ALL)
-def test_observed_touching_sets_are_lattice_states(name: str) -> None:
+def _observed(ex: BoxRim | PlanarSlot) -> tuple[set[frozenset[str]], set[frozenset[str]], int]:
     """Samples snapped onto random sets S of linearized C-surfaces (pose columns only): the
-    contacts whose TRUE gap is within the band are observed touching; a non-overlapping
-    sample's touching set must be a valid state, and exact when it is S and every other
-    contact is clear by more than the band."""
-    ex = example(name)
-    lat = contact_lattice(list(ex.legal.contacts), list(ex.legal.cells), dimensions=False)
-    valid = {s.key for s in lat.states if s.valid}
-    exact = {s.key for s in lat.contact_states}
+    contacts whose TRUE gap is within the band and whose contact point is inside its features'
+    extent are observed touching.  Returns the touching sets of non-overlapping samples, those
+    that are exactly S with every other contact clear by more than the band, and the number
+    of samples undecided at a feature end."""
     rng = np.random.default_rng(7)
     X = ex.sample(rng, N_SNAPPED)
     ids = [c.id for c in ex.legal.contacts]
-    masks = rng.random((N_SNAPPED, len(ids))) < 0.5
+    masks = rng.random((N_SNAPPED, len(ids))) < getattr(ex, "snap_fraction", 0.5)
     pc = ex.pose_cols
     for k in range(N_SNAPPED):
         S = np.flatnonzero(masks[k])
@@ -485,9 +579,55 @@ def test_observed_touching_sets_are_lattice_states(name: str) -> None:
         snapped = frozenset(ids[i] for i in np.flatnonzero(masks[k]))
         if T == snapped and np.all((np.abs(G[k]) > w) | made):
             observed_exact.add(T)
+    return observed, observed_exact, ambiguous
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_observed_touching_sets_are_lattice_states(name: str) -> None:
+    """A non-overlapping snapped sample's touching set must be a valid state, and exact when
+    it is S and every other contact is clear by more than the band (:func:`_observed`)."""
+    ex = example(name)
+    lat = contact_lattice(list(ex.legal.contacts), list(ex.legal.cells), dimensions=False)
+    valid = {s.key for s in lat.states if s.valid}
+    exact = {s.key for s in lat.contact_states}
+    observed, observed_exact, ambiguous = _observed(ex)
     print(f"\n{name}: observed touching sets {len(observed)} (exactly: {len(observed_exact)}),"
           f" lattice valid {len(valid)}, exact {len(exact)}; {ambiguous} samples at a feature "
           "end (undecided)")
     assert observed <= valid, observed - valid
     assert observed_exact <= exact, observed_exact - exact
     assert len(observed) >= min(4, len(valid))
+
+
+def test_walls_contacts_are_states_where_the_actual_parts_touch() -> None:
+    """The 10 mm peg in the hole with receding walls: the sampled actual parts touch the walls
+    and rim edges (every contact, alone and in sets — a whole side on its wall among them) and
+    each touching set is a state of the lattice with the automatic radius 0.1.  With the old
+    radius 0.005 the same comparison fails (only {} is valid) and decided free samples fall
+    outside LEGAL: the test can fail."""
+    ex = example("box-walls")
+    assert ex.legal.radius == 0.1
+    observed, observed_exact, _ = _observed(ex)
+    ids = {c.id for c in ex.legal.contacts}
+    assert set().union(*observed) == ids                      # every contact seen touching
+    assert frozenset(["P1", "P3", "P9", "P11"]) in observed   # the x- side on its wall
+    assert sum(len(T) >= 3 for T in observed_exact) >= 3
+    saved = ex.legal
+    try:
+        ex.legal = build_legal(ex.primitive, ex.space, radius=0.005,
+                               parts=_parts(ex.plan, ex.cp))
+        lat = contact_lattice(list(ex.legal.contacts), list(ex.legal.cells), dimensions=False)
+        assert {s.key for s in lat.states if s.valid} == {frozenset()}
+        assert not observed <= {frozenset()}
+        X = ex.sample(np.random.default_rng(2026), 5000)
+        s = ex.separation(X)
+        decided = ~(np.any(np.abs(ex.lin_gaps(X)) <= ex.bound(X)[:, None], axis=1)
+                    | (np.abs(s) <= 1e-9))
+        assert (decided & (s > 0) & ~ex.in_legal(X)).sum() > 100
+    finally:
+        ex.legal = saved
+
+
+def _parts(plan: Plan, cp: str) -> tuple[object, object]:
+    asm = load_assembly(plan)
+    return asm.moving_at(asm.critical_point(cp).pose), asm.stationary
