@@ -305,9 +305,23 @@ def test_a_goal_pnt_continues_from_the_previous_state(tmp_path: Path) -> None:
     assert s0.chosen is not None and s0.chosen.states == ((), ("P2",))
     assert s1.start == ("P2",) and s1.chosen is not None
     assert s1.chosen.states == (("P2",), ("P2", "P1"))
-    # the second PNT starts at the first one's last target pose
+    # its own R_0: the robust target of {P2} (by hand above: dz = -3 m2/8, dtheta = 3 m2/4)
+    R, Theta = _legal_box()
+    want = _hand_targets(R, Theta)["P2 first"]
+    assert np.allclose(np.array(s1.chosen.targets, dtype=float),
+                       np.array(want[1:], dtype=float), atol=1e-9)
+    # without its own pose_error the second PNT starts from the region the first ended in,
+    # at the first one's last target pose (the same critical point: no shift)
+    plan = _variant(tmp_path, "carried.toml", pnt=(
+        '[[pnt]]\ncritical_point = "rim"\ngoal = ["P2"]\n\n'
+        '[[pnt]]\ncritical_point = "rim"\ngoal = ["P1", "P2"]\n'))
+    rep = run_pipeline(load_plan(plan))
+    assert rep.ok
+    s0, s1 = rep.searches
+    assert s0.chosen is not None and s1.start == ("P2",) and s1.chosen is not None
+    assert rep.critical_points[1].verify.carried_from == 0
     assert np.allclose(np.array(s1.chosen.targets[0], dtype=float),
-                       np.array(s0.chosen.targets[-1], dtype=float))
+                       np.array(s0.chosen.targets[-1], dtype=float), atol=1e-12)
 
 
 # ---------------------------------------------------------------------------------------------
