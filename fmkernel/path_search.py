@@ -505,6 +505,10 @@ def _check_states(asm: Assembly, lattice: Lattice, index: int, start: Sequence[s
             raise asm.plan.error(f"{w}.{name}", f"{_set(st)} is valid but not a contact state: "
                                  "wherever these contacts are made, another one is made too",
                                  fix="fmkernel states PLAN lists the contact states")
+    if set(start) == set(goal):
+        raise asm.plan.error(f"{w}.goal", f"the goal {_set(goal)} is the start state: a PNT "
+                             "makes at least one contact", fix="name a goal with more contacts "
+                             "than the start state")
     extra = [c for c in start if c not in goal]
     if extra:
         raise asm.plan.error(f"{w}.start_state", f"the start state has {', '.join(extra)}, "

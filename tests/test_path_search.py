@@ -331,6 +331,7 @@ def test_a_goal_pnt_continues_from_the_previous_state(tmp_path: Path) -> None:
     ('goal = ["peg.V9 ~ slot.E6"]', "pnt[0].goal[0]", "no contact between peg.V9 and slot.E6"),
     ('goal = ["P7"]', "pnt[0].goal[0]", "no contact 'P7'"),
     ('goal = ["P1"]\nstart_state = ["P2"]', "pnt[0].start_state", "only grow"),
+    ('goal = ["P1"]\nstart_state = ["P1"]', "pnt[0].goal", "is the start state"),
     ('goal = ["P1"]\nstates = [[], ["P1"]]', "pnt[0].states", "not both"),
     ('goal = ["P1"]\nstart = {dz = 1}\nvelocities = [{dz = -1}]', "pnt[0].start", "not both"),
     ('goal = []', "pnt[0].goal", "non-empty"),
