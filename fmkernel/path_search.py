@@ -70,11 +70,14 @@ from .verify import (
 )
 
 __all__ = [
+    "GRID",
     "Candidate",
     "PathSearch",
     "approach_pose",
+    "box_reach",
     "candidate_paths",
     "in_free_space",
+    "path_text",
     "pinned_target",
     "robust_target",
     "search_path",
@@ -253,6 +256,17 @@ def robust_target(lattice: Lattice, state: Sequence[str], widths: np.ndarray, *,
                   mode: Mode, backend: str | None = None) -> np.ndarray:
     """The target pose of a contact state: the centre of its exact region at nominal tolerances
     (see the module docstring, step 2).
+
+    With L the state's first exact LEGAL cell and ``w(a)`` :func:`box_reach`, one LP gives the
+    largest box scale::
+
+        max s   s.t.  N_j · x = D_j (j ∈ C),  τ = 0,
+                      a · x + s w(a) <= b    (extent rows of C's contacts; separation rows of
+                                              the other contacts in L),
+                      a · x <= b             (the other rows of L),   0 <= s <= 10^6,
+
+    then ``2 n_pose`` LPs at ``s >= s*/2`` fix the pose variables one by one at the midpoint of
+    their range (a unique point, whichever optimal vertex a solver returns).
 
     Parameters
     ----------
