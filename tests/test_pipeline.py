@@ -14,15 +14,12 @@ one-contact additions.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
-import random
 from fractions import Fraction as F
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pytest
 
 from fmkernel.certificate import CertificateFormatError, build_certificate, check_certificate
@@ -172,175 +169,7 @@ def test_box_certificate_is_valid_and_complete(box_certified) -> None:
     assert [it["state"] for it in items if it["kind"] == KIND_WRENCH] == [["P2"], ["P2", "P3"]]
 
 
-def _number_paths(obj: Any, path: tuple[Any, ...]) -> list[tuple[Any, ...]]:
-    out: list[tuple[Any, ...]] = []
-    if isinstance(obj, dict):
-        for k, v in obj.items():
-            if k in ("id", "kind", "note", "sense", "state", "verdict", "variables"):
-                continue
-            out.extend(_number_paths(v, (*path, k)))
-    elif isinstance(obj, list):
-        for i, v in enumerate(obj):
-            out.extend(_number_paths(v, (*path, i)))
-    elif isinstance(obj, int) and not isinstance(obj, bool):
-        out.append(path)
-    elif isinstance(obj, str):
-        try:
-            F(obj)
-        except ValueError:
-            return out
-        out.append(path)
-    return out
-
-
-def _tampered(cert: dict[str, Any], path: tuple[Any, ...]) -> dict[str, Any]:
-    c = copy.deepcopy(cert)
-    o: Any = c
-    for k in path[:-1]:
-        o = o[k]
-    v = o[path[-1]]
-    o[path[-1]] = v + 1 if isinstance(v, int) else str(F(v) + 1)
-    return c
-
-
-def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
-    """Rejected, and the message names the changed item — for a geometry block number, the
-    items whose rebuilt rows disagree and the block's name; for a contact's feature record,
-    the geometry item and the contact block."""
-    index = path[1]
-    geo = cert["items"][index]["kind"] == "geometry"
-    block = path[3] if geo else None
-    try:
-        rep = check_certificate(cert)
-    except CertificateFormatError as exc:
-        return f"item {index} " in str(exc) or (block is not None and block in str(exc))
-    if rep.valid:
-        return False
-    if block is None:
-        return [f.index for f in rep.failures] == [index]
-    if path[2] == "contacts":
-        return [(f.index, f.failed) for f in rep.failures] == [(0, f"contacts.{block}")]
-    return all(f.failed.startswith(("derivation", "contacts")) and f"{block} " in f.reason
-               for f in rep.failures)
-
-
-def test_tampering_any_number_is_rejected_naming_the_item(box_certified) -> None:
-    """Issue 7 acceptance: each number of the 3-D certificate — proofs, recorded problem rows,
-    derivations and geometry blocks — +1 in turn over a random sample of 400 (plus every
-    wrench and derivation number), is rejected, and the message names the changed item (for a
-    geometry number: the item whose rebuilt rows disagree, and the block)."""
-    cert = build_certificate(certificate_items(box_certified))
-    paths = [("items", k, *p) for k, it in enumerate(cert["items"])
-             for p in _number_paths(it, ())]
-    assert len(paths) > 6000
-    kinds = {cert["items"][p[1]]["kind"] for p in paths}
-    assert kinds == {"geometry", "lp-feasibility", KIND_WRENCH}
-    # the contacts' feature records are covered by the tests below (not every one of their
-    # numbers moves the C-surface row)
-    paths = [p for p in paths if not (cert["items"][p[1]]["kind"] == "geometry"
-                                      and p[2] == "contacts")]
-    sample = random.Random(7).sample(paths, 400)
-    sample += [p for p in paths if (cert["items"][p[1]]["kind"] == KIND_WRENCH
-                                    or "derivation" in p) and p not in sample]
-    # the sample reaches all four parts: geometry blocks, problems, proofs, derivations
-    assert {p[2] for p in sample} >= {"blocks", "problem", "farkas", "witness", "derivation",
-                                      "contacts", "jamming"}
-    bad = [p for p in sample if not _rejected(_tampered(cert, p), p)]
-    assert bad == []
-
-
-def _feature_paths(cert: dict[str, Any]) -> list[tuple[Any, ...]]:
-    return [("items", 0, "contacts", *p) for p in _number_paths(cert["items"][0]["contacts"], ())]
-
-
-def test_every_contact_block_row_is_re_derived_from_its_features(box_certified) -> None:
-    """Each contact block of the 3-D certificate carries its features, and the C-surface row
-    [N; r × N] (eq. (2) vertex–face, eq. (3) edge–edge) follows from them: moving the
-    vertex of P2 sideways, the reference point, the rim normal, or turning the rim edge of P4
-    is rejected by the geometry item naming the contact."""
-    cert = build_certificate(certificate_items(box_certified))
-    geo = cert["items"][0]
-    assert sorted(geo["contacts"]) == sorted(b for b in geo["blocks"] if "/contact/" in b)
-    assert {r["type"] for r in geo["contacts"].values()} == {"vertex_face", "edge_edge"}
-    for path in [("rim/contact/P2", "moving", "position", 0),
-                 ("rim/contact/P2", "reference_point", 1),
-                 ("rim/contact/P2", "stationary", "normal", 0),
-                 ("rim/contact/P4", "stationary", "p1", 1),
-                 ("rim/contact/P4", "moving", "p0", 0)]:
-        assert _rejected(_tampered(cert, ("items", 0, "contacts", *path)),
-                         ("items", 0, "contacts", *path)), path
-
-
-def test_wrench_rows_are_the_contact_blocks_c_surface_rows(box_certified) -> None:
-    """The wrench items name the contact blocks of their state; the C-surface row of P2
-    changed in the geometry (M_x: -5 -> 7) is rejected by the features check, by both lattice
-    items using P2 and by both wrench items."""
-    cert = build_certificate(certificate_items(box_certified))
-    w = [it for it in cert["items"] if it["kind"] == KIND_WRENCH]
-    assert [it["blocks"] for it in w] == [["rim/contact/P2"], ["rim/contact/P2",
-                                                               "rim/contact/P3"]]
-    block = cert["items"][0]["blocks"]["rim/contact/P2"]
-    col = block["variables"].index("rx")
-    # P2: vertex r = (5, -5, 0) from p, rim normal n = z: r × n = (r_y, -r_x, 0) = (-5, -5, 0)
-    assert [block["A_eq"][0][block["variables"].index(v)] for v in ("rx", "ry")] == ["-5", "-5"]
-    c = copy.deepcopy(cert)
-    c["items"][0]["blocks"]["rim/contact/P2"]["A_eq"][0][col] = "7"
-    failed = {(c["items"][f.index]["kind"], f.failed) for f in check_certificate(c).failures}
-    assert ("geometry", "contacts.rim/contact/P2") in failed
-    assert (KIND_WRENCH, "contacts[0].row") in failed
-    assert ("lp-feasibility", f"derivation: A_eq[0][{col}]") in failed
-
-
-@pytest.mark.xfail(strict=True, reason="issue 7: only the C-surface row's pose part is "
-                   "re-derived from the features, up to a positive factor; a vertex moved along "
-                   "the normal, an edge end moved along its edge, a normal rescaled, or the "
-                   "face normals that only orient an edge-edge row leave it unchanged (the "
-                   "right-hand side, tolerance columns and extent rows are not re-derived)")
-def test_every_feature_number_change_is_rejected(box_certified) -> None:
-    cert = build_certificate(certificate_items(box_certified))
-    assert all(_rejected(_tampered(cert, p), p) for p in _feature_paths(cert))
-
-
-def test_every_lp_item_of_a_certificate_is_rebuilt_from_geometry(box_certified) -> None:
-    """Every lp-feasibility item of the 3-D certificate has a derivation (so none is taken
-    as recorded), and a deleted geometry block or an unused one is refused."""
-    cert = build_certificate(certificate_items(box_certified))
-    lp = [it for it in cert["items"] if it["kind"] == "lp-feasibility"]
-    assert lp and all("derivation" in it for it in lp)
-    assert all(b.startswith("rim/") or "/step0/F" in b for b in cert["items"][0]["blocks"])
-    c = copy.deepcopy(cert)
-    name = lp[-1]["derivation"]["blocks"][-1]
-    del c["items"][0]["blocks"][name]
-    rep = check_certificate(c)
-    assert not rep.valid and all(f.failed in ("derivation", f"contacts.{name}")
-                                 and name in f.reason for f in rep.failures)
-    c = copy.deepcopy(cert)
-    c["items"][0]["blocks"]["extra"] = c["items"][0]["blocks"][name]
-    rep = check_certificate(c)
-    assert [(f.index, f.failed) for f in rep.failures] == [(0, "blocks.extra")]
-
-
-def test_a_valid_proof_of_a_different_problem_is_rejected(box_certified) -> None:
-    """The gap issue 7 names: change a coefficient of a row whose Farkas multiplier is 0 —
-    the proof still holds for the changed problem, but the rows no longer follow from the
-    recorded geometry."""
-    from fmkernel.certificate import problem_from_json
-    from fmkernel.exactcheck import check_farkas
-    from fmkernel.lp import Farkas
-
-    cert = build_certificate(certificate_items(box_certified))
-    k, it = next((k, it) for k, it in enumerate(cert["items"]) if it.get("verdict")
-                 == "infeasible" and "0" in it["farkas"]["ub"])
-    r = it["farkas"]["ub"].index("0")
-    c = copy.deepcopy(cert)
-    row = c["items"][k]["problem"]["A_ub"][r]
-    row[0] = str(F(row[0]) + 1)
-    p = problem_from_json(c["items"][k]["problem"])
-    fk = {q: [F(x) for x in v] for q, v in it["farkas"].items()}
-    assert check_farkas(p, Farkas(*(np.array(fk[q], dtype=object) for q in
-                                    ("eq", "ub", "lower", "upper")), exact=True)).ok
-    rep = check_certificate(c)
-    assert [(f.index, f.failed) for f in rep.failures] == [(k, f"derivation: A_ub[{r}][0]")]
+# the tampering tests of the certificate are in tests/test_certificate_tamper.py
 
 
 @pytest.mark.parametrize("mode,certify", [(Mode.FLOAT, False), (Mode.EXACT, False),
