@@ -8,6 +8,7 @@ velocity cone for a contact that must be possible).
 
 from __future__ import annotations
 
+import itertools
 import json
 from fractions import Fraction
 from pathlib import Path
@@ -15,10 +16,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fmkernel.cli import main
 from fmkernel.errors import InputError
-from fmkernel.lattice import Cell, Contact, contact_lattice
+from fmkernel.lattice import Cell, Contact, ContactState, Lattice, LPStats, contact_lattice
 from fmkernel.legal import legal_at
 from fmkernel.numbers import Mode
 from fmkernel.path_search import approach_pose, candidate_paths, robust_target
@@ -415,3 +418,31 @@ def test_box_goal_example_float_and_certified() -> None:
         got[flag] = X
     assert all(np.allclose(a, b, atol=1e-9) for a, b in zip(got[None], got["--certify"],
                                                             strict=True))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(min_value=1, max_value=5), st.data())
+def test_candidate_paths_match_brute_force(n: int, data: st.DataObject) -> None:
+    """Against every permutation of goal ∖ start, kept when each prefix set is exact, in
+    lexicographic contact order (a lattice whose exact flags are drawn at random)."""
+    ids = [f"C{k}" for k in range(n)]
+    subsets = [frozenset(c for k, c in enumerate(ids) if m >> k & 1) for m in range(2 ** n)]
+    exact = {s for s in subsets if not s or data.draw(st.booleans())}
+    s = _space()
+    lat = Lattice(s, tuple(_contact(c, {"dz": 1}, F(0), {"dz": -1}, F(0)) for c in ids), (),
+                  tuple(ContactState(tuple(c for c in ids if c in sub), True, sub in exact)
+                        for sub in subsets), (), Mode.EXACT, False, LPStats())
+    goal = data.draw(st.sampled_from(subsets))
+    start = data.draw(st.sampled_from([sub for sub in subsets if sub <= goal]))
+    limit = data.draw(st.integers(min_value=1, max_value=130))
+    want = []
+    if start in exact:
+        for perm in itertools.permutations(sorted(goal - start, key=ids.index)):
+            sets = [start | set(perm[:k]) for k in range(len(perm) + 1)]
+            if all(x in exact for x in sets):
+                base = tuple(c for c in ids if c in start)
+                want.append(tuple((*base, *perm[:k]) for k in range(len(perm) + 1)))
+    paths, count = candidate_paths(lat, tuple(c for c in ids if c in start),
+                                   tuple(c for c in ids if c in goal), limit=limit)
+    assert paths == want[:limit]
+    assert count == min(len(want), limit + 1)
