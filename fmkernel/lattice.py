@@ -429,6 +429,10 @@ class LPStats:
     disagreements : list of str
         Certified mode: the ``(C, cell)`` verdicts where the float answer differed from the
         exact proof (the exact answer is the one kept: exact wins).
+    reused : int
+        Certified hot path: proofs taken from earlier proofs of the same cell by the lemmas of
+        :func:`_certify_reused` (a proved point of a superset, the midpoint of proved exact
+        witnesses, a Motzkin vector of a subset re-embedded), with no new exact work.
     discarded : int
         Hot path: verdicts of pairs decided ahead of their level (counted in ``lattice_lps``
         or ``inferred``) that are no candidates in their cell (a singleton invalid there), so
@@ -449,6 +453,7 @@ class LPStats:
     motzkin_certified: int = 0
     disagreements: list[str] = field(default_factory=list)
     discarded: int = 0
+    reused: int = 0
 
     @property
     def total(self) -> int:
@@ -957,9 +962,11 @@ class _BinaryPool:
                 np.concatenate([be, *(self.blocks[i][1][:1] for i in ins)]))
 
 
-def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPool
-                        ) -> Verdict | None:
-    """A float verdict of the hot path proved from its own point, or None (not proved).
+def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPool,
+                        touch: frozenset[int] | None = None
+                        ) -> tuple[Verdict, frozenset[int]] | None:
+    """A float verdict of the hot path proved from its own point, with the set ``T ⊇ C``
+    whose region ``R(T)`` the point is proved in, or None (not proved).
 
     The point is moved exactly onto the C-surfaces and a maximal independent set of the
     region rows tight at it (:func:`_active_rows`, :func:`_snap_point`), then
@@ -968,14 +975,33 @@ def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
     * exact: against the region with every other separation row tightened by ``δ`` (a power
       of two at most half the smallest float slack) — the ``"exact"`` witness;
     * valid (not exact): against the region — the ``"valid"`` witness (the "not exact" proof
-      is the caller's).
+      is the caller's).  With ``touch ⊇ C`` (the contacts the float point makes) the point is
+      moved onto all their C-surfaces and proved in ``R(touch) ⊆ R(C)``: one proof that also
+      shows every subset of ``touch`` valid (reused by :func:`_certify_reused`).
     """
     import math
 
     if not pool.ok or fv.witness is None:
         return None
     x = np.asarray(fv.witness, dtype=float)
+    if touch is not None and not fv.exact and touch != C:
+        got = _certify_from_point(fv, touch, j, pool)
+        if got is not None:
+            v = got[0]
+            p = pool.region(C, j)
+            return Verdict(fv.cell, True, False, None, v.witness,
+                           (Certificate("valid", "witness", p, v.certificates[0].result),)), touch
     E, e = pool.surfaces(C, j)
+    if E.shape[0] > 1:
+        # an independent subset of the equalities (C-surfaces of parallel or dependent
+        # contacts): met exactly, it meets the rest when they depend on it exactly; if they
+        # do not, prove_point below says so
+        from scipy.linalg import qr
+
+        _, R, piv = qr(E.T, mode="economic", pivoting=True)
+        diag = np.abs(np.diagonal(R))
+        keep = np.sort(piv[:int(np.count_nonzero(diag > 1e-9 * diag[0]))])
+        E, e = E[keep], e[keep]
     delta = 0.0
     others = [k for k in range(len(pool.ids)) if k not in C]
     if fv.exact and others:
@@ -1005,7 +1031,7 @@ def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
         return None
     claim = "exact" if delta > 0.0 else "valid"
     return Verdict(fv.cell, True, fv.exact, None, r.witness,
-                   (Certificate(claim, "witness", p, r),))
+                   (Certificate(claim, "witness", p, r),)), C
 
 
 def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
@@ -1157,8 +1183,17 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  hot_duals: tuple[Any, np.ndarray, np.ndarray] | None, pool: _BinaryPool,
                  cts_exact: Sequence[Contact], cell_exact: Cell, exact_cells: Sequence[HPolytope],
                  exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]], run: _Runner,
-                 stats: LPStats) -> Verdict:
+                 stats: LPStats, touch: frozenset[int] | None = None,
+                 proved: list[tuple[frozenset[int], Any]] | None = None,
+                 reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None
+                 ) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
+
+    ``touch`` (the contacts the float point makes) widens the point proof of a valid, not
+    exact verdict to ``R(touch)``; the set the point is proved in and the point are appended
+    to ``proved``.
+    ``reuse_mz(C)`` offers a Motzkin certificate re-embedded from a proved subset (lemma 4 of
+    :func:`_certify_reused`) before the hot duals are tried.
 
     invalid: the hot solve's dual ray (:func:`_invalid_from_batch`); exact: the hot point
     (:func:`_certify_from_point`); valid, not exact: the hot point as the validity witness and
@@ -1180,16 +1215,23 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                 stats.batch_certified += 1
                 v = Verdict(fv.cell, False, False, certificates=(quick,))
     elif fv.witness is not None:
-        pv = _certify_from_point(fv, C, j, pool)
+        got = _certify_from_point(fv, C, j, pool, touch)
+        pv = None if got is None else got[0]
+        if got is not None and proved is not None:
+            proved.append((got[1], got[0].witness))
         if pv is not None and (pv.exact or not others):
             stats.point_certified += 1
             v = replace(pv, exact=True)
         elif pv is not None:
             stats.point_certified += 1
-            mz = None if hot_duals is None else _motzkin_from_duals(
-                C, j, *hot_duals, pool, exact_cells, exact_blocks)
+            mz = None if reuse_mz is None else reuse_mz(C)
             if mz is not None:
-                stats.motzkin_certified += 1
+                stats.reused += 1
+            elif hot_duals is not None:
+                mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks)
+                if mz is not None:
+                    stats.motzkin_certified += 1
+            if mz is not None:
                 v = Verdict(fv.cell, True, False, None, pv.witness, (*pv.certificates, mz))
         if pv is None and not fv.exact and others and hot_duals is not None:
             # the point proof failed: the Motzkin vector still spares the homogenized solve
@@ -1417,23 +1459,28 @@ class _CellFacts:
     zC: list[int] = field(default_factory=list)
     zZ: list[int] = field(default_factory=list)
     exact: dict[int, tuple[np.ndarray, float]] = field(default_factory=dict)
-    _buf: dict[str, np.ndarray] = field(default_factory=dict)
+    _buf: dict[str, tuple[np.ndarray, int]] = field(default_factory=dict)
 
-    def _push(self, name: str, k: int, value: int) -> None:
-        """Append ``value`` at position ``k`` of the growable mask array ``name``."""
-        a = self._buf.get(name)
-        if a is None or k >= a.shape[0]:
-            b = np.zeros(max(16, 2 * k + 2), dtype=np.int64 if self.N <= 62 else object)
+    def _array(self, name: str, values: list[int]) -> np.ndarray:
+        """The mask list ``values`` as a numpy array (grown in place as the list grows)."""
+        a, filled = self._buf.get(name, (None, 0))
+        k = len(values)
+        if a is None or k > a.shape[0]:
+            b = np.zeros(max(64, 2 * k), dtype=np.int64 if self.N <= 62 else object)
             if a is not None:
-                b[:k] = a[:k]
-            self._buf[name] = a = b
-        a[k] = value
+                b[:filled] = a[:filled]
+            a = b
+        if filled < k:
+            a[filled:k] = values[filled:k]
+        self._buf[name] = (a, k)
+        return a[:k]
 
-    def add_point(self, x: np.ndarray, Tm: int, slack: np.ndarray) -> int:
-        Sm = _mask(k for k, s in enumerate(slack.tolist()) if s > FLOAT_SLACK_TOL)
-        k = len(self.T)
-        self._push("T", k, Tm)
-        self._push("S", k, Sm)
+    def add_point(self, x: np.ndarray, Tm: int, slack: np.ndarray, Sm: int | None = None
+                  ) -> int:
+        """Record the point ``x`` with ``T(x) = Tm`` and the slacks of every separation row
+        (``Sm``: the strict ones, computed when not given); returns ``Sm``."""
+        if Sm is None:
+            Sm = _mask(k for k, s in enumerate(slack.tolist()) if s > FLOAT_SLACK_TOL)
         self.T.append(Tm)
         self.S.append(Sm)
         self.xs.append(x)
@@ -1445,9 +1492,6 @@ class _CellFacts:
         return Sm
 
     def add_support(self, Cm: int, Zm: int) -> None:
-        k = len(self.zC)
-        self._push("zC", k, Cm)
-        self._push("zZ", k, Zm)
         self.zC.append(Cm)
         self.zZ.append(Zm)
 
@@ -1456,7 +1500,7 @@ class _CellFacts:
         k = len(self.T)
         if k < _SMALL:
             return [i for i, t in enumerate(self.T) if t & c == c]
-        T = self._buf["T"][:k]
+        T = self._array("T", self.T)
         out: list[int] = np.flatnonzero((T & c) == c).tolist()
         return out
 
@@ -1466,7 +1510,7 @@ class _CellFacts:
         if k < _SMALL:
             return any(zc & c == zc and zz & ~c for zc, zz in zip(self.zC, self.zZ,
                                                                     strict=True))
-        zc, zz = self._buf["zC"][:k], self._buf["zZ"][:k]
+        zc, zz = self._array("zC", self.zC), self._array("zZ", self.zZ)
         return bool(np.any(((zc & c) == zc) & ((zz & ~c) != 0)))
 
     def union_witness(self, c: int, idx: list[int]) -> tuple[np.ndarray, float] | None:
@@ -1487,6 +1531,68 @@ class _CellFacts:
         x = np.mean([self.xs[i] for i in pick], axis=0)
         s = np.mean([self.slacks[i][rest] for i in pick], axis=0)
         return x, float(s.min())
+
+
+class _SharedPoints:
+    """Every optimum found in one cell, offered to the other cells it lies in (float).
+
+    A point ``x`` of cell ``L_j`` with ``C ⊆ T(x)`` that also satisfies every row of ``L_k``
+    (to the same relative ``1e-9`` as ``T``) lies in ``R_k(C)`` as well; which contacts are
+    made at ``x`` does not depend on the cell, the strict separations ``S_k(x)`` are read off
+    ``L_k``'s own separation rows.  So the lemmas of :class:`_CellFacts` use it in ``L_k``
+    too (the supports of lemma 3 belong to their cell and are not shared).
+    """
+
+    def __init__(self, rows: _FloatRows, cells: Sequence[Cell], space: Space,
+                 facts: Sequence[_CellFacts]) -> None:
+        n = space.dim
+        A, b, owner = [], [], []
+        for k, cell in enumerate(cells):
+            P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
+            A.append(np.asarray(P.A_ub, float).reshape(-1, n))
+            b.append(np.asarray(P.b_ub, float))
+            owner += [k] * A[-1].shape[0]
+            if P.A_eq.shape[0]:
+                Ae = np.asarray(P.A_eq, float).reshape(-1, n)
+                be = np.asarray(P.b_eq, float)
+                A += [Ae, -Ae]
+                b += [be, -be]
+                owner += [k] * (2 * Ae.shape[0])
+        self.A = np.concatenate(A) if A else np.zeros((0, n))
+        self.b = np.concatenate(b) if b else np.zeros(0)
+        self.owner = np.array(owner, dtype=np.int64)
+        self.b_abs = np.abs(self.b) + 1.0
+        self.row_max = np.abs(self.A).max(axis=1, initial=0.0)
+        self.K = len(cells)
+        self.N = len(rows.sep[0][1]) if rows.sep else 0
+        # every cell's separation rows stacked (K·N rows), for the slacks S_k(x) at once
+        self.sep_A = np.concatenate([B[:, :n] for B, _ in rows.sep]) if rows.sep else None
+        self.sep_s = np.concatenate([B[:, n] for B, _ in rows.sep]) if rows.sep else None
+        self.sep_d = np.concatenate([d for _, d in rows.sep]) if rows.sep else None
+        self.bits = [1 << i for i in range(self.N)]
+        self.facts = facts
+
+    def spread(self, x: np.ndarray, Tm: int, home: int) -> None:
+        """Offer the point ``x`` (contacts ``Tm`` made) of cell ``home`` to the other cells."""
+        if self.K < 2 or self.sep_A is None:
+            return
+        scale = 1.0 + float(np.abs(x).max(initial=0.0))
+        bad = (self.A @ x - self.b) > 1e-9 * (self.b_abs + scale * self.row_max)
+        out = np.bincount(self.owner[bad], minlength=self.K).tolist()
+        inside = [k for k in range(self.K) if k != home and not out[k]]
+        if not inside:
+            return
+        N = self.N
+        slack = ((self.sep_d - self.sep_A @ x) / self.sep_s).reshape(self.K, N)
+        strict = (slack > FLOAT_SLACK_TOL).tolist()
+        bits = self.bits
+        for k in inside:
+            sk = strict[k]
+            Sm = 0
+            for i in range(N):
+                if sk[i]:
+                    Sm |= bits[i]
+            self.facts[k].add_point(x, Tm, slack[k], Sm)
 
 
 #: Below this many points (supports) a cell's lemma checks loop in Python, above in numpy.
@@ -1531,17 +1637,19 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
                   stats: LPStats, n: int,
                   fallback: Callable[[frozenset[int]], LPResult],
                   rays: dict[frozenset[int], LPResult] | None = None,
-                  duals: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = None
+                  duals: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = None,
+                  spread: Callable[[np.ndarray, int], None] | None = None
                   ) -> list[Verdict]:
     """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
 
     Every optimum ``x`` is recorded in ``facts`` (its ``T(x)``, ``S(x)``, and at ``t* = 0``
-    the support of the slack rows' duals) for the later verdicts of the cell.
+    the support of the slack rows' duals) for the later verdicts of the cell, and offered to
+    the other cells through ``spread(x, T)`` (:class:`_SharedPoints`).
     """
     out: list[Verdict] = []
     for C in sets:
         c = _mask(C)
-        v = _infer(c, cell, facts, duals is None)
+        v = _infer(c, cell, facts)
         if v is not None:
             stats.inferred += 1
             out.append(v)
@@ -1564,16 +1672,18 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
             w = np.asarray(fr.witness, dtype=float)
             r = replace(r, status=LPStatus.OPTIMAL, x=w[:n], t=float(w[n]), slack_duals=None)
         x, t = r.x, r.t
-        T, slack = model.touching(x)
-        facts.add_point(x, _mask(T) | c, slack)
+        tm, slack = model.touching_mask(x)
+        facts.add_point(x, tm | c, slack)
+        if spread is not None:
+            spread(x, tm | c)
         exact = t > FLOAT_SLACK_TOL
         # a support only at a clean t* = 0: complementary slackness makes each positive-dual
         # row an implicit equality of R(C) when the optima are R(C) × {0}; a tiny positive t*
         # would only bound the smallest of those slacks
         if not exact and r.slack_duals is not None and t <= 1e-3 * FLOAT_SLACK_TOL:
-            dz = np.abs(r.slack_duals)
-            sup = np.flatnonzero(dz > 1e-9 * max(float(dz.max(initial=0.0)), 1e-300))
-            zm = _mask(sup.tolist()) & ~c
+            dz = [abs(v) for v in r.slack_duals.tolist()]
+            lim = 1e-9 * max(max(dz, default=0.0), 1e-300)
+            zm = _mask(k for k, v in enumerate(dz) if v > lim) & ~c
             if zm:
                 facts.add_support(c, zm)
         if duals is not None and not exact and r.slack_duals is not None:
@@ -1587,12 +1697,23 @@ class _CellProofs:
     """Certified hot path: the exact proofs found so far in one cell, for reuse (lemmas of
     :func:`_certify_reused`)."""
 
-    #: proved points of the cell: (mask T, witness); the point is in ``R(T)`` exactly
-    points: list[tuple[int, np.ndarray]] = field(default_factory=list)
-    #: proved exact witnesses: mask C -> (witness, δ) with every ``l ∉ C`` separated by >= δ
-    exact: dict[int, tuple[np.ndarray, Fraction]] = field(default_factory=dict)
-    #: proved Motzkin vectors of _hom_from_blocks(C): (mask C, mask of z's support, Farkas)
-    motzkin: list[tuple[int, int, Farkas]] = field(default_factory=list)
+    #: proved points: the point ``points[i]`` lies in ``R(T)`` exactly, ``T = point_masks[i]``
+    point_masks: list[int] = field(default_factory=list)
+    points: list[Any] = field(default_factory=list)
+    #: proved exact witnesses (every ``l ∉ C`` strictly separated), C as a mask
+    exact_masks: list[int] = field(default_factory=list)
+    exact_points: list[list[Any]] = field(default_factory=list)
+    #: proved Motzkin vectors of :func:`_hom_from_blocks` (C): C, supp z (mask), (C, Farkas)
+    mz_masks: list[int] = field(default_factory=list)
+    mz_support: list[int] = field(default_factory=list)
+    motzkin: list[tuple[frozenset[int], Farkas]] = field(default_factory=list)
+    _rows: Any = None
+
+    def hom_rows(self, j: int, ctx: _CertContext) -> _HomRows:
+        if self._rows is None:
+            self._rows = _HomRows(j, ctx.pool, ctx.exact_cells, ctx.exact_blocks)
+        rows: _HomRows = self._rows
+        return rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -1606,6 +1727,243 @@ class _CertContext:
     exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
     run: _Runner
     proofs: _CellProofs
+    #: per contact, the index of its separation row among the cell's inequality rows
+    sep_row: Sequence[int] = ()
+
+
+class _HomRows:
+    """The rows of :func:`_hom_from_blocks` of one cell, built once (exact, object arrays), so
+    that the homogenized problem of any C is assembled by stacking (same rows, same order)."""
+
+    def __init__(self, j: int, pool: _BinaryPool, exact_cells: Sequence[HPolytope],
+                 exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]) -> None:
+        space = pool.space
+        n = space.dim
+        self.n = n
+        zero, one = Fraction(0), Fraction(1)
+        L = exact_cells[j]
+
+        def hom(A: np.ndarray, b: np.ndarray, t: Fraction) -> np.ndarray:
+            rows = [[*A[i], -b[i], t] for i in range(A.shape[0])]
+            out = np.array(rows, dtype=object).reshape(-1, n + 2)
+            return out
+
+        self.Ae = hom(np.asarray(L.A_eq).reshape(-1, n), L.b_eq, zero)
+        self.labels_eq = tuple(L.labels_eq)
+        self.cell = hom(np.asarray(L.A_ub).reshape(-1, n), L.b_ub, zero)
+        self.cell_labels = list(L.labels_ub) or [""] * L.A_ub.shape[0]
+        self.blocks = [hom(np.asarray(A).reshape(-1, n), b, zero) for A, b, _ in exact_blocks]
+        self.block_labels = [lab for _, _, lab in exact_blocks]
+        brows: list[list[Any]] = []
+        self.bound_labels: list[str] = []
+        for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
+            for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
+                if v is not None:
+                    e = [zero] * n
+                    e[jj] = sign
+                    brows.append([*e, v if sign < 0 else -v, zero])
+                    self.bound_labels.append(f"{name}[{space.names[jj]}]")
+        self.bounds = np.array(brows, dtype=object).reshape(-1, n + 2)
+        B, d = pool.sep_exact[j]
+        self.sep = hom(np.asarray(B).reshape(-1, n), d, one)
+        self.sep_labels = [f"sep[{i}]" for i in pool.ids]
+        lam = _fresh(_LAMBDA, space.names)
+        self.variables = (*space.names, lam, _fresh(_T, [*space.names, lam]))
+        self.lower = (None,) * n + (zero, one)
+        self.upper = (None,) * (n + 2)
+        self.be = np.full(self.Ae.shape[0], zero, dtype=object)
+        for arr in (self.Ae, self.be):
+            arr.flags.writeable = False
+        self.N = len(pool.ids)
+
+    def problem(self, C: frozenset[int]) -> LPProblem:
+        """:func:`_hom_from_blocks` of C (the same LPProblem, stacked from the stored rows)."""
+        ins = sorted(C)
+        out = [k for k in range(self.N) if k not in C]
+        Au = np.concatenate([self.cell, *(self.blocks[i] for i in ins), self.bounds,
+                             self.sep[out]], axis=0)
+        labels = (self.cell_labels + [x for i in ins for x in self.block_labels[i]]
+                  + self.bound_labels + [self.sep_labels[k] for k in out])
+        bu = np.full(Au.shape[0], Fraction(0), dtype=object)
+        for arr in (Au, bu):
+            arr.flags.writeable = False
+        return LPProblem(self.variables, self.Ae, self.be, Au, bu, self.lower, self.upper,
+                         Mode.EXACT, None, self.labels_eq, tuple(labels))
+
+    def embed(self, C: frozenset[int], f: Farkas, D: frozenset[int], sep_row: Sequence[int]
+              ) -> Farkas | None:
+        """Lemma 4 of :func:`_certify_reused`: the Motzkin vector ``f`` of C re-embedded in
+        the rows of D ⊇ C, or None when no weight is left on a contact outside D."""
+        m, nb = self.cell.shape[0], self.bounds.shape[0]
+        ub = list(f.ub)
+        cell = ub[:m]
+        pos = m
+        block: dict[int, list[Any]] = {}
+        for i in sorted(C):
+            k = self.blocks[i].shape[0]
+            block[i] = ub[pos:pos + k]
+            pos += k
+        bnd = ub[pos:pos + nb]
+        z = dict(zip([k for k in range(self.N) if k not in C], ub[pos + nb:], strict=True))
+        zero = Fraction(0)
+        for k, zk in z.items():
+            if k in D and zk:
+                cell[sep_row[k]] += zk          # the separation row is a row of the cell
+        rest = [z[k] for k in range(self.N) if k not in D]
+        zt = sum(rest, zero)
+        if not zt > 0:
+            return None
+        new_ub: list[Any] = list(cell)
+        for i in sorted(D):
+            new_ub += block[i] if i in block else [zero] * self.blocks[i].shape[0]
+        new_ub += bnd + rest
+        lower = list(f.lower)
+        lower[self.n + 1] = zt                  # the t column: the weight left on l ∉ D
+        return Farkas(np.array(f.eq, dtype=object), np.array(new_ub, dtype=object),
+                      np.array(lower, dtype=object), np.array(list(f.upper), dtype=object),
+                      exact=True)
+
+
+def _masks_where(values: list[int], c: int, superset: bool) -> list[int]:
+    """Indices ``i`` with ``values[i] ⊇ c`` (``superset``) or ``values[i] ⊆ c``."""
+    if len(values) < _SMALL:
+        if superset:
+            return [i for i, v in enumerate(values) if v & c == c]
+        return [i for i, v in enumerate(values) if v & c == v]
+    a = np.array(values, dtype=np.int64 if max(values).bit_length() < 63 else object)
+    hit = (a & c) == c if superset else (a & c) == a
+    out: list[int] = np.flatnonzero(hit).tolist()
+    return out
+
+
+def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext
+                    ) -> Verdict | None:
+    """A verdict proved from earlier proofs of the same cell by one of these lemmas (exact
+    consequences of exact proofs; no new exact work beyond assembling the certificate), or
+    None.
+
+    1. *validity*: a point proved in ``R(T)`` lies in ``R(C)`` for every ``C ⊆ T`` (the rows
+       of ``R(C)`` are rows of ``R(T)``): the same witness is C's ``"valid"`` certificate.
+    2. *midpoint*: if ``x_D`` is an exact witness of D (in ``R(D)``, every ``l ∉ D`` strictly
+       separated) for every D of a family whose intersection is C, their average lies in
+       ``R(C)`` (convexity: ``R(D) ⊆ R(C)``) and separates every ``l ∉ C`` strictly (``l``
+       is outside some D, strict there, and ``<=`` at the others since every separation row
+       is a row of the cell): an exact witness of C.  Its smallest slack δ is computed
+       exactly and the certificate is the strict problem's witness, as for a solved verdict.
+    3. *exact top*: when C holds every contact, a validity witness proves "exactly C".
+    4. *Motzkin reuse*: a Motzkin certificate ``(y, z)`` of "C' not exact" (``y`` on the rows
+       of ``R(C')``, ``z >= 0`` on the separation rows of ``l ∉ C'``, ``yA + zB = 0``,
+       ``y·b + z·d <= 0``, ``Σz > 0``) is one of "D not exact" for every ``D ⊇ C'`` with
+       ``supp z ⊄ D``: the rows of ``R(C')`` are rows of ``R(D)``; the weight ``z_l`` of an
+       ``l ∈ D ∖ C'`` moves onto the same row as a row of the cell (same ``x̃`` and ``λ``
+       coefficients, so ``yA + zB`` and ``y·b + z·d`` do not change), and what is left on
+       ``l ∉ D`` is still positive — the ``t`` column, ``Σ_{l∉D} z_l > 0``.
+    """
+    pr, pool = ctx.proofs, ctx.pool
+    if not fv.valid or not pool.ok:
+        return None
+    N = len(pool.ids)
+    c = _mask(C)
+    full = (1 << N) - 1
+    if fv.exact and c != full:
+        ds = _masks_where(pr.exact_masks, c, True)
+        inter, use = full, []
+        for i in ds:
+            dm = pr.exact_masks[i]
+            if dm == c or inter & dm == inter:
+                continue
+            inter &= dm
+            use.append(i)
+            if inter == c:
+                break
+        if inter != c:
+            return None
+        ws = [pr.exact_points[i] for i in use]
+        x = [sum(col, Fraction(0)) / len(ws) for col in zip(*ws, strict=True)]
+        others = [k for k in range(N) if k not in C]
+        B, d = pool.sep_exact[j]
+        delta = min(d[k] - sum((a * xi for a, xi in zip(B[k], x, strict=True)), Fraction(0))
+                    for k in others)
+        if not delta > 0:
+            return None                    # cannot happen (lemma 2); decided elsewhere
+        e = delta.numerator.bit_length() - delta.denominator.bit_length() - 1
+        df = math.ldexp(1.0, e)            # a power of two < δ
+        p = pool.region(C, j, df)
+        if not df > 0.0 or not np.array_equal(p.b_ub[-len(others):] + df,
+                                               pool.sep[j][1][others]):
+            return None
+        w = np.array(x, dtype=object)
+        res = LPResult(LPStatus.FEASIBLE, witness=w, exact=True, certified=True,
+                       backend="certified(lemma)",
+                       message="midpoint of proved exact witnesses of supersets: every other "
+                       f"contact separated by >= {df!r}")
+        return Verdict(fv.cell, True, True, None, w, (Certificate("exact", "witness", p, res),))
+    hit = _masks_where(pr.point_masks, c, True)
+    if not hit:
+        return None
+    w = pr.points[hit[0]]
+    res = LPResult(LPStatus.FEASIBLE, witness=w, exact=True, certified=True,
+                   backend="certified(lemma)", message="a proved point of a superset's region")
+    valid = Certificate("valid", "witness", pool.region(C, j), res)
+    if c == full:
+        return Verdict(fv.cell, True, True, None, w, (valid,))
+    if fv.exact:
+        return None
+    mz = _reuse_motzkin(C, j, ctx)
+    if mz is None:
+        return None
+    return Verdict(fv.cell, True, False, None, w, (valid, mz))
+
+
+def _reuse_motzkin(C: frozenset[int], j: int, ctx: _CertContext) -> Certificate | None:
+    """Lemma 4 of :func:`_certify_reused` from the proved Motzkin vectors of the cell."""
+    pr = ctx.proofs
+    if not pr.mz_masks:
+        return None
+    c = _mask(C)
+    for i in _masks_where(pr.mz_masks, c, False):
+        if not pr.mz_support[i] & ~c:
+            continue
+        src, f = pr.motzkin[i]
+        rows = pr.hom_rows(j, ctx)
+        g = rows.embed(src, f, C, ctx.sep_row)
+        if g is None:
+            continue
+        res = LPResult(LPStatus.INFEASIBLE, farkas=g, backend="certified(lemma)", exact=True,
+                       certified=True, message="Motzkin vector of the proved subset {"
+                       + ", ".join(ctx.pool.ids[k] for k in sorted(src))
+                       + "} re-embedded (weight on contacts of C moved onto the cell rows)")
+        return Certificate("not-exact", "farkas", rows.problem(C), res)
+    return None
+
+
+def _record_proofs(v: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
+                   proved: Sequence[tuple[frozenset[int], Any]]) -> None:
+    """Keep what the certified verdict of (C, cell j) proved, for :func:`_certify_reused`."""
+    pr = ctx.proofs
+    if not v.valid or v.witness is None:
+        return
+    N = len(ctx.pool.ids)
+    c = _mask(C)
+    T = c
+    for t, w in proved:
+        if w is v.witness:
+            T = _mask(t)
+    pr.point_masks.append(T)
+    pr.points.append(v.witness)
+    if v.exact and c != (1 << N) - 1:
+        pr.exact_masks.append(c)
+        pr.exact_points.append(list(v.witness))
+    for cert in v.certificates:
+        if (cert.claim == "not-exact" and cert.kind == "farkas" and cert.result.farkas is not None
+                and cert.result.backend in ("certified(highs-hot)", "certified(lemma)")):
+            f = cert.result.farkas
+            out = [k for k in range(N) if k not in C]
+            zs = f.ub[len(f.ub) - len(out):]
+            sup = _mask(k for k, zk in zip(out, zs, strict=True) if zk)
+            pr.mz_masks.append(c)
+            pr.mz_support.append(sup)
+            pr.motzkin.append((C, f))
 
 
 class _HotCell:
@@ -1613,10 +1971,12 @@ class _HotCell:
 
     def __init__(self, model: Any, cell: Cell, j: int, facts: _CellFacts, stats: LPStats, n: int,
                  fallback: Callable[[frozenset[int]], LPResult],
-                 cert: _CertContext | None) -> None:
+                 cert: _CertContext | None, shared: _SharedPoints | None = None) -> None:
         self.model, self.cell, self.j, self.facts = model, cell, j, facts
         self.stats, self.n, self.fallback, self.cert = stats, n, fallback, cert
         self.ahead: dict[frozenset[int], Verdict] = {}
+        self.spread: Callable[[np.ndarray, int], None] | None = (
+            None if shared is None else lambda x, t: shared.spread(x, t, j))
 
     def infer_invalid(self, C: frozenset[int]) -> None:
         """C is invalid by the current dual ray (it uses no row of a contact outside C):
@@ -1639,16 +1999,46 @@ class _HotCell:
         dus: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = (
             None if ctx is None else {})
         hv = _hot_verdicts(self.model, sets, self.cell, self.facts, self.stats, self.n,
-                           self.fallback, rays, dus)
+                           self.fallback, rays, dus, self.spread)
         for C, v in zip(sets, hv, strict=True):
             if ctx is not None:
                 assert rays is not None and dus is not None
-                hd = dus.get(C)
-                v = _certify_hot(v, C, self.j, rays.get(C),
-                                 None if hd is None else (self.model, *hd), ctx.pool,
-                                 ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
-                                 ctx.exact_blocks, ctx.run, self.stats)
+                v = self._certify(C, v, rays.get(C), dus.get(C), ctx)
             self.ahead[C] = v
+
+    def _certify(self, C: frozenset[int], fv: Verdict, ray: LPResult | None,
+                 hd: tuple[np.ndarray, np.ndarray] | None, ctx: _CertContext) -> Verdict:
+        """Prove one float verdict: by reuse (:func:`_certify_reused`), else from the hot
+        solve's data (:func:`_certify_hot`; an inferred "not exact" whose Motzkin vector
+        cannot be reused is solved once on the hot model for its duals)."""
+        v = _certify_reused(fv, C, self.j, ctx)
+        if v is not None:
+            self.stats.reused += 1
+            _record_proofs(v, C, self.j, ctx, ())
+            return v
+        touch: frozenset[int] | None = None
+        if fv.valid and not fv.exact and fv.witness is not None:
+            tm, _ = self.model.touching_mask(np.asarray(fv.witness, dtype=float))
+            tm |= _mask(C)
+            touch = frozenset(k for k in range(self.facts.N) if tm >> k & 1)
+
+        def reuse(D: frozenset[int]) -> Certificate | None:
+            return _reuse_motzkin(D, self.j, ctx)
+
+        if fv.valid and not fv.exact and hd is None and fv.slack == 0.0:
+            # inferred "not exact": its duals, unless a proved subset's Motzkin vector serves
+            if reuse(C) is None:
+                self.stats.certify_lps += 1
+                r = self.model.solve(C)
+                if (r.status is LPStatus.OPTIMAL and r.t is not None
+                        and r.t <= 1e-3 * FLOAT_SLACK_TOL):
+                    hd = self.model.duals()
+        proved: list[tuple[frozenset[int], Any]] = []
+        v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
+                         ctx.pool, ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
+                         ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse)
+        _record_proofs(v, C, self.j, ctx, proved)
+        return v
 
 
 #: Placeholder verdict: "not shown invalid" (a singleton not decided yet).
@@ -1804,6 +2194,7 @@ def contact_lattice(
         exact_blocks = [_exact_block(c, space) for c in cts_exact]
 
     hot: dict[int, _HotCell] = {}
+    shared: _SharedPoints | None = None
     cell_index = {c.id: k for k, c in enumerate(cls_)}
     verdicts: dict[frozenset[int], list[Verdict]] = {}
     valid_cells: dict[frozenset[int], set[int]] = {}
@@ -1822,10 +2213,13 @@ def contact_lattice(
                 if j not in hot:
                     ctx = None if not certify else _CertContext(
                         pool, cts_exact, cls_exact[j], exact_cells, exact_blocks, run,
-                        _CellProofs())
+                        _CellProofs(), [cls_exact[j].separation[c.id] for c in cts_exact])
+                    if shared is None:
+                        all_facts = [_CellFacts(len(cts)) for _ in cls_]
+                        shared = _SharedPoints(rows, cls_, space, all_facts)
                     hot[j] = _HotCell(rows.hot_model(cts, cell, j, space), cell, j,
-                                      _CellFacts(len(cts)), stats, n,
-                                      _cold(run, cts, cell, space), ctx)
+                                      shared.facts[j], stats, n,
+                                      _cold(run, cts, cell, space), ctx, shared)
                     if len(cts) >= 2:
                         _pairs_ahead(hot[j])
                 hc = hot[j]

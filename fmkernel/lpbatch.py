@@ -135,6 +135,7 @@ class HotCellModel:
         self.ext_owner = np.concatenate(
             [np.full(a.shape[0], i, dtype=np.int64) for i, a in enumerate(ext_A)]
             + [np.zeros(0, dtype=np.int64)])
+        self._ext_owner_list: list[int] = self.ext_owner.tolist()
         self.S, self.Sb, self.E, self.Eb = S, Sb, E, Eb
         self.sep_A, self.sep_s, self.sep_b = B[:, :n], B[:, n], d
         # everything `touching` multiplies, stacked, with the tolerance scales
@@ -247,17 +248,27 @@ class HotCellModel:
             ``T(x) = {l : N_l x = D_l, E_l x <= e_l}`` up to a relative ``tol``, and
             ``(b_l − a_l x) / ‖a_l‖_∞`` for the separation rows (the ``t`` each allows).
         """
+        mask, slack = self.touching_mask(x, tol)
+        return frozenset(i for i in range(self.N) if mask >> i & 1), slack
+
+    def touching_mask(self, x: np.ndarray, tol: float = 1e-9) -> tuple[int, np.ndarray]:
+        """:meth:`touching` with ``T(x)`` as a bitmask (bit ``l`` set when ``l`` is made)."""
         N, k = self.N, self.E.shape[0]
-        scale = 1.0 + float(np.abs(x).max(initial=0.0))
         r = self._M @ x - self._rhs
-        lim = tol * (self._rhs_abs + scale * self._row_max)
-        ok = np.abs(r[:N]) <= lim[:N]
+        scale = 1.0 + float(np.abs(x).max(initial=0.0))
+        bad = (np.abs(r[:N + k]) > tol * self._rhs_abs[:N + k] + (tol * scale)
+               * self._row_max[:N + k]).tolist()
+        mask = 0
+        for i in range(N):
+            if not bad[i]:
+                mask |= 1 << i
         if k:
-            viol = r[N:N + k] > lim[N:N + k]
-            if viol.any():
-                ok &= np.bincount(self.ext_owner[viol], minlength=N) == 0
+            rk = r[N:N + k].tolist()
+            for e, owner in enumerate(self._ext_owner_list):
+                if bad[N + e] and rk[e] > 0.0:
+                    mask &= ~(1 << owner)
         slack = -r[N + k:] / self.sep_s
-        return frozenset(np.flatnonzero(ok).tolist()), slack
+        return mask, slack
 
     def duals(self) -> tuple[np.ndarray, np.ndarray]:
         """Row and column duals of the last (optimal) solve, in HiGHS' sign convention
