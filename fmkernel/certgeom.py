@@ -32,6 +32,7 @@ see ``docs/certificates.md``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
@@ -42,10 +43,27 @@ from .exactcheck import Check
 from .lp import LPProblem
 from .numbers import parse_exact
 
-__all__ = ["SECTIONS", "Assembled", "ContactBlock", "Poly", "assemble", "check_derivation",
-           "check_features", "check_geometry", "compare", "derive_cell", "derive_contact_block",
-           "derive_projection", "derive_region", "poly_difference", "poly_of",
-           "referenced_blocks", "unused_blocks"]
+__all__ = [
+    "SECTIONS",
+    "Assembled",
+    "ContactBlock",
+    "Poly",
+    "assemble",
+    "atan_lower",
+    "check_derivation",
+    "check_features",
+    "check_geometry",
+    "compare",
+    "derive_cell",
+    "derive_cone",
+    "derive_contact_block",
+    "derive_projection",
+    "derive_region",
+    "poly_difference",
+    "poly_of",
+    "referenced_blocks",
+    "unused_blocks",
+]
 
 
 @dataclass(frozen=True)
@@ -1012,6 +1030,143 @@ def _target(blocks: Mapping[str, Poly], name: Any, velocity: Sequence[Fraction],
     return tuple(s * x for x in N), s * blk.b_eq[0]
 
 
+def _sqrt_upper(q: Fraction, bits: int = 160) -> Fraction:
+    """A rational upper bound of ``sqrt(q)``, ``q >= 0`` (integer square root, rounded up)."""
+    num, den = q.numerator * 4 ** bits, q.denominator
+    r = math.isqrt(num * den)
+    r += r * r < num * den
+    return Fraction(r, den * 2 ** bits)
+
+
+def atan_lower(t: Fraction) -> Fraction:
+    """A rational lower bound of ``atan(t)``, ``t >= 0``.
+
+    For ``t <= 1/2``: a partial sum of ``t − t³/3 + t⁵/5 − …`` that ends on a subtracted term
+    (the terms decrease, so such a partial sum of the alternating series is below its limit),
+    carried on until the next term is below ``t · 2⁻¹⁵⁰``.  Larger t are halved first:
+    ``atan t = 2 atan(t / (1 + sqrt(1 + t²)))``, with an upper bound of the square root (atan
+    is increasing, so the bound stays a lower bound).
+    """
+    if t < 0:
+        raise _Bad(f"tan ε = {t} is negative")
+    if t > Fraction(1, 2):
+        return 2 * atan_lower(t / (1 + _sqrt_upper(1 + t * t)))
+    total, k, tiny = Fraction(0), 0, t / 2 ** 150
+    while True:
+        term = t ** (2 * k + 1) / (2 * k + 1)
+        total += term if k % 2 == 0 else -term
+        if k % 2 == 1 and t ** (2 * k + 3) / (2 * k + 3) <= tiny:
+            return total
+        k += 1
+
+
+def _rank(rows: Sequence[Sequence[Fraction]]) -> int:
+    """The rank of a list of rational rows (exact elimination)."""
+    A = [list(r) for r in rows]
+    rank, col = 0, 0
+    n = len(A[0]) if A else 0
+    while rank < len(A) and col < n:
+        piv = next((i for i in range(rank, len(A)) if A[i][col] != 0), None)
+        if piv is None:
+            col += 1
+            continue
+        A[rank], A[piv] = A[piv], A[rank]
+        for i in range(rank + 1, len(A)):
+            f = A[i][col] / A[rank][col]
+            A[i] = [x - f * y for x, y in zip(A[i], A[rank], strict=True)]
+        rank, col = rank + 1, col + 1
+    return rank
+
+
+def derive_cone(rec: Any, normals: Sequence[Sequence[Fraction]], d: int
+                ) -> list[list[Fraction]]:
+    """The generators of the velocity cone K_i (:func:`fmkernel.uncertainty.velocity_cone`),
+    after proving it contains every admissible velocity.
+
+    ``rec = {"velocity": v, "half_angle": ε, "tan": t, "spokes": [q_1 … q_n]}`` (pose
+    order); the generators are ``v ± q_j`` (``v`` alone when n = 0).  With ``N_i`` the pose
+    parts of the active contacts' C-surface rows, the checker requires: ``v ≠ 0`` and
+    ``N_i · v = 0`` (v is tangent); the ``q_j`` nonzero, pairwise orthogonal, orthogonal to
+    ``v`` and every ``N_i``, and as many as the dimension ``d − rank[N; v]`` of the lateral
+    space (so they span it); ``|q_j|² >= n |v|² t²``; and ``t >= tan ε``, by
+    ``atan_lower(t) >= ε``.  Then for ``w = s v + Σ y_j q_j`` tangent with ``angle(w, v) <= ε``:
+    ``Σ |y_j| <= |l| sqrt(Σ 1/|q_j|²) <= |l| / (|v| t) <= s`` (Cauchy–Schwarz, ``l = Σ y_j
+    q_j``, ``|l| <= s |v| tan ε``), so ``w ∈ cone{v ± q_j}`` (DESIGN §6).
+    """
+    r = _keys(rec, {"velocity", "half_angle", "tan", "spokes"}, "a cone record")
+    v = _nums(r["velocity"], d, "cone.velocity")
+    eps, t = _num(r["half_angle"], "cone.half_angle"), _num(r["tan"], "cone.tan")
+    if not isinstance(r["spokes"], list):
+        raise _Bad("cone.spokes must be a list")
+    Q = [_nums(q, d, f"cone.spokes[{j}]") for j, q in enumerate(r["spokes"])]
+    vv = _dot(v, v)
+    if vv == 0:
+        raise _Bad("cone.velocity is zero")
+    if eps < 0 or t < 0:
+        raise _Bad("cone: negative half-angle or tan")
+    for i, N in enumerate(normals):
+        if _dot(N, v) != 0:
+            raise _Bad(f"cone.velocity is not tangent to active contact {i}")
+    n = d - _rank([*normals, v])
+    if len(Q) != n:
+        raise _Bad(f"cone: {len(Q)} spokes for a lateral space of dimension {n}")
+    for j, q in enumerate(Q):
+        if not any(q) or _dot(q, v) != 0 or any(_dot(q, N) != 0 for N in normals) or any(
+                _dot(q, Q[k]) != 0 for k in range(j)):
+            raise _Bad(f"cone.spokes[{j}] is not a nonzero lateral direction orthogonal to "
+                       "the others")
+        if _dot(q, q) < n * vv * t * t:
+            raise _Bad(f"cone.spokes[{j}] is too short: |q|² < n |v|² tan² ε")
+    if eps > atan_lower(t):
+        raise _Bad(f"cone: tan = {t} is not above tan ε for ε = {eps}")
+    if not Q:
+        return [v]
+    return [g for q in Q for g in (_add(v, q), _sub(v, q))]
+
+
+def _active(rec: Mapping[str, Any], records: Mapping[str, Any],
+            regions: Mapping[str, Any] | None) -> list[str]:
+    """The contact blocks of the state a projection starts in: the initial contacts of its
+    start region's record, then the target of every earlier projection of the chain."""
+    start = rec.get("start")
+    if not isinstance(start, str):
+        raise _Bad("start must name a block")
+    if start in records:
+        prev = records[start]
+        return [*_active(prev, records, regions), prev.get("target")]
+    if regions is None or start not in regions or not isinstance(regions[start], Mapping):
+        raise _Bad("the cone needs the start region's record (its initial contacts)")
+    out = regions[start].get("contacts")
+    if not isinstance(out, list):
+        raise _Bad("the start region's record has no contact list")
+    return list(out)
+
+
+def _generators(rec: Mapping[str, Any], blocks: Mapping[str, Poly], records: Mapping[str, Any],
+                pose: Sequence[str]) -> list[list[Fraction]]:
+    """A projection record's cone generators (pose order): verified from its ``cone``
+    (:func:`derive_cone`, active normals from :func:`_active`) or taken from ``generators``."""
+    if "cone" in rec:
+        normals = []
+        for name in _active(rec, records, records.get(_REGIONS)):
+            blk = _block(blocks, name, "an active contact")
+            if len(blk.A_eq) != 1:
+                raise _Bad(f"active contact {name} has no single C-surface row")
+            coef = dict(zip(blk.variables, blk.A_eq[0], strict=True))
+            if any(v not in coef for v in pose):
+                raise _Bad(f"active contact {name} lacks pose variables")
+            normals.append([coef[v] for v in pose])
+        return derive_cone(rec["cone"], normals, len(pose))
+    G = rec.get("generators")
+    if not isinstance(G, list) or not G:
+        raise _Bad("generators must be a non-empty list")
+    return [_nums(g, len(pose), f"generators[{j}]") for j, g in enumerate(G)]
+
+
+#: Where check_geometry passes the region records to the projections (inside ``records``).
+_REGIONS = "\x00regions"
+
+
 def derive_projection(rec: Any, blocks: Mapping[str, Poly],
                       records: Mapping[str, Any]) -> Poly | str:
     """The lifted sound forward projection F_i of DESIGN §6 (:func:`fmkernel.sound_proj.
@@ -1027,7 +1182,10 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
         σ N · y <= σ D (before the new contact);           the space's pose bounds on s.
     """
     try:
-        r = _keys(rec, {"start", "step", "target", "generators"}, "a projection record")
+        if not isinstance(rec, Mapping) or not (("cone" in rec) ^ ("generators" in rec)):
+            raise _Bad("a projection record has a cone or generators")
+        r = _keys(rec, {"start", "step", "target", "cone" if "cone" in rec else "generators"},
+                  "a projection record")
         i = r["step"]
         if isinstance(i, bool) or not isinstance(i, int) or i < 0:
             raise _Bad("step must be a step index")
@@ -1038,21 +1196,15 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
                 raise _Bad("start: malformed projection record")
             trans, rot = _pose_names(start.variables)
             ppose = [v for v in start.variables if v in trans + rot]
-            pg = prev.get("generators")
-            if not isinstance(pg, list) or not pg:
-                raise _Bad("start: the previous projection has no generators")
-            pv = [sum(c, Fraction(0)) for c in zip(*[_nums(g, len(ppose), "start.generators")
-                                                     for g in pg], strict=True)]
+            pv = [sum(c, Fraction(0)) for c in zip(*_generators(prev, blocks, records,
+                                                               ppose), strict=True)]
             a, d = _target(blocks, prev.get("target"), pv, ppose, start.variables)
             start = Poly(start.variables, start.lower, start.upper, (*start.A_eq, a),
                          (*start.b_eq, d), start.A_ub, start.b_ub)
         trans, rot = _pose_names(start.variables)
         pose = [v for v in start.variables if v in trans + rot]
         pidx = [start.variables.index(v) for v in pose]
-        G = r["generators"]
-        if not isinstance(G, list) or not G:
-            raise _Bad("generators must be a non-empty list")
-        K = [_nums(g, len(pose), f"generators[{j}]") for j, g in enumerate(G)]
+        K = _generators(r, blocks, records, pose)
         v = [sum(c, Fraction(0)) for c in zip(*K, strict=True)]
         n_old, n_p, n_l = len(start.variables), len(pose), len(K)
         variables = (*start.variables, *(f"s{i}.{x}" for x in pose),
@@ -1160,8 +1312,10 @@ def check_geometry(item: Mapping[str, Any], blocks: Mapping[str, LPProblem]
             elif section == "regions":
                 got = derive_region(rec, polys[name], polys)
             else:
-                got = derive_projection(rec, polys, projections)
-                notes.append(f"{name}: the generators of the velocity cone K")
+                got = derive_projection(rec, polys, {**projections,
+                                                     _REGIONS: item.get("regions") or {}})
+                if isinstance(rec, Mapping) and "cone" not in rec:
+                    notes.append(f"{name}: the generators of the velocity cone K")
             if isinstance(got, str):
                 return Check(False, where, f"block {name} : {got}"), ()
             diff = poly_difference(polys[name], got)

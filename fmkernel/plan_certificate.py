@@ -397,7 +397,10 @@ class _Geometry:
         elif section == "regions":
             got = derive_region(rec, polys[name], polys)
         else:
-            got = derive_projection(rec, polys, self.records["projections"])
+            from .certgeom import _REGIONS
+
+            got = derive_projection(rec, polys, {**self.records["projections"],
+                                                 _REGIONS: self.records["regions"]})
         if not isinstance(got, str) and poly_difference(polys[name], got) is None:
             self.records[section][name] = rec
 
@@ -506,9 +509,16 @@ def _projection_block(geo: _Geometry, report: PipelineReport, k: int, step: int)
     target = geo.add_contact(f"{cp.critical_point}/contact/{lab}", cp.contacts[lab].polytope(),
                              cp.contacts[lab], planar, cp.critical_point)
     pidx = pose_indices(cp.R0.space)
-    G = np.asarray(st.cone.generators, dtype=object)
-    geo.record("projections", name, {"start": start, "step": step, "target": target,
-                                     "generators": [_strs(row[pidx]) for row in G]})
+    G = np.asarray(st.cone.generators, dtype=object)[:, pidx]
+    v = np.asarray(st.cone.v, dtype=object)[pidx]
+    spokes = [] if len(G) == 1 and list(G[0]) == list(v) else [
+        [(a - b) / 2 for a, b in zip(G[2 * j], G[2 * j + 1], strict=True)]
+        for j in range(len(G) // 2)]
+    base = {"start": start, "step": step, "target": target}
+    geo.record("projections", name, {**base, "cone": {
+        "velocity": _strs(v), "half_angle": fraction_to_str(Fraction(cp.error.bound())),
+        "tan": fraction_to_str(Fraction(st.cone.tan_bound)), "spokes": [_strs(q) for q in spokes]}})
+    geo.record("projections", name, {**base, "generators": [_strs(row) for row in G]})
     return name
 
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from fmkernel.certgeom import assemble, check_derivation, compare, unused_blocks
+from fmkernel.certgeom import assemble, atan_lower, check_derivation, compare, unused_blocks
 from fmkernel.certificate import build_certificate, check_certificate, problem_from_json
 
 # space: x in [0, 1], y in [-1, 2]; cell: x <= 1/2; contact over (y, x): y + 2x = 1, -y <= 0
@@ -388,3 +388,42 @@ def test_a_record_for_a_missing_block_is_refused(section) -> None:
 
     chk, _ = check_geometry({"blocks": {}, section: {"nothing": {}}}, {})
     assert not chk.ok and chk.failed == f"{section}.nothing"
+
+
+def test_velocity_cone_is_proved_to_contain_the_admissible_velocities() -> None:
+    """Planar, v = (0, −1, 0), no active contact: the lateral space is 2-dimensional (x and θ),
+    ε = 1/10 < atan(1/9), so spokes q with |q|² >= 2 |v|² (1/9)² = 2/81 make a sound cone:
+    (1/6)² = 1/36 >= 2/81.  The generators are v ± q_j."""
+    from fmkernel.certgeom import _Bad, derive_cone
+
+    rec = {"velocity": ["0", "-1", "0"], "half_angle": "1/10", "tan": "1/9",
+           "spokes": [["1/6", "0", "0"], ["0", "0", "1/6"]]}
+    s = F(1, 6)
+    assert derive_cone(rec, [], 3) == [[s, -1, 0], [-s, -1, 0], [0, -1, s], [0, -1, -s]]
+
+    def why(**change: Any) -> str:
+        bad = {**copy.deepcopy(rec), **change}
+        with pytest.raises(_Bad) as exc:
+            derive_cone(bad, [], 3)
+        return str(exc.value)
+
+    assert "not above tan" in why(tan="1/10")                  # tan(1/10) > 1/10
+    assert "too short" in why(spokes=[["1/7", "0", "0"], ["0", "0", "1/6"]])
+    assert "dimension 2" in why(spokes=[["1/6", "0", "0"]])    # a lateral direction missing
+    assert "orthogonal" in why(spokes=[["1/6", "0", "0"], ["1/6", "0", "1/6"]])
+    # with dθ pinned by an active contact (N = θ) the lateral space is x alone
+    one = {**rec, "spokes": [["1/6", "0", "0"]]}
+    assert len(derive_cone(one, [[F(0), F(0), F(1)]], 3)) == 2
+    with pytest.raises(_Bad):
+        derive_cone(rec, [[F(0), F(0), F(1)]], 3)
+
+
+def test_atan_lower_is_a_tight_lower_bound() -> None:
+    import mpmath
+
+    with mpmath.workdps(80):
+        for t in (F(0), F(1, 100), F(1, 2), F(1), F(7, 2)):
+            lo = atan_lower(t)
+            exact = mpmath.atan(mpmath.mpf(t.numerator) / t.denominator)
+            gap = exact - mpmath.mpf(lo.numerator) / lo.denominator
+            assert 0 <= gap < mpmath.mpf(10) ** -40

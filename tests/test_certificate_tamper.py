@@ -2,7 +2,7 @@
 
 "The tampering test changes each number of a real certificate in turn (or a random sample of at
 least 300) and every change is rejected" — and the message names the item that failed.  The
-3-D box certificate has ~8300 numbers; a random sample of 400 of *all* of them (proofs, recorded
+3-D box certificate has 8888 numbers; a random sample of 400 of *all* of them (proofs, recorded
 problems, derivations, geometry blocks and every record the checker re-derives blocks from) is
 changed, plus every number of every record (contacts, cells, regions, projections) and every
 wrench and derivation number.  The two planar certificates are small enough to change every
@@ -104,8 +104,9 @@ def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
 
 
 def test_box_certificate_holds_and_re_derives_every_block(box_cert) -> None:
-    """Every block of the 3-D certificate has a record (so its rows are re-derived), and the
-    only thing taken as recorded is each projection's velocity cone."""
+    """Every block of the 3-D certificate has a record (so its rows are re-derived), and
+    nothing is taken as recorded: the velocity cones are proved to contain every admissible
+    velocity."""
     geo = box_cert["items"][0]
     rep = check_certificate(box_cert)
     assert rep.valid
@@ -116,9 +117,8 @@ def test_box_certificate_holds_and_re_derives_every_block(box_cert) -> None:
     assert set(geo["cells"]) == {"rim/cell/L1"}
     assert set(geo["regions"]) == {"pnt0/rim/R0", "pnt1/rim/R0"}
     assert set(geo["projections"]) == {"pnt0/rim/step0/F", "pnt1/rim/step0/F"}
-    assert rep.items[0].reason == (
-        "taken as recorded: pnt0/rim/step0/F: the generators of the velocity cone K; "
-        "pnt1/rim/step0/F: the generators of the velocity cone K")
+    assert all("cone" in r for r in geo["projections"].values())
+    assert rep.items[0].reason == ""
 
 
 def test_tampering_any_number_is_rejected_naming_the_item(box_cert) -> None:
@@ -126,7 +126,7 @@ def test_tampering_any_number_is_rejected_naming_the_item(box_cert) -> None:
     included), plus every wrench and derivation number, each +1: every change is rejected and
     the message names the changed item."""
     paths = _all_paths(box_cert)
-    assert len(paths) > 8900
+    assert len(paths) > 8800
     assert {box_cert["items"][p[1]]["kind"] for p in paths} == {"geometry", "lp-feasibility",
                                                                 KIND_WRENCH}
     sample = random.Random(7).sample(paths, 400)
@@ -143,10 +143,11 @@ def test_every_record_number_change_is_rejected(box_cert) -> None:
     """Every number of every record — each contact's features (vertex positions, unit
     normals, face planes, polygon sides, edge ends and face normals), its error tables (face
     offsets and clearances), the cells' row origins and radii, the regions' boxes and the
-    cones' generators — changed in turn is rejected by the geometry item naming the block."""
+    cones (velocity, half-angle, tan bound, spokes) — changed in turn is rejected by the
+    geometry item naming the block."""
     paths = _record_paths(box_cert)
     by = {s: sum(1 for p in paths if p[2] == s) for s in SECTIONS}
-    assert by == {"contacts": 237, "cells": 24, "regions": 24, "projections": 110}
+    assert by == {"contacts": 237, "cells": 24, "regions": 24, "projections": 72}
     bad = [p for p in paths if not _rejected(_tampered(box_cert, p), p)]
     assert bad == []
 
