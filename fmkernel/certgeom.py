@@ -1,10 +1,25 @@
-"""Trusted re-assembly of certificate LP rows from recorded geometry blocks (issue 7).
+"""Trusted re-derivation of certificate blocks and LP rows from recorded geometry (issue 7).
 
 A certificate may carry one ``"geometry"`` item: named **blocks**, each a polytope over its own
 named variables with their bounds, in the JSON problem form of :mod:`fmkernel.certificate`
-(the contact polytope H_i of a primitive contact — its C-surface row(s) and extent rows —,
-the LEGAL cell L_j, the space with its bounds, the lifted forward projection F_i).  An
-``lp-feasibility`` item with a ``derivation`` states how its LP is built from blocks:
+(the contact polytope H_i of a primitive contact, a LEGAL cell L_j, the space with its bounds,
+the start region R_0, the lifted forward projection F_i), and per block the **record** it is
+re-derived from (sections :data:`SECTIONS`):
+
+* ``contacts`` — the features of a primitive contact; :func:`derive_contact_block` rebuilds
+  the whole block: the C-surface row and its right-hand side (eq. (2) vertex–face, eq. (3)
+  edge–edge, the face–vertex and planar variants), the tolerance columns from the face
+  offsets (the minimum-norm model of :func:`fmkernel.parts.face_offset_displacements`) and
+  the extent rows (the barrier planes of the face piece; the segment parameter bounds), by
+  exact first-order evaluation of each gap and extent function (dual numbers);
+* ``cells`` — the origin of every row of a LEGAL cell (:func:`derive_cell`);
+* ``regions`` — R_0's pose box and initial contacts (:func:`derive_region`);
+* ``projections`` — F_i from R_i and a velocity cone proved to contain every admissible
+  velocity (:func:`derive_projection`, :func:`derive_cone`).
+
+:func:`check_geometry` requires every re-derived block to equal the recorded one number by
+number and lists what it takes as recorded.  An ``lp-feasibility`` item with a ``derivation``
+states how its LP is built from blocks::
 
     {"blocks": [name, ...],                                  # in row order
      "tighten": {"block": name, "rows": [k, ...], "delta": "p/q"}}   # optional
@@ -20,14 +35,10 @@ intersection ``F_i ∩ H``):
   separated by δ in the cell (the ``exact`` claim of the lattice).
 
 :func:`check_derivation` rebuilds the problem with rational arithmetic only and requires it to
-equal the item's recorded problem number by number.  Every number of a block is so tied to the
-recorded rows of each item using it (and :func:`unused_blocks` names blocks no item uses), so
-changing any one number of a block, of a problem, or of a derivation is rejected even where the
-proof (witness or Farkas vector) would still hold for the changed problem.
-
-What is **not** re-derived here: the blocks themselves from the parts' feature geometry
-(eq. (2), (3) of the paper) and the forward projection F_i from R_i and the velocity cone;
-see ``docs/certificates.md``.
+equal the item's recorded problem number by number.  So records → blocks → problems → proofs
+are each tied to the next, and changing any one number is rejected even where the proof
+(witness or Farkas vector) would still hold for the changed problem.  Nothing here calls the
+kernel code it checks (no solver, no float, no sympy); see ``docs/certificates.md``.
 """
 
 from __future__ import annotations

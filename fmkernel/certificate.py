@@ -16,9 +16,11 @@ item is checked.  Kind ``"lp-feasibility"`` (this module) holds an LP in canonic
 ``{"eq", "ub", "lower", "upper"}``.  Later stages add kinds with :func:`register_item_kind`.
 
 An optional item of kind ``"geometry"`` holds named blocks (polytopes over named variables) and
-the features of the contact blocks; an ``lp-feasibility`` item with a ``derivation`` has its
-rows rebuilt from those blocks by :mod:`fmkernel.certgeom` and compared number by number with
-its recorded problem before its proof is checked, so a proof of a different problem fails.
+the records they are re-derived from (contact features, cell row origins, start regions,
+forward projections with their velocity cones; :func:`fmkernel.certgeom.check_geometry`); an
+``lp-feasibility`` item with a ``derivation`` has its rows rebuilt from those blocks by
+:mod:`fmkernel.certgeom` and compared number by number with its recorded problem before its
+proof is checked, so a proof of a different problem fails.
 
 :func:`check_certificate` re-verifies every item with rational arithmetic only
 (:mod:`fmkernel.exactcheck`; no LP solver).  A structurally broken file raises
