@@ -111,8 +111,10 @@ class SoundStep:
         F_i ∩ {N_{k+1} · y = D_{k+1}}: every landing point.
     cone : VelocityCone
     target : tuple (N, D)
-        The new contact's C-surface row, oriented so that ``N · w > 0`` for the command
-        velocity (``N · y <= D`` is "before the contact").
+        The new contact's C-surface row, oriented so that ``N · y <= D`` is "before the
+        contact": for a contact polytope its separated side (the gap convention, fixed by the
+        contact), for a bare plane ``(N, D)`` the side with ``N · w > 0`` for the command
+        velocity.
     start_names, lambda_names : tuple of str
         Lifted variable names of the start pose and of the cone multipliers.
     all_generators_approach : bool
@@ -239,7 +241,13 @@ def sound_step(R: LiftedRegion | HPolytope, v: Any, target: tuple[Any, Any] | HP
         raise InputError(f"step {index}: the command velocity is parallel to the new "
                          "C-surface and never reaches it", field=f"velocities[{index}]",
                          fix="choose a velocity with a component along the contact normal")
-    if nv < 0:
+    if isinstance(target, HPolytope):
+        # a contact polytope keeps the gap convention (row · X >= rhs is the separated side,
+        # docs/contacts.md): the free side is fixed by the contact, not by the motion, so a
+        # velocity that opens the gap does not approach, and an R_i on the penetrating side
+        # does not start clear (it is not flipped into a "free side" of its own)
+        N, D = -N, -D
+    elif nv < 0:
         N, D = -N, -D
     approach = all(dot(N, k) > 0 for k in K.generators)
     pidx = pose_indices(space)
@@ -602,7 +610,7 @@ def critical_tan_squared(R: LiftedRegion | HPolytope, v: Any,
                          "threshold needs exactly one", fix="use critical_half_angle")
     b = lateral[0]
     N, D = _descriptor(target, space, mode)
-    if dot(N, vt) < 0:
+    if isinstance(target, HPolytope) or dot(N, vt) < 0:   # as in sound_step
         N, D = -N, -D
     H = undesired.to_mode(mode)
     H = H.lift(space) if H.space != space else H

@@ -24,6 +24,7 @@ from fmkernel.sound_proj import (
     lands_within_extent,
     sound_chain,
     sound_step,
+    starts_before_contact,
     verify_pnt,
     verify_step,
 )
@@ -349,9 +350,29 @@ def xz_pnt_setup(mode: Mode) -> tuple[HPolytope, dict[str, HPolytope]]:
     R0 = initial_region(XZ, ["1/10", "1/10"], [0, 3], mode=mode)
     floor = HPolytope.from_rows(XZ, eq=[({"z": 1}, 0)], ub=[({"x": 1}, 5), ({"x": -1}, 5)],
                                 mode=mode, labels_ub=["floor x <= 5", "floor x >= -5"])
-    wall = HPolytope.from_rows(XZ, eq=[({"x": 1}, 2)], ub=[({"z": -1}, 0), ({"z": 1}, 10)],
+    # gap convention (docs/contacts.md): row · X >= rhs is the separated side, so the wall at
+    # x = 2, approached from x < 2, is the row -x = -2
+    wall = HPolytope.from_rows(XZ, eq=[({"x": -1}, -2)], ub=[({"z": -1}, 0), ({"z": 1}, 10)],
                                mode=mode, labels_ub=["wall z >= 0", "wall z <= 10"])
     return R0, {"floor": floor, "wall": wall}
+
+
+@pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
+def test_a_start_on_the_penetrating_side_is_not_clear(mode: Mode) -> None:
+    """The free side of a contact is fixed by its gap, not by the motion: R_0 around (3, 3)
+    lies beyond the wall x = 2 (penetrating it, gap 2 − x < 0), and moving with (−1, −1)
+    back toward x = 2 opens no gap — so the step neither starts clear nor approaches, although
+    the motion does reach the plane from the side R_0 is on.  The same motion from (0, 3)
+    toward (+1, −1) starts clear and approaches."""
+    _, C = xz_pnt_setup(mode)
+    err = VelocityError(half_angle="1/100")
+    inside = initial_region(XZ, ["1/10", "1/10"], [3, 3], mode=mode)
+    st = sound_step(inside, [-1, -1], C["wall"], err)
+    assert not st.all_generators_approach
+    assert not starts_before_contact(inside, st)
+    outside = initial_region(XZ, ["1/10", "1/10"], [0, 3], mode=mode)
+    st = sound_step(outside, [1, -1], C["wall"], err)
+    assert st.all_generators_approach and starts_before_contact(outside, st)
 
 
 @pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
@@ -517,8 +538,6 @@ def test_paper_misses_reports_witnesses_with_the_predicted_excess() -> None:
 
 @pytest.mark.parametrize("mode", [Mode.FLOAT, Mode.EXACT])
 def test_start_region_must_lie_before_the_new_contact(mode: Mode) -> None:
-    from fmkernel.sound_proj import starts_before_contact
-
     floor = ([0, 1], 0)
     err = VelocityError(half_angle="0.1")
     clear = initial_region(XZ, [A, A], [0, "1/2"], mode=mode)          # z ∈ [0, 1]: touches
