@@ -806,6 +806,74 @@ def _invalid_from_batch(r: LPResult, p: LPProblem) -> Certificate | None:
     return Certificate("invalid", "farkas", p, res)
 
 
+def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
+    """Exact invalidity certificate from the SUPPORT of a float Farkas vector, or None.
+
+    ``p`` is a float-mode region problem whose binary values are the exact data (the pool's
+    :func:`batch_region_problem`).  The rows with a float multiplier above ``1e-9`` of the
+    largest are kept; the columns whose float sum ``yA`` is (relatively) zero must vanish
+    exactly, the others are absorbed by the bounds (checked); the exact multipliers are the
+    left null vector of those columns on the support (nearest the float ones when the null
+    space is larger), and :func:`fmkernel.fastcheck.farkas_from_rows` proves the vector
+    (signs, bounds, ``y·b < 0``).  For a ray whose rounding does not check exactly.
+    """
+    from .fastcheck import exact_rows, farkas_from_rows
+
+    f = r.farkas
+    if f is None or len(f.eq) != p.m_eq or len(f.ub) < p.m_ub:
+        return None
+    y = np.concatenate([np.asarray(f.eq, dtype=float).reshape(p.m_eq),
+                        np.maximum(np.asarray(f.ub, dtype=float)[:p.m_ub], 0.0)])
+    if not np.all(np.isfinite(y)):
+        return None
+    top = float(np.abs(y).max(initial=0.0))
+    if not top > 0.0:
+        return None
+    S = np.flatnonzero(np.abs(y) > 1e-9 * top).tolist()
+    A = np.concatenate([p.A_eq, p.A_ub], axis=0)
+    col = y[S] @ A[S]
+    scale = float((np.abs(y[S]) @ np.abs(A[S])).max(initial=0.0))
+    J0 = [jj for jj in range(p.n) if abs(float(col[jj])) <= 1e-9 * max(scale, 1e-300)]
+    G, _D = exact_rows(p, S)                 # integer rows D·[a | −b], one common D
+    if J0:
+        M = flint.fmpz_mat(len(J0), len(S), [G[t][jj] for jj in J0 for t in range(len(S))])
+        X, nullity = M.nullspace()
+        if nullity == 0:
+            return None
+        basis = [[int(X[k, c]) for k in range(len(S))] for c in range(nullity)]
+    else:
+        basis = [[1 if k == t else 0 for k in range(len(S))] for t in range(len(S))]
+        nullity = len(S)
+    if nullity == 1:
+        vec = basis[0]
+        if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
+            vec = [-c for c in vec]
+    else:
+        Xf = np.array(basis, dtype=float).T
+        coef = np.linalg.lstsq(Xf, y[S], rcond=None)[0]
+        top_c = float(np.abs(coef).max(initial=0.0))
+        if not (top_c > 0.0 and np.isfinite(top_c)):
+            return None
+        k2 = 40 - math.frexp(top_c)[1]
+        ci = [int(v) for v in np.rint(coef * 2.0**k2).tolist()]
+        vec = [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True)) for k in range(len(S))]
+    num = [0] * (p.m_eq + p.m_ub)
+    for c, i in zip(vec, S, strict=True):
+        num[i] = c
+    got, t, chk = farkas_from_rows(p, num, 1)
+    if got is None or not chk.ok:
+        return None
+    k_eq, k_ub = p.m_eq, p.m_ub
+    vals = [Fraction(v, t) for v in got]
+    fk = Farkas(np.array(vals[:k_eq], dtype=object), np.array(vals[k_eq:k_eq + k_ub], dtype=object),
+                np.array(vals[k_eq + k_ub:k_eq + k_ub + p.n], dtype=object),
+                np.array(vals[k_eq + k_ub + p.n:], dtype=object), exact=True)
+    res = LPResult(LPStatus.INFEASIBLE, farkas=fk, backend=f"certified({r.backend})", exact=True,
+                   certified=True, native_status=r.native_status,
+                   message="Farkas vector on the support of the dual ray, recomputed exactly")
+    return Certificate("invalid", "farkas", p, res)
+
+
 def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int], int] | None:
     """The float point ``x`` moved exactly onto ``A x = b`` (float rows taken at their exact
     binary values), as ``(num, den)``.
@@ -872,17 +940,21 @@ def _active_rows(x: np.ndarray, E: np.ndarray, A: np.ndarray, b: np.ndarray) -> 
 
 
 def _proved_point(p: LPProblem, pt: tuple[list[int], int] | None, message: str
-                  ) -> LPResult | None:
-    """``pt = (num, den)`` as a certified FEASIBLE result of ``p``, if it proves exactly."""
+                  ) -> tuple[LPResult | None, str | None]:
+    """``pt = (num, den)`` as a certified FEASIBLE result of ``p`` if it proves exactly, else
+    None and the first violated row (``"ub[i]"``, ...; None when there is no point)."""
     from .fastcheck import prove_point
 
-    if pt is None or not prove_point(p, *pt).ok:
-        return None
+    if pt is None:
+        return None, None
+    chk = prove_point(p, *pt)
+    if not chk.ok:
+        return None, chk.failed
     num, den = pt
     return LPResult(LPStatus.FEASIBLE, witness=np.array([Fraction(v, den) for v in num],
                                                         dtype=object),
                     exact=True, certified=True, backend="certified(highs-hot)",
-                    message=message)
+                    message=message), None
 
 
 class _BinaryPool:
@@ -933,21 +1005,25 @@ class _BinaryPool:
         self.bound_A = np.array(rows, dtype=float).reshape(-1, n)
         self.bound_b = rhs
 
-    def region(self, C: frozenset[int], j: int, delta: float = 0.0) -> LPProblem:
+    def region(self, C: frozenset[int], j: int, delta: float | np.ndarray = 0.0
+               ) -> LPProblem:
         """:func:`batch_region_problem` of (C, cell j) (float rows, exact binary values);
-        with ``delta > 0`` (a power of two) the other contacts' separation rows tightened by
-        ``delta`` are appended (the :func:`strict_problem` rows)."""
+        with ``delta > 0`` (powers of two: one, or one per other contact) the other contacts'
+        separation rows tightened by ``delta`` are appended (the :func:`strict_problem` rows;
+        the caller checks that the subtraction is exact)."""
         Ae, be, Au, bu, le, lu = self.cells[j]
         ins = sorted(C)
         A = [Au, *(self.blocks[i][0] for i in ins)]
         b = [bu, *(self.blocks[i][1] for i in ins)]
         labels = lu + [x for i in ins for x in self.blocks[i][2]]
-        if delta > 0.0:
+        if np.any(np.asarray(delta) > 0.0):
             others = [k for k in range(len(self.ids)) if k not in C]
             B, d = self.sep[j]
+            dl = np.broadcast_to(np.asarray(delta, dtype=float), (len(others),))
             A.append(B[others])
-            b.append(d[others] - delta)     # exact: delta is far above d's last bit here
-            labels += [f"sep[{self.ids[k]}] - {delta!r}" for k in others]
+            b.append(d[others] - dl)
+            labels += [f"sep[{self.ids[k]}] - {v!r}" for k, v in zip(others, dl.tolist(),
+                                                                     strict=True)]
         Aub, bub = np.concatenate(A, axis=0), np.concatenate(b)
         for arr in (Ae, be, Aub, bub):
             arr.flags.writeable = False
@@ -963,7 +1039,8 @@ class _BinaryPool:
 
 
 def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPool,
-                        touch: frozenset[int] | None = None
+                        touch: frozenset[int] | None = None,
+                        alt: Sequence[np.ndarray] = ()
                         ) -> tuple[Verdict, frozenset[int]] | None:
     """A float verdict of the hot path proved from its own point, with the set ``T ⊇ C``
     whose region ``R(T)`` the point is proved in, or None (not proved).
@@ -978,14 +1055,30 @@ def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
       is the caller's).  With ``touch ⊇ C`` (the contacts the float point makes) the point is
       moved onto all their C-surfaces and proved in ``R(touch) ⊆ R(C)``: one proof that also
       shows every subset of ``touch`` valid (reused by :func:`_certify_reused`).
+
+    ``alt``: other float points of ``R(C)``.  When the point is a degenerate vertex whose
+    tight rows are independent in float but not exactly (planes a few ulps apart), no exact
+    vertex is near it; the average with the other points is then tried once (it lies in
+    ``R(C)``, on fewer tight rows, and still separates strictly what the point separates).
     """
+    got = _certify_point_once(fv, C, j, pool, touch)
+    if got is None and alt and fv.witness is not None:
+        x = np.mean([np.asarray(fv.witness, dtype=float), *alt], axis=0)
+        got = _certify_point_once(replace(fv, witness=x), C, j, pool, None)
+    return got
+
+
+def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPool,
+                        touch: frozenset[int] | None
+                        ) -> tuple[Verdict, frozenset[int]] | None:
+    """:func:`_certify_from_point` for one float point."""
     import math
 
     if not pool.ok or fv.witness is None:
         return None
     x = np.asarray(fv.witness, dtype=float)
     if touch is not None and not fv.exact and touch != C:
-        got = _certify_from_point(fv, touch, j, pool)
+        got = _certify_point_once(fv, touch, j, pool, None)
         if got is not None:
             v = got[0]
             p = pool.region(C, j)
@@ -1002,34 +1095,56 @@ def _certify_from_point(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
         diag = np.abs(np.diagonal(R))
         keep = np.sort(piv[:int(np.count_nonzero(diag > 1e-9 * diag[0]))])
         E, e = E[keep], e[keep]
-    delta = 0.0
+    delta: float | np.ndarray = 0.0
     others = [k for k in range(len(pool.ids)) if k not in C]
     if fv.exact and others:
         B, d = pool.sep[j]
         tw = float((d[others] - B[others] @ x).min())
         if not tw > 0.0:
             return None
-        delta = 2.0 ** (math.frexp(tw)[1] - 2)               # <= tw / 2, a power of two
+        # per row a power of two <= tw / 2 whose subtraction from the row's bound is exact
+        dl = np.full(len(others), 2.0 ** (math.frexp(tw)[1] - 2))
+        do = d[others]
+        bad = (do - dl) + dl != do
+        while bad.any():
+            dl[bad] *= 0.5
+            if not np.all(dl > 2.0**-900):
+                return None
+            bad = (do - dl) + dl != do
+        delta = dl
     p = pool.region(C, j, delta)
     A_all = np.concatenate([p.A_ub, pool.bound_A])
     b_all = np.concatenate([p.b_ub, np.array([float(v) for v in pool.bound_b])])
-    pick = _active_rows(x, E, A_all, b_all)
     m = p.m_ub
-    b_exact = [Fraction(float(b_all[i])) if i < m else Fraction(pool.bound_b[i - m])
-               for i in pick.tolist()]
-    pt = _snap_point(x, np.concatenate([E, A_all[pick]]),
-                     np.array([*(Fraction(float(v)) for v in e), *b_exact], dtype=object))
-    if pt is None:
-        return None
-    if delta > 0.0 and not np.array_equal(p.b_ub[-len(others):] + delta,
-                                          pool.sep[j][1][others]):
-        return None                                           # the tightening rounded
-    msg = "the hot solve's point, moved exactly onto its active rows"
-    r = _proved_point(p, pt, msg + (f": every other contact separated by >= {delta!r}"
-                                    if delta > 0.0 else ""))
+    Ex, ex = E, [Fraction(float(v)) for v in e]
+    r = None
+    for _ in range(3):
+        # a tight row left out as dependent may be violated by an ulp at the moved point:
+        # then it joins the equalities and the point is moved again
+        pick = _active_rows(x, Ex, A_all, b_all)
+        b_exact = [Fraction(float(b_all[i])) if i < m else Fraction(pool.bound_b[i - m])
+                   for i in pick.tolist()]
+        pt = _snap_point(x, np.concatenate([Ex, A_all[pick]]),
+                         np.array([*ex, *b_exact], dtype=object))
+        if pt is None:
+            return None
+        msg = "the hot solve's point, moved exactly onto its active rows"
+        if isinstance(delta, np.ndarray):
+            msg += f": every other contact separated by >= {float(delta.min())!r}"
+        r, failed = _proved_point(p, pt, msg)
+        if r is not None:
+            break
+        if failed is None or not failed.startswith("ub["):
+            return None
+        i = int(failed[3:-1])
+        if not float(b_all[i] - A_all[i] @ x) <= 1e-9 * (1.0 + abs(float(b_all[i]))
+                                                        + float(np.abs(A_all[i]) @ np.abs(x))):
+            return None                                       # not a tight row: give up
+        Ex = np.concatenate([Ex, A_all[i:i + 1]])
+        ex = [*ex, Fraction(float(b_all[i]))]
     if r is None:
         return None
-    claim = "exact" if delta > 0.0 else "valid"
+    claim = "exact" if isinstance(delta, np.ndarray) else "valid"
     return Verdict(fv.cell, True, fv.exact, None, r.witness,
                    (Certificate(claim, "witness", p, r),)), C
 
@@ -1185,8 +1300,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]], run: _Runner,
                  stats: LPStats, touch: frozenset[int] | None = None,
                  proved: list[tuple[frozenset[int], Any]] | None = None,
-                 reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None
-                 ) -> Verdict:
+                 reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None,
+                 alt: Sequence[np.ndarray] = ()) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
 
     ``touch`` (the contacts the float point makes) widens the point proof of a valid, not
@@ -1211,11 +1326,13 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
         if ray is not None:
             quick = _invalid_from_batch(ray, _region_from_blocks(
                 exact_cells[j], [exact_blocks[i] for i in sorted(C)], space))
+            if quick is None and pool.ok:
+                quick = _invalid_on_support(ray, pool.region(C, j))
             if quick is not None:
                 stats.batch_certified += 1
                 v = Verdict(fv.cell, False, False, certificates=(quick,))
     elif fv.witness is not None:
-        got = _certify_from_point(fv, C, j, pool, touch)
+        got = _certify_from_point(fv, C, j, pool, touch, alt)
         pv = None if got is None else got[0]
         if got is not None and proved is not None:
             proved.append((got[1], got[0].witness))
@@ -2034,9 +2151,13 @@ class _HotCell:
                         and r.t <= 1e-3 * FLOAT_SLACK_TOL):
                     hd = self.model.duals()
         proved: list[tuple[frozenset[int], Any]] = []
+        alt: list[np.ndarray] = []
+        if fv.valid and fv.witness is not None:
+            # other float points of R(C) in this cell (for a degenerate vertex)
+            alt = [self.facts.xs[i] for i in self.facts.covering(_mask(C))[:8]]
         v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
                          ctx.pool, ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
-                         ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse)
+                         ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse, alt)
         _record_proofs(v, C, self.j, ctx, proved)
         return v
 
