@@ -529,7 +529,8 @@ class _Errors:
         for name, src in disp.items():
             w = f"displaced.{name}"
             if isinstance(src, list):
-                if not src or any(s not in self.faces for s in src) or len(set(src)) != len(src):
+                if not src or any(not isinstance(s, str) or s not in self.faces for s in src) \
+                        or len(set(src)) != len(src):
                     raise _Bad(f"{w} must list distinct faces of the faces table")
                 N = [self.faces[s][0] for s in src]
                 R = [[*self.faces[s][1], self.faces[s][2]] for s in src]
@@ -667,7 +668,7 @@ def _derive(rec: Mapping[str, Any], ones: frozenset[tuple[str, int]] = frozenset
             ) -> ContactBlock:
     rec = _keys(rec, _RECORD, "a contact record")
     kind = rec["type"]
-    if kind not in _KINDS:
+    if not isinstance(kind, str) or kind not in _KINDS:
         raise _Bad(f"contact type {kind!r} is not re-derived")
     planar = rec["planar"]
     if planar is not (kind in ("vertex_edge", "edge_vertex")):
@@ -1268,7 +1269,9 @@ def referenced_blocks(item: Mapping[str, Any]) -> set[str]:
             if not isinstance(rec, Mapping):
                 continue
             if section == "cells":
-                out |= {o["of"] for side in ("eq", "ub") for o in rec.get(side) or []
+                rows = [o for side in ("eq", "ub") if isinstance(rec.get(side), list)
+                        for o in rec[side]]
+                out |= {o["of"] for o in rows
                         if isinstance(o, Mapping) and isinstance(o.get("of"), str)}
             elif section == "regions" and isinstance(rec.get("contacts"), list):
                 out |= {x for x in rec["contacts"] if isinstance(x, str)}

@@ -505,12 +505,15 @@ def _check_item_rows(items: Sequence[Any], item: Mapping[str, Any], where: str) 
         raise CertificateFormatError("must name one contact block per contact", source=where,
                                      field="blocks")
     for i, (name, c) in enumerate(zip(names, cts, strict=True)):
-        if name not in blocks or name not in recs or blocks[name].m_eq == 0:
+        rec = recs.get(name) if isinstance(name, str) and isinstance(recs, Mapping) else None
+        pose = rec.get("pose") if isinstance(rec, Mapping) else None
+        if name not in blocks or not isinstance(pose, list) or blocks[name].m_eq == 0 \
+                or not all(isinstance(v, str) for v in pose):
             return Check(False, f"blocks[{i}]", f"{name!r} is not a contact block of the "
                          "geometry")
         e = blocks[name].exact_view
         coef = dict(zip(e.variables, e.A_eq[0], strict=True))
-        want = [Fraction(coef.get(v, 0)) for v in recs[name]["pose"]]
+        want = [Fraction(coef.get(v, 0)) for v in pose]
         got = _exact_list(c["row"], len(c["row"]), where, f"contacts[{i}].row")
         if got != want:
             return Check(False, f"contacts[{i}].row", f"recorded {[str(x) for x in got]}, the "
@@ -535,9 +538,10 @@ def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, 
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, f"blocks.{unused[0]}",
                           f"block {unused[0]!r} is used by no item, so its numbers are "
                           "checked by nothing")
-    if any(not isinstance(item.get(s, {}), Mapping) for s in SECTIONS):
-        raise CertificateFormatError("the record sections are objects", source=where,
-                                     field="contacts")
+    for sec in SECTIONS:
+        if not isinstance(item.get(sec, {}), Mapping):
+            raise CertificateFormatError("must be an object {block: record}", source=where,
+                                         field=sec)
     chk, recorded = check_geometry(item, blocks)
     if not chk.ok:
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, chk.failed, chk.reason)

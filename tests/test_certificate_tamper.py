@@ -247,3 +247,26 @@ def test_a_valid_proof_of_a_different_problem_is_rejected(box_cert) -> None:
                                     ("eq", "ub", "lower", "upper")), exact=True)).ok
     rep = check_certificate(c)
     assert [(f.index, f.failed) for f in rep.failures] == [(k, f"derivation: A_ub[{r}][0]")]
+
+
+@pytest.mark.parametrize("value", [[], {}, None, "x", [[1]], {"a": 1}, -1])
+def test_malformed_records_give_a_message_not_a_traceback(box_cert, value) -> None:
+    """A record field of the wrong shape fails the geometry item (or is a format error) with a
+    message; it never raises anything else."""
+    for path in [("contacts", "rim/contact/P2", "type"), ("contacts", "rim/contact/P2", "pose"),
+                 ("contacts", "rim/contact/P1", "displaced", "block.V5", 0),
+                 ("contacts", "rim/contact/P4", "stationary", "face_normals"),
+                 ("cells", "rim/cell/L1", "ub"), ("cells", "rim/cell/L1", "ub", 12, "of"),
+                 ("regions", "pnt1/rim/R0", "contacts"),
+                 ("projections", "pnt0/rim/step0/F", "start"),
+                 ("projections", "pnt0/rim/step0/F", "cone", "spokes", 0)]:
+        c = copy.deepcopy(box_cert)
+        o: Any = c["items"][0]
+        for k in path[:-1]:
+            o = o[k]
+        o[path[-1]] = value
+        try:
+            rep = check_certificate(c)
+        except CertificateFormatError:
+            continue
+        assert not rep.valid, path
