@@ -900,15 +900,22 @@ def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int],
         return None
     J = [int(j) for j in piv[:k]]
     rest = [j for j in range(len(num)) if j not in J]
-    Al = A.tolist()
-    Fr = [[Fraction(v) for v in row] for row in Al]
-    rhs_f = [Fraction(b[i]) - sum((Fr[i][j] * num[j] for j in rest), Fraction(0)) / den
-             for i in range(k)]
-    M = flint.fmpq_mat(k, k, [flint.fmpq(*Fr[i][j].as_integer_ratio())
-                              for i in range(k) for j in J])
+    # the float rows as integers over one power of two (exact), the rest of x held fixed:
+    # M z = D·b − A_rest num_rest / den, solved exactly in rationals
+    from .exactcheck import dyadic_integers
+
+    ints, D = dyadic_integers(A)
+    n = A.shape[1]
+    rows_i = [ints[i * n:(i + 1) * n] for i in range(k)]
+    rhs = []
+    for i in range(k):
+        bi = Fraction(b[i])
+        acc = sum(rows_i[i][j] * num[j] for j in rest)          # D·den·(A_rest x_rest)
+        rhs.append(flint.fmpq(bi.numerator * D * den - acc * bi.denominator,
+                              bi.denominator * den))
+    M = flint.fmpz_mat(k, k, [rows_i[i][j] for i in range(k) for j in J])
     try:
-        z = M.solve(flint.fmpq_mat(k, 1, [flint.fmpq(*v.as_integer_ratio())
-                                          for v in rhs_f])).entries()
+        z = flint.fmpq_mat(M).solve(flint.fmpq_mat(k, 1, rhs)).entries()
     except ZeroDivisionError:
         return None
     q = math.lcm(den, *(int(c.q) for c in z))
@@ -1197,8 +1204,8 @@ def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
 def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndarray,
                         col_dual: np.ndarray, pool: _BinaryPool,
                         exact_cells: Sequence[HPolytope],
-                        exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
-                        ) -> Certificate | None:
+                        exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]],
+                        rows: _HomRows | None = None) -> Certificate | None:
     """A "not exact" Motzkin certificate from the optimal duals of a hot solve with ``t* = 0``.
 
     With HiGHS' duals ``c = Aᵀy + z`` of ``minimize −t`` the multipliers ``u = −y`` (rows)
@@ -1238,6 +1245,8 @@ def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndar
     if not top > 0.0:
         return None
     S = np.flatnonzero(np.abs(y) > 1e-9 * top).tolist()
+    if rows is not None:
+        return _motzkin_on_support(C, y, S, rows)
     hom = _hom_from_blocks(C, j, pool, exact_cells, exact_blocks)
     G = np.concatenate([hom.A_eq, hom.A_ub], axis=0)
     # rows of Mᵀ: the x̃ columns over the support, each scaled to integers
@@ -1283,6 +1292,60 @@ def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndar
     return Certificate("not-exact", "farkas", hom, res)
 
 
+def _motzkin_on_support(C: frozenset[int], y: np.ndarray, S: Sequence[int], rows: _HomRows
+                        ) -> Certificate | None:
+    """:func:`_motzkin_from_duals` on the cell's integer rows (:class:`_HomRows`): the left
+    null vector ``v`` of the ``x̃`` columns of the support rows (integers ``g_i = s_i·G_i``)
+    gives the multipliers ``y_i = v_i s_i``; the ``λ`` and ``t`` column sums
+    ``w = Σ v_i g_i`` go to the bound multipliers (``λ >= 0``, ``t >= 1``), and the vector
+    proves "not exactly C" iff the inequality multipliers are >= 0, ``w_λ >= 0`` and
+    ``w_t > 0`` (then ``y·b − lower·lo = −w_t < 0``).  All in Python integers."""
+    n = rows.n
+    G = rows.int_rows(C)
+    q = len(rows.i_eq)
+    M = flint.fmpz_mat(n, len(S), [G[i][0][jj] for jj in range(n) for i in S])
+    X, nullity = M.nullspace()
+    if nullity == 0:
+        return None
+    basis = [[int(X[k, c]) for k in range(len(S))] for c in range(nullity)]
+    if nullity == 1:
+        vec = basis[0]
+        if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
+            vec = [-c for c in vec]
+    else:   # the exact null vector nearest the float multipliers (dyadic coefficients)
+        Xf = np.array(basis, dtype=float).T
+        coef = np.linalg.lstsq(Xf, y[list(S)], rcond=None)[0]
+        top_c = float(np.abs(coef).max(initial=0.0))
+        if not (top_c > 0.0 and np.isfinite(top_c)):
+            return None
+        k2 = 40 - math.frexp(top_c)[1]
+        ci = [int(v) for v in np.rint(coef * 2.0**k2).tolist()]
+        vec = [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True)) for k in range(len(S))]
+    yy = [0] * len(G)
+    w_lam = w_t = 0
+    for c, i in zip(vec, S, strict=True):
+        if c == 0:
+            continue
+        g, s = G[i]
+        if i >= q and c < 0:
+            return None                     # an inequality multiplier must be >= 0
+        yy[i] = c * s
+        w_lam += c * g[n]
+        w_t += c * g[n + 1]
+    if w_lam < 0 or w_t <= 0:
+        return None
+    tot = w_t
+    vals = [Fraction(v, tot) for v in yy]
+    lower = [Fraction(0)] * n + [Fraction(w_lam, tot), Fraction(1)]
+    f = Farkas(np.array(vals[:q], dtype=object), np.array(vals[q:], dtype=object),
+               np.array(lower, dtype=object), np.array([Fraction(0)] * (n + 2), dtype=object),
+               exact=True)
+    res = LPResult(LPStatus.INFEASIBLE, farkas=f, backend="certified(highs-hot)", exact=True,
+                   certified=True, message="Motzkin vector on the support of the hot solve's "
+                   "optimal duals, recomputed exactly in integers")
+    return Certificate("not-exact", "farkas", rows.problem(C), res)
+
+
 def _verdict_text(v: Verdict) -> str:
     return "exact" if v.exact else ("valid, not exact" if v.valid else "invalid")
 
@@ -1301,7 +1364,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  stats: LPStats, touch: frozenset[int] | None = None,
                  proved: list[tuple[frozenset[int], Any]] | None = None,
                  reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None,
-                 alt: Sequence[np.ndarray] = ()) -> Verdict:
+                 alt: Sequence[np.ndarray] = (), hom_rows: _HomRows | None = None
+                 ) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
 
     ``touch`` (the contacts the float point makes) widens the point proof of a valid, not
@@ -1345,14 +1409,15 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             if mz is not None:
                 stats.reused += 1
             elif hot_duals is not None:
-                mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks)
+                mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks,
+                                         hom_rows)
                 if mz is not None:
                     stats.motzkin_certified += 1
             if mz is not None:
                 v = Verdict(fv.cell, True, False, None, pv.witness, (*pv.certificates, mz))
         if pv is None and not fv.exact and others and hot_duals is not None:
             # the point proof failed: the Motzkin vector still spares the homogenized solve
-            mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks)
+            mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks, hom_rows)
             if mz is not None:
                 preg = _region_from_blocks(exact_cells[j], [exact_blocks[i] for i in sorted(C)],
                                            space)
@@ -1893,6 +1958,29 @@ class _HomRows:
             arr.flags.writeable = False
         self.N = len(pool.ids)
 
+        def ints(M: np.ndarray) -> list[tuple[list[int], int]]:
+            out = []
+            for row in M.tolist():              # exact entries: Fractions or ints
+                s = math.lcm(*(v.denominator for v in row)) if row else 1
+                out.append(([v.numerator * (s // v.denominator) for v in row], s))
+            return out
+
+        #: every row as (integers, s): the row is ``integers / s`` (s > 0)
+        self.i_eq = ints(self.Ae)
+        self.i_cell = ints(self.cell)
+        self.i_blocks = [ints(b) for b in self.blocks]
+        self.i_bounds = ints(self.bounds)
+        self.i_sep = ints(self.sep)
+
+    def int_rows(self, C: frozenset[int]) -> list[tuple[list[int], int]]:
+        """The rows of :meth:`problem` (C) as integers, equality rows first."""
+        out = [*self.i_eq, *self.i_cell]
+        for i in sorted(C):
+            out += self.i_blocks[i]
+        out += self.i_bounds
+        out += [self.i_sep[k] for k in range(self.N) if k not in C]
+        return out
+
     def problem(self, C: frozenset[int]) -> LPProblem:
         """:func:`_hom_from_blocks` of C (the same LPProblem, stacked from the stored rows)."""
         ins = sorted(C)
@@ -2157,7 +2245,8 @@ class _HotCell:
             alt = [self.facts.xs[i] for i in self.facts.covering(_mask(C))[:8]]
         v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
                          ctx.pool, ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
-                         ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse, alt)
+                         ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse, alt,
+                         ctx.proofs.hom_rows(self.j, ctx) if ctx.pool.ok else None)
         _record_proofs(v, C, self.j, ctx, proved)
         return v
 

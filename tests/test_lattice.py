@@ -933,3 +933,149 @@ def test_hot_path_inferred_verdicts_against_brute_force() -> None:
         assert {s.key: (s.valid, s.exact, s.cells, s.exact_cells) for s in lat.states} == {
             s.key: (s.valid, s.exact, s.cells, s.exact_cells) for s in exact.states}
     assert inferred > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# the inference lemmas of the hot path, against brute force and independent exact LPs
+# ---------------------------------------------------------------------------------------------
+
+def _exact_verdict(cts: Sequence[Contact], cell: Cell, C: Sequence[int]) -> tuple[bool, bool]:
+    """(valid, exact) of (C, cell) by ONE exact max-slack LP (cdd-gmp), independent of the
+    hot path and of its lemmas."""
+    from fmkernel.lattice import decide
+
+    space = cell.polytope.space
+    for c in cts:
+        space = space.join(c.polytope.space)
+    v = decide([cts[i] for i in C], [c for k, c in enumerate(cts) if k not in C], cell, space,
+               mode=Mode.EXACT)
+    return v.valid, v.exact
+
+
+def test_exact_sets_of_a_cell_are_closed_under_intersection() -> None:
+    """Lemma 2 with two witnesses (the midpoint of exact witnesses of C and D is one of
+    C ∩ D), checked on the brute-force lattices of random one-cell instances."""
+    pairs = 0
+    for seed in range(12):
+        cts, cells = random_example(seed)
+        truth = brute_force(cts, cells)
+        exact = [C for C, e in truth.items() if e]
+        for C, D in itertools.combinations(exact, 2):
+            assert truth.get(C & D) is True, (seed, sorted(C), sorted(D))
+            pairs += C & D not in (C, D)
+    assert pairs > 0
+
+
+def test_cell_facts_lemmas_against_exact_lps() -> None:
+    """Every verdict :func:`_infer` draws from recorded points and dual supports equals the
+    independent exact LP of that set (validity, union lemma, support lemma)."""
+    from fmkernel.lattice import (
+        _CellFacts,
+        _check_inputs,
+        _FloatRows,
+        _infer,
+        _mask,
+    )
+
+    decided = {"exact": 0, "not-exact": 0}
+    for seed in range(12):
+        cts, cells = random_example(seed)
+        fl = [c.to_mode(Mode.FLOAT) for c in cts]
+        cell = cells[0].to_mode(Mode.FLOAT)
+        space = _check_inputs(fl, [cell])
+        model = _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space)
+        facts = _CellFacts(len(cts))
+        sets = [C for k in range(len(cts) + 1) for C in itertools.combinations(range(5), k)]
+        rng = np.random.default_rng(seed)
+        # record the optima of a random half of the sets, as the hot path does
+        for C in [s for s in sets if rng.random() < 0.5]:
+            r = model.solve(frozenset(C))
+            if r.status is not LPStatus.OPTIMAL:
+                continue
+            tm, slack = model.touching_mask(r.x)
+            facts.add_point(r.x, tm | _mask(C), slack)
+            if r.t <= 1e-12 and r.slack_duals is not None:
+                dz = np.abs(r.slack_duals)
+                z = _mask(k for k in range(5) if dz[k] > 1e-9 * dz.max()) & ~_mask(C)
+                if z:
+                    facts.add_support(_mask(C), z)
+        for C in sets:
+            v = _infer(_mask(C), cell, facts)
+            if v is None:
+                continue
+            assert (v.valid, v.exact) == _exact_verdict(cts, cells[0], C), (seed, C)
+            decided["exact" if v.exact else "not-exact"] += 1
+    assert decided["exact"] > 0 and decided["not-exact"] > 0
+
+
+def test_reused_certificates_check_and_match_brute_force() -> None:
+    """Certified mode reuses proofs by the lemmas of ``_certify_reused`` (validity from a
+    superset's point, the midpoint of exact witnesses, a subset's Motzkin vector re-embedded):
+    every such certificate re-checks with Fractions and with ``check-certificate``, and the
+    certified lattice equals the brute force."""
+    from fmkernel.certificate import check_certificate, dumps_certificate, load_certificate
+
+    kinds: dict[str, int] = {}
+    for seed in range(12):
+        cts, cells = random_example(seed)
+        lat = contact_lattice(cts, cells, certify=True, dimensions=False)
+        assert lattice_map(lat) == brute_force(cts, cells), seed
+        for s in (*lat.states, *lat.invalid):
+            for v in s.verdicts:
+                assert v.certificates, (seed, s.contacts)
+                for c in v.certificates:
+                    _check_certificate(c)
+                    if c.result.backend == "certified(lemma)":
+                        kinds[c.claim] = kinds.get(c.claim, 0) + 1
+        cert = lattice_certificate(lat)
+        assert check_certificate(load_certificate(dumps_certificate(cert))).valid, seed
+    assert kinds.get("valid", 0) > 0 and kinds.get("not-exact", 0) > 0
+
+
+def test_motzkin_vector_re_embedded_in_supersets() -> None:
+    """Lemma 4: a proved Motzkin vector of "C not exact" re-embedded in the rows of every
+    D ⊇ C is a checkable certificate exactly when its support is not inside D (then D is
+    not exact by brute force); when the support is inside D no vector is produced."""
+    from fmkernel.lattice import Certificate, _BinaryPool, _check_inputs, _HomRows
+
+    checked = refused = 0
+    for seed in range(12):
+        cts, cells = random_example(seed)
+        lat = contact_lattice(cts, cells, certify=True, dimensions=False)
+        truth = brute_force(cts, cells)
+        ids = [c.id for c in cts]
+        space = _check_inputs(cts, cells)
+        ex_cells = [c.polytope.lift(space).to_mode(Mode.EXACT) for c in cells]
+        ex_blocks = []
+        for c in cts:
+            H = c.polytope.lift(space).to_mode(Mode.EXACT)
+            ex_blocks.append((np.concatenate([H.A_eq, -H.A_eq, H.A_ub]),
+                              np.concatenate([H.b_eq, -H.b_eq, H.b_ub]),
+                              ["<=", ">=", *(H.labels_ub or [""] * H.A_ub.shape[0])]))
+        rows = _HomRows(0, _BinaryPool(cts, cells, space), ex_cells, ex_blocks)
+        sep_row = [cells[0].separation[i] for i in ids]
+        for s in lat.states:
+            for v in s.verdicts:
+                for c in v.certificates:
+                    if c.claim != "not-exact" or c.result.backend != "certified(highs-hot)":
+                        continue
+                    C = frozenset(ids.index(i) for i in s.contacts)
+                    f = c.result.farkas
+                    out = [k for k in range(5) if k not in C]
+                    supp = {k for k, z in zip(out, f.ub[len(f.ub) - len(out):], strict=True)
+                            if z}
+                    for D in truth:
+                        Dk = frozenset(ids.index(i) for i in D)
+                        if not C <= Dk:
+                            continue
+                        g = rows.embed(C, f, Dk, sep_row)
+                        if supp <= Dk:
+                            assert g is None
+                            refused += 1
+                            continue
+                        assert g is not None and truth[D] is False, (seed, sorted(Dk))
+                        item = Certificate("not-exact", "farkas", rows.problem(Dk),
+                                           LPResult(LPStatus.INFEASIBLE, farkas=g, exact=True))
+                        _check_certificate(item)
+                        checked += 1
+    assert checked > 0 and refused >= 0
