@@ -8,8 +8,12 @@ projection) and the wrench halfspaces of every sliding state (item kind
 ``"wrench-halfspaces"``, registered when this module is imported: its checker ties each
 recorded normal and contact point to the recorded C-surface row ``[N; r × N]`` and re-derives
 η and m_i of eq. (5)–(16) from the recorded points, normals, velocities and μ with rationals).
-Each LP item carries a ``derivation`` from the ``"geometry"`` item's blocks
-(:mod:`fmkernel.certgeom`).
+Each LP item carries a ``derivation`` from the ``"geometry"`` item's blocks, and each block
+the record the checker re-derives it from (:mod:`fmkernel.certgeom`): a contact's features and
+model-error tables, a LEGAL cell's row origins, R_0's box and initial contacts, F_i's start,
+target and velocity cone.  A record is written only after the checker's own derivation has
+reproduced the block from it; otherwise the block goes without one and the checker reports it
+as taken as recorded.
 """
 
 from __future__ import annotations
@@ -364,7 +368,7 @@ class _Geometry:
         if name not in self.contacts and pc is not None and self._plan is not None:
             if cp not in self._tables:
                 self._tables[cp] = _Tables(self._plan, cp)
-            rec = contact_record(pc, planar, self._tables[cp], self.blocks[name])
+            rec = _contact_record(pc, planar, self._tables[cp], self.blocks[name])
             if rec is not None:
                 self.contacts[name] = rec
         return name
@@ -745,7 +749,7 @@ def _error_tables(rec: dict[str, Any], tables: _Tables, t: int, planar: bool,
     rec["faces"], rec["displaced"] = faces, displaced
 
 
-def contact_record(pc: Any, planar: bool, tables: _Tables, block: Mapping[str, Any]
+def _contact_record(pc: Any, planar: bool, tables: _Tables, block: Mapping[str, Any]
                    ) -> dict[str, Any] | None:
     """The certificate record of a primitive contact's features, from which
     :func:`fmkernel.certgeom.derive_contact_block` re-derives the whole block; None if the
