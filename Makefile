@@ -44,10 +44,14 @@ test: install
 
 lint: install
 	$(BIN)/ruff check fmkernel plugins tests benchmarks
+
+typecheck: install
 	$(BIN)/mypy
 
 bench: install
 	$(BIN)/python benchmarks/lp_throughput.py
+	$(BIN)/python benchmarks/enumerate_mesh.py
+	$(BIN)/python benchmarks/lattice.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info
