@@ -31,10 +31,14 @@ and where the cell meets the C-surface past one of the contact's extent rows, a 
 separates by the negated extent row.  Each split is pruned by LP.
 
 The cells are local: every pose variable is bounded by a *neighbourhood* box ``|dx_j| <= r``,
-``|δ_j| <= r/ℓ`` (``ℓ`` the largest moment arm of the C-surfaces), with ``r`` half the largest
-radius at which every extent row that is slack at the critical point (over the whole tolerance
-box) stays slack, rounded down to 1, 2 or 5 × 10^k so float and exact mode share it.  Extent
-rows that can be violated inside the box get "past the extent" cells.
+``|δ_j| <= r/ℓ`` (``ℓ`` the largest moment arm of the C-surfaces).  The box reaches every
+contact: ``r`` is twice the farthest C-surface over the tolerance box (:func:`reach`), at least
+half the radius within which every slack extent row stays slack, at most ``THETA_MAX · ℓ`` (0.2
+rad of rotation), each rounded to 1, 2 or 5 × 10^k so float and exact mode share it
+(:func:`neighbourhood`); a plan's ``legal_radius`` or an explicit ``radius`` replaces it.
+Extent rows that can be violated inside the box get "past the extent" cells.  Separation rows
+are proved sound by comparing them with the contacts' own rows; configurations whose LEGAL is a
+union the groups cannot express are refused (:func:`unbuilt_unions`).
 """
 
 from __future__ import annotations
@@ -67,6 +71,7 @@ __all__ = [
     "moment_arm",
     "neighbourhood",
     "reach",
+    "unbuilt_unions",
 ]
 
 _VERTEX_MOVING = ("vertex_face", "vertex_edge")
@@ -256,6 +261,76 @@ def contact_groups(primitive: Sequence[Any], tol: float = 1e-9,
         if i not in grouped:
             groups.append(AxisGroup(((i,),), f"{pc.id} alone: its C-surface must separate"))
     return groups
+
+
+def unbuilt_unions(primitive: Sequence[Any], parts: tuple[Any, Any] | None = None,
+                   tol: float = 1e-9) -> list[str]:
+    """Contacts whose local LEGAL is a union that :func:`build_legal` cannot build.
+
+    :func:`contact_groups` intersects the halfspaces of contacts it cannot group; that is
+    right where the pieces must clear every plane (a vertex in a concave corner) and too small
+    — legal poses left out — in two configurations, which are reported instead:
+
+    * a vertex touching faces of which some pairs are convex and some concave to each other
+      (a peg corner on the corner of a square hole's mouth: above the rim face **or** beside
+      both walls);
+    * a ``parallel_edge_edge`` contact between two convex edges (needs ``parts``): the edges are
+      apart beside any of their faces' planes, and the contact's row is only one of them (the
+      box peg at the mouth of the square hole: its base edge on the rim edge would be kept
+      above the rim, so the peg could not move down into the hole).
+
+    Parameters
+    ----------
+    primitive : sequence of fmkernel.contacts.PrimitiveContact
+    parts : (moving part, stationary part), optional
+        Posed at the critical point (edge convexity).
+    tol : float
+
+    Returns
+    -------
+    list of str
+        One reason per configuration found (empty: LEGAL is built).
+    """
+    out: list[str] = []
+    by_vertex: dict[tuple[str, str], list[int]] = {}
+    for i, pc in enumerate(primitive):
+        if pc.type in _VERTEX_MOVING:
+            by_vertex.setdefault(("moving", pc.moving), []).append(i)
+        elif pc.type in _VERTEX_STATIONARY:
+            by_vertex.setdefault(("stationary", pc.stationary), []).append(i)
+    for (_, vertex), members in by_vertex.items():
+        feats: list[Mapping[str, Any]] = []
+        for i in members:
+            f = _plane_feature(primitive[i])
+            if f is None or "normal" not in f:
+                break
+            if not any(float(_normal(f) @ _normal(g)) > 1 - 1e-9 for g in feats):
+                feats.append(f)
+        else:
+            pairs = [(a, b) for a in range(len(feats)) for b in range(a + 1, len(feats))]
+            convex = [_behind(feats[a], feats[b], tol) and _behind(feats[b], feats[a], tol)
+                      for a, b in pairs]
+            if any(convex) and not all(convex):
+                ids = ", ".join(primitive[i].id for i in members)
+                out.append(f"vertex {vertex} ({ids}) touches faces both convex and concave to "
+                           "each other (a corner at a hole's corner): clear above one face or "
+                           "beside the others, a union")
+    if parts is not None:
+        from .parts import Convexity
+
+        for pc in primitive:
+            if pc.type != "parallel_edge_edge":
+                continue
+            try:
+                em, es = parts[0].feature(pc.moving), parts[1].feature(pc.stationary)
+            except (InputError, KeyError):
+                continue
+            if (getattr(em, "convexity", None) is Convexity.CONVEX
+                    and getattr(es, "convexity", None) is Convexity.CONVEX):
+                out.append(f"{pc.id}: parallel edges {pc.moving} and {pc.stationary}, both "
+                           "convex, are apart beside any of their faces' planes (a union); "
+                           "the contact's row is one of them")
+    return out
 
 
 def _halfspace_key(pc: Any) -> tuple[Any, ...]:
@@ -474,12 +549,24 @@ def neighbourhood(contacts: Sequence[Contact], space: Space, tol: float = 1e-9,
 # ---------------------------------------------------------------------------------------------
 
 class _Builder:
-    """Rows, feasibility LPs and LP counts for one construction."""
+    """Rows, feasibility LPs and LP counts for one construction.
+
+    Every LP is remembered by its row set (the rows as a set of ``(a, b)``, the equations, the
+    objective): a split of one cell often meets the same pruning LP as its siblings (at the box
+    peg at the mouth of the square hole 12,000 queries are 3,270 distinct LPs).
+    """
 
     def __init__(self, space: Space, mode: Mode, exact_prune: bool) -> None:
         self.space, self.mode, self.exact_prune = space, mode, exact_prune
         self.lps = 0
         self.pruned = 0
+        self.memo: dict[tuple[Any, ...], bool] = {}
+
+    @staticmethod
+    def _key(kind: str, rows: Sequence[Row], eq: Sequence[Row],
+             row: Row | None = None) -> tuple[Any, ...]:
+        return (kind, frozenset((r.a, r.b) for r in rows), frozenset((r.a, r.b) for r in eq),
+                None if row is None else (row.a, row.b))
 
     def poly(self, rows: Sequence[Row], eq: Sequence[Row] = ()) -> HPolytope:
         n = self.space.dim
@@ -490,6 +577,14 @@ class _Builder:
             labels_eq=[r.label for r in eq])
 
     def feasible(self, rows: Sequence[Row], eq: Sequence[Row] = ()) -> bool:
+        key = self._key("feasible", rows, eq)
+        if key not in self.memo:
+            self.memo[key] = self._feasible(rows, eq)
+        if not self.memo[key]:
+            self.pruned += 1
+        return self.memo[key]
+
+    def _feasible(self, rows: Sequence[Row], eq: Sequence[Row]) -> bool:
         self.lps += 1
         P = self.poly(rows, eq)
         if self.exact_prune and P.mode is not Mode.EXACT:
@@ -498,13 +593,16 @@ class _Builder:
         if r.status is LPStatus.ERROR:
             raise InputError(f"LP failed while building LEGAL: {r.message}",
                              fix="report this plan; try --exact")
-        ok = r.status is not LPStatus.INFEASIBLE
-        if not ok:
-            self.pruned += 1
-        return ok
+        return r.status is not LPStatus.INFEASIBLE
 
     def strictly_below(self, rows: Sequence[Row], row: Row, eq: Sequence[Row] = ()) -> bool:
         """True if some point of the cell ``rows`` (and ``eq``) has ``row.a · x < row.b``."""
+        key = self._key("below", rows, eq, row)
+        if key not in self.memo:
+            self.memo[key] = self._strictly_below(rows, row, eq)
+        return self.memo[key]
+
+    def _strictly_below(self, rows: Sequence[Row], row: Row, eq: Sequence[Row]) -> bool:
         self.lps += 1
         P = self.poly(rows, eq)
         if self.exact_prune and P.mode is not Mode.EXACT:
@@ -525,6 +623,53 @@ def _row(P: HPolytope, k: int, label: str, sign: int = 1) -> Row:
     a = P.A_ub[k] if sign > 0 else -P.A_ub[k]
     b = P.b_ub[k] if sign > 0 else -P.b_ub[k]
     return Row(tuple(a), b, label)
+
+
+def _proportional(u: Sequence[Any], v: Sequence[Any], positive: bool) -> bool:
+    """True if ``u = λ v`` for some ``λ != 0`` (``λ > 0`` with ``positive``): exactly for
+    Fractions, up to a relative 1e-12 for floats."""
+    k = next((j for j, x in enumerate(v) if x != 0), None)
+    if k is None or u[k] == 0:
+        return False
+    if all(isinstance(x, Fraction | int) for x in (*u, *v)):
+        lam = Fraction(u[k]) / Fraction(v[k])
+        return (lam > 0 or not positive) and all(Fraction(x) == lam * Fraction(y)
+                                                for x, y in zip(u, v, strict=True))
+    uf, vf = np.asarray(u, float), np.asarray(v, float)
+    lam = uf[k] / vf[k]
+    if positive and lam <= 0:
+        return False
+    return bool(np.all(np.abs(uf - lam * vf) <= 1e-12 * (np.abs(uf) + 1e-300)))
+
+
+def _check_separation(contacts: Sequence[Contact], cells: Sequence[Cell],
+                      space: Space) -> list[str]:
+    """Soundness of every separation row (the cell contract ``H_l ⊆ {a·x >= b}``).
+
+    A row that is, up to a positive factor, the contact's own C-surface row ``N·x <= D`` or
+    ``−N·x <= −D`` (``H_l`` lies on ``N·x = D``), or the negation ``−e·x <= −f`` of one of its
+    extent rows ``e·x <= f``, is sound by the definition of ``H_l``: only the other rows are
+    checked by LP (:func:`fmkernel.lattice.check_cells`).  By construction every row is of the
+    first kind, so no LP is solved unless a contact's rows are not what they claim.
+    """
+    lifted = {c.id: c.polytope.lift(space) for c in contacts}
+    bad: list[str] = []
+    for cell in cells:
+        P = cell.polytope.lift(space)
+        left = []
+        for c in contacts:
+            k = cell.separation[c.id]
+            ab = [*P.A_ub[k], P.b_ub[k]]
+            H = lifted[c.id].to_mode(P.mode)
+            eq = [[*H.A_eq[j], H.b_eq[j]] for j in range(H.A_eq.shape[0])]
+            ext = [[*(-H.A_ub[j]), -H.b_ub[j]] for j in range(H.A_ub.shape[0])]
+            if not (any(_proportional(ab, e, False) for e in eq)
+                    or any(_proportional(ab, e, True) for e in ext)):
+                left.append(c)
+        if left:
+            sub = Cell(cell.id, cell.polytope, {c.id: cell.separation[c.id] for c in left})
+            bad.extend(check_cells(left, [sub]))
+    return bad
 
 
 def _neighbourhood_rows(space: Space, r: float, arm: float, mode: Mode) -> list[Row]:
@@ -549,7 +694,7 @@ def _neighbourhood_rows(space: Space, r: float, arm: float, mode: Mode) -> list[
 def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
                 mode: Mode = Mode.FLOAT, exact_prune: bool = False,
                 radius: float | None = None, check: bool = True,
-                parts: tuple[Any, Any] | None = None) -> Legal:
+                parts: tuple[Any, Any] | None = None, unions: bool = True) -> Legal:
     """Build the convex cells of LEGAL at one critical point (paper §4, DESIGN §5).
 
     Parameters
@@ -569,10 +714,18 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
     parts : (moving part, stationary part), optional
         Posed at the critical point; lets :func:`contact_groups` drop the planes a vertex's own
         part crosses (recommended; :func:`legal_at` passes them).
+    unions : bool
+        Refuse the configurations of :func:`unbuilt_unions` (default).  ``False`` builds the
+        intersection anyway: a subset of LEGAL (for experiments only).
 
     Returns
     -------
     Legal
+
+    Raises
+    ------
+    InputError
+        For a configuration of :func:`unbuilt_unions`.
     """
     contacts = tuple(contact_from_primitive(pc).to_mode(mode) for pc in primitive)
     if space is None:
@@ -581,6 +734,14 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
                              fix="pass the space of the plan")
         space = primitive[0].space
     assert space is not None
+    if unions:
+        why = unbuilt_unions(primitive, parts)
+        if why:
+            raise InputError(
+                "LEGAL is not built for this contact configuration (it would leave legal poses "
+                f"out): {why[0]}" + (f"; and {len(why) - 1} more" if len(why) > 1 else ""),
+                fix="choose a critical pose off the corner (e.g. slightly above the rim or "
+                "slightly inside the hole), or put the clearance in the geometry")
     groups = contact_groups(primitive, parts=parts)
     r, arm, tight = neighbourhood(contacts, space, radius=radius)
     bld = _Builder(space, mode, exact_prune)
@@ -661,7 +822,7 @@ def build_legal(primitive: Sequence[Any], space: Space | None = None, *,
             continue
         cells.append(Cell(f"L{len(cells) + 1}", bld.poly(rows), sep))
     if check and cells and contacts:
-        bad = check_cells(list(contacts), cells)
+        bad = _check_separation(contacts, cells, space)
         if bad:
             raise InputError(f"LEGAL construction gave unsound separation rows: {bad}",
                              fix="report this plan (a contact type with an unusual extent)")
@@ -707,7 +868,8 @@ def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
     Raises
     ------
     InputError
-        If LEGAL is empty (the contacts cannot all be cleared within the tolerances).
+        If LEGAL is empty (the contacts cannot all be cleared within the tolerances), or not
+        built for the configuration (:func:`unbuilt_unions`).
     """
     from .plan import Assembly, contacts_at, load_assembly
 
@@ -719,9 +881,19 @@ def legal_at(plan: Any, critical_point_id: str, mode: Mode = Mode.FLOAT,
         spec = next((c for c in asm.plan.critical_points if c.id == critical_point_id), None)
         if spec is not None and spec.legal_radius is not None:
             radius = float(spec.legal_radius)
+    parts = (asm.moving_at(cp.pose), asm.stationary)
+    why = unbuilt_unions(primitive, parts)
+    if why:
+        raise InputError(
+            f"LEGAL at critical point {critical_point_id!r} is not built for this contact "
+            f"configuration (it would leave legal poses out): {why[0]}"
+            + (f"; and {len(why) - 1} more" if len(why) > 1 else ""),
+            source=str(asm.plan.source), field=f"critical_points.{critical_point_id}",
+            fix="choose a critical pose off the corner (e.g. slightly above the rim or slightly "
+            "inside the hole), or put the clearance in the geometry")
     legal = build_legal(primitive, asm.plan.space(), mode=geo_mode,
-                        exact_prune=geo_mode is Mode.EXACT, radius=radius,
-                        parts=(asm.moving_at(cp.pose), asm.stationary))
+                        exact_prune=geo_mode is Mode.EXACT, radius=radius, parts=parts,
+                        unions=False)
     if not legal.cells:
         raise InputError(f"LEGAL is empty at critical point {critical_point_id!r}: the "
                          "contacts cannot all be cleared", source=str(asm.plan.source),

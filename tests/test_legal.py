@@ -29,10 +29,20 @@ import pytest
 from click.testing import CliRunner
 
 from fmkernel.cli import main
-from fmkernel.lattice import Lattice, check_cells, contact_lattice
-from fmkernel.legal import build_legal, contact_states, legal_at, neighbourhood, reach
+from fmkernel.errors import InputError
+from fmkernel.lattice import Cell, Lattice, check_cells, contact_lattice
+from fmkernel.legal import (
+    _check_separation,
+    build_legal,
+    contact_states,
+    legal_at,
+    neighbourhood,
+    reach,
+    unbuilt_unions,
+)
 from fmkernel.numbers import Mode
-from fmkernel.plan import contacts_at, dumps_plan, load_plan, loads_plan
+from fmkernel.plan import contacts_at, dumps_plan, load_assembly, load_plan, loads_plan
+from fmkernel.polytope import HPolytope
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -319,3 +329,78 @@ def test_bad_legal_radius_exits_2_naming_the_field(tmp_path: Path, value: str) -
         assert r.exit_code == 2, (value, r.output)
         assert "critical_points[0].legal_radius" in r.stderr, r.stderr
         assert "Traceback" not in r.output and len(r.stderr.strip().splitlines()) == 1
+
+
+# ---------------------------------------------------------------------------------------------
+# configurations LEGAL refuses (a union it would intersect); the separation-row check
+# ---------------------------------------------------------------------------------------------
+
+def box_mouth_plan():
+    """examples/box_peg_rim.toml at trajectory parameter 2: the 10 mm peg on the hole axis with
+    its base in the rim plane, every base corner on a corner of the hole's mouth."""
+    text = (EXAMPLES / "box_peg_rim.toml").read_text().replace('id = "rim"\nat = 1',
+                                                               'id = "mouth"\nat = 2')
+    return loads_plan(text, source="mouth.toml", base_dir=EXAMPLES)
+
+
+def test_corner_on_the_mouth_corner_is_refused_by_hand(tmp_path: Path) -> None:
+    """At the mouth each base corner touches the rim face (convex to the walls) and two walls
+    (concave to each other): it is clear above the rim OR beside both walls, and each base
+    edge lies on a rim edge (parallel convex edges).  Intersecting their halfspaces would keep
+    the peg above the rim, although moving straight down by 0.01 is free (walls at
+    ±(5.05 − τ), |τ| <= 0.02, peg ±5): legal_at refuses instead, and the CLI exits 2."""
+    plan = box_mouth_plan()
+    asm = load_assembly(plan)
+    parts = (asm.moving_at(asm.critical_point("mouth").pose), asm.stationary)
+    prim = contacts_at(asm, "mouth")
+    why = unbuilt_unions(prim, parts)
+    assert sum("both convex and concave" in w for w in why) == 4          # the four corners
+    assert sum("parallel edges" in w for w in why) == 4                    # the four edges
+    assert unbuilt_unions(prim) == [w for w in why if "parallel" not in w]  # no parts: corners
+    with pytest.raises(InputError, match="not built"):
+        legal_at(plan, "mouth")
+    with pytest.raises(InputError, match="not built"):
+        build_legal(prim, plan.space(), parts=parts)
+    # what the intersection would give: straight down is left out, straight up is in
+    small = build_legal(prim, plan.space(), parts=parts, unions=False)
+
+    def inside(x: list[float]) -> bool:
+        return any(c.polytope.contains(x, tol=1e-12) for c in small.cells)
+
+    assert inside([0, 0, 0.01, 0, 0, 0, 0, 0]) and not inside([0, 0, -0.01, 0, 0, 0, 0, 0])
+    f = tmp_path / "mouth.toml"
+    f.write_text(dumps_plan(plan))
+    r = CliRunner().invoke(main, ["states", str(f)])
+    assert r.exit_code == 2 and "not built" in r.stderr and "critical_points.mouth" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_no_example_configuration_is_refused() -> None:
+    """Vertices in concave corners only (blind-hole bottom: bottom and two walls, each pair
+    concave), or at convex edges only (slot mouth): nothing refused."""
+    for plan, cp in ((load_plan(EXAMPLES / "box_peg_blind_hole.toml"), "bottom"),
+                     (mouth_plan(), "mouth"), (load_plan(WALLS), "inrim")):
+        asm = load_assembly(plan)
+        parts = (asm.moving_at(asm.critical_point(cp).pose), asm.stationary)
+        assert unbuilt_unions(contacts_at(asm, cp), parts) == []
+
+
+def test_separation_check_proves_rows_syntactically_and_catches_a_wrong_row() -> None:
+    """Every separation row LEGAL builds is, up to a positive factor, the contact's C-surface
+    row or a negated extent row: sound by the definition of H_l.  A row moved off the
+    C-surface (N·x <= D + 0.1: H_l, on N·x = D, is not in {N·x >= D + 0.1}) is not, and the LP
+    fallback reports it; the same row scaled by 2 is accepted."""
+    plan = slot_plan()
+    legal = build_legal(contacts_at(plan, "rim"), plan.space())
+    cell = legal.cells[0]
+    space = plan.space()
+    assert _check_separation(legal.contacts, legal.cells, space) == []
+    P = cell.polytope
+    k = cell.separation["P1"]
+    for scale, shift, ok in ((2.0, 0.0, True), (1.0, 0.1, False)):
+        A = np.vstack([np.asarray(P.A_ub, float), scale * np.asarray(P.A_ub[k], float)])
+        b = np.append(np.asarray(P.b_ub, float), scale * float(P.b_ub[k]) + shift)
+        Q = HPolytope.build(P.space, A_ub=A, b_ub=b, labels_ub=[*P.labels_ub, "moved"])
+        moved = Cell("L1", Q, {**cell.separation, "P1": A.shape[0] - 1})
+        bad = _check_separation(legal.contacts, [moved], space)
+        assert (bad == []) == ok, bad
