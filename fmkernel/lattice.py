@@ -1011,6 +1011,8 @@ class _BinaryPool:
         #: the bounds as rows ``±x_j <= ±bound`` (float) with exact right-hand sides
         self.bound_A = np.array(rows, dtype=float).reshape(-1, n)
         self.bound_b = rhs
+        #: float point (by id, kept alive) -> its exactly moved versions that proved
+        self.snapped: dict[int, tuple[Any, list[tuple[list[int], int]]]] = {}
 
     def region(self, C: frozenset[int], j: int, delta: float | np.ndarray = 0.0
                ) -> LPProblem:
@@ -1123,6 +1125,18 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
     A_all = np.concatenate([p.A_ub, pool.bound_A])
     b_all = np.concatenate([p.b_ub, np.array([float(v) for v in pool.bound_b])])
     m = p.m_ub
+    msg0 = "the hot solve's point, moved exactly onto its active rows"
+    if isinstance(delta, np.ndarray):
+        msg0 += f": every other contact separated by >= {float(delta.min())!r}"
+    # the same float point moved exactly before (for another set or cell): try it as it is
+    cached = pool.snapped.get(id(fv.witness))
+    if cached is not None and cached[0] is fv.witness:
+        for pt0 in cached[1]:
+            r0, _ = _proved_point(p, pt0, msg0)
+            if r0 is not None:
+                claim0 = "exact" if isinstance(delta, np.ndarray) else "valid"
+                return Verdict(fv.cell, True, fv.exact, None, r0.witness,
+                               (Certificate(claim0, "witness", p, r0),)), C
     Ex, ex = E, [Fraction(float(v)) for v in e]
     r = None
     for _ in range(3):
@@ -1135,11 +1149,12 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
                          np.array([*ex, *b_exact], dtype=object))
         if pt is None:
             return None
-        msg = "the hot solve's point, moved exactly onto its active rows"
-        if isinstance(delta, np.ndarray):
-            msg += f": every other contact separated by >= {float(delta.min())!r}"
-        r, failed = _proved_point(p, pt, msg)
+        r, failed = _proved_point(p, pt, msg0)
         if r is not None:
+            if fv.witness is not None:
+                seen = pool.snapped.setdefault(id(fv.witness), (fv.witness, []))
+                if seen[0] is fv.witness and len(seen[1]) < 4:
+                    seen[1].append(pt)
             break
         if failed is None or not failed.startswith("ub["):
             return None
