@@ -284,8 +284,9 @@ def test_walls_example_verdict_by_hand() -> None:
     {P11} is not a valid state and the path is rejected."""
     from fmkernel.pipeline import run_pipeline
 
-    rep = run_pipeline(load_plan(WALLS), mode=Mode.EXACT)
-    assert rep.ok, rep.reasons
+    for mode, certify in ((Mode.FLOAT, False), (Mode.EXACT, False), (Mode.FLOAT, True)):
+        rep = run_pipeline(load_plan(WALLS), mode=mode, certify=certify)
+        assert rep.ok, (mode, certify, rep.reasons)
     cases = [({"{row = {rz = 1}, d = 0.001}": "{row = {rz = 1}, d = 0.00005}"},
               "pnt[0] at inrim step 0: undesired contact P9 is possible"),
              ({"{row = {ry = 1}, d = -0.003}": "{row = {ry = 1}, d = 0.0002}"},
