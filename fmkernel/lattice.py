@@ -964,6 +964,14 @@ def _proved_point(p: LPProblem, pt: tuple[list[int], int] | None, message: str
                     message=message), None
 
 
+def _is_binary(v: Any) -> bool:
+    """True when the exact number ``v`` (Fraction or int) is a binary64 float."""
+    d = v.denominator
+    if d & (d - 1) == 0 and abs(v.numerator) < 2**53 and d <= 2**1022:
+        return True                     # a 53-bit integer over a power of two
+    return bool(Fraction(float(v)) == v)
+
+
 class _BinaryPool:
     """Every contact's and cell's rows as floats, when the exact data ARE binary floats.
 
@@ -986,7 +994,7 @@ class _BinaryPool:
             vals += [*L.A_eq.ravel(), *L.b_eq, *L.A_ub.ravel(), *L.b_ub]
         for bl in ex_blocks:
             vals += [*bl[0].ravel(), *bl[1]]
-        self.ok = all(Fraction(float(v)) == v for v in vals)
+        self.ok = all(_is_binary(v) for v in vals)
 
         def f(a: np.ndarray) -> np.ndarray:
             return np.asarray(a, dtype=float)
@@ -2101,8 +2109,12 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext
         ws = [pr.exact_points[i] for i in use]
         x = [sum(col, Fraction(0)) / len(ws) for col in zip(*ws, strict=True)]
         others = [k for k in range(N) if k not in C]
-        B, d = pool.sep_exact[j]
-        delta = min(d[k] - sum((a * xi for a, xi in zip(B[k], x, strict=True)), Fraction(0))
+        # the smallest separation slack, exactly: x = xn / xd, rows D_k·[B_k | d_k] integer
+        xd = math.lcm(*(v.denominator for v in x))
+        xn = [v.numerator * (xd // v.denominator) for v in x]
+        rows = pr.hom_rows(j, ctx)
+        delta = min(Fraction(-sum(g * v for g, v in zip(rows.i_sep[k][0], xn, strict=False))
+                             - rows.i_sep[k][0][len(xn)] * xd, rows.i_sep[k][1] * xd)
                     for k in others)
         if not delta > 0:
             return None                    # cannot happen (lemma 2); decided elsewhere
