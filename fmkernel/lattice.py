@@ -1739,7 +1739,10 @@ class _CellFacts:
 
 
 class _SharedPoints:
-    """Every optimum found in one cell, offered to the other cells it lies in (float).
+    """Every optimum found in one cell, offered to the later cells it lies in (float).
+
+    (Later: the cells are enumerated in order, so a point helps the cells whose pairs are
+    still to be decided; offering it to the earlier cells too saved no LP on the benchmarks.)
 
     A point ``x`` of cell ``L_j`` with ``C ⊆ T(x)`` that also satisfies every row of ``L_k``
     (to the same relative ``1e-9`` as ``T``) lies in ``R_k(C)`` as well; which contacts are
@@ -1778,13 +1781,13 @@ class _SharedPoints:
         self.facts = facts
 
     def spread(self, x: np.ndarray, Tm: int, home: int) -> None:
-        """Offer the point ``x`` (contacts ``Tm`` made) of cell ``home`` to the other cells."""
+        """Offer the point ``x`` (contacts ``Tm`` made) of cell ``home`` to the later cells."""
         if self.K < 2 or self.sep_A is None:
             return
         scale = 1.0 + float(np.abs(x).max(initial=0.0))
         bad = (self.A @ x - self.b) > 1e-9 * (self.b_abs + scale * self.row_max)
         out = np.bincount(self.owner[bad], minlength=self.K).tolist()
-        inside = [k for k in range(self.K) if k != home and not out[k]]
+        inside = [k for k in range(home + 1, self.K) if not out[k]]
         if not inside:
             return
         N = self.N
