@@ -144,7 +144,35 @@ def draw_lattice(lattice: Lattice, path: Sequence[Any], title: str) -> bytes:
     return _png(fig)
 
 
+#: Lattices with more states than this are not laid out (graphviz takes minutes on the 26,872
+#: valid sets of ``box_peg_blind_hole.toml`` at "bottom"): the PNG lists the PNT's path and
+#: the counts, the ``.dot`` file keeps the whole lattice.
+MAX_DRAWN_STATES = 400
+
+
+def _path_only_png(lattice: Lattice, path: Sequence[Any], title: str) -> bytes:
+    """A matplotlib PNG of the path C_0 → … → C_l of a lattice too large to draw."""
+    plt = _pyplot()
+    labels = ["{" + ", ".join(n.contacts) + "}" if n.contacts else "∅"
+              for n in path if n is not None]
+    valid = sum(1 for s in lattice.states if s.valid)
+    fig, ax = plt.subplots(figsize=(7, 1.8 + 0.8 * len(labels)))
+    for k, label in enumerate(labels):
+        ax.text(0.5, len(labels) - 1 - k, label, ha="center", va="center", fontsize=10,
+                color=PATH_COLOR, bbox={"boxstyle": "round", "fc": "white", "ec": PATH_COLOR,
+                                        "lw": 2})
+    ax.set_xlim(0, 1)
+    ax.set_ylim(-0.8, max(len(labels), 1) - 0.2)
+    ax.set_axis_off()
+    ax.set_title(f"{title}\n{valid} valid sets, {len(lattice.contact_states)} contact states: "
+                 "too many to draw\n(the .dot file has them all); red: the PNT's path",
+                 fontsize=9)
+    return _png(fig)
+
+
 def _lattice_png(dot: str, lattice: Lattice, path: Sequence[Any], title: str) -> bytes:
+    if len(lattice.states) > MAX_DRAWN_STATES:
+        return _path_only_png(lattice, path, title)
     exe = shutil.which("dot")
     if exe is None:
         return draw_lattice(lattice, path, title)
