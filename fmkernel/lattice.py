@@ -1019,6 +1019,7 @@ class _BinaryPool:
         #: the bounds as rows ``±x_j <= ±bound`` (float) with exact right-hand sides
         self.bound_A = np.array(rows, dtype=float).reshape(-1, n)
         self.bound_b = rhs
+        self.bound_bf = np.array([float(v) for v in rhs], dtype=float)
         #: float point (by id, kept alive) -> its exactly moved versions that proved
         self.snapped: dict[int, tuple[Any, list[tuple[list[int], int]]]] = {}
 
@@ -1131,7 +1132,7 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
         delta = dl
     p = pool.region(C, j, delta)
     A_all = np.concatenate([p.A_ub, pool.bound_A])
-    b_all = np.concatenate([p.b_ub, np.array([float(v) for v in pool.bound_b])])
+    b_all = np.concatenate([p.b_ub, pool.bound_bf])
     m = p.m_ub
     msg0 = "the hot solve's point, moved exactly onto its active rows"
     if isinstance(delta, np.ndarray):
