@@ -22,7 +22,8 @@ compared: valid sets and exact sets must agree).  Float mode is
 inference, ``dimensions=False``); certified mode the same with ``certify=True``.
 
 Prints per example: candidate verdicts ``(C, cell)``, LPs actually solved, µs per verdict, the
-total, and the speed-ups.  Each timed run is the best of ``--repeat`` runs.
+total, and the speed-ups.  Float runs are the best of ``--repeat`` runs; on the two box
+examples the naive and certified runs too (the prism's naive and certified runs once).
 
 Usage::
 
@@ -256,8 +257,10 @@ def _best(fn: Any, repeat: int) -> tuple[float, Any]:
 
 
 def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat: int = 1,
-        certified: bool = True, naive_repeat: int = 1) -> dict[str, Any]:
-    """Time naive, float and certified enumeration of one example; check they agree."""
+        certified: bool = True, naive_repeat: int = 1, cert_repeat: int = 1) -> dict[str, Any]:
+    """Time naive, float and certified enumeration of one example; check they agree.
+
+    Each is the best of its repeat count (``naive_repeat``, ``repeat``, ``cert_repeat``)."""
     contact_lattice(contacts, cells, dimensions=False)       # warm-up (imports, HiGHS banner)
     t_naive, (nv, ne, n_lps) = _best(lambda: naive_lattice(contacts, cells), naive_repeat)
     t_float, lat = _best(lambda: contact_lattice(contacts, cells, dimensions=False), repeat)
@@ -274,7 +277,7 @@ def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat
     }
     if certified:
         t_cert, lc = _best(lambda: contact_lattice(contacts, cells, dimensions=False,
-                                                   certify=True), 1)
+                                                   certify=True), cert_repeat)
         cv, ce = _index_sets(lc)
         row.update(cert_s=t_cert, cert_lps=lc.stats.lattice_lps + lc.stats.certify_lps
                    + lc.stats.exact_lps, agree_cert=(cv, ce) == (fv, fe),
@@ -328,10 +331,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"# {platform.python_version()} on {platform.machine()}, "
           f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
     rows = []
+    # the small examples: naive, float and certified each the best of --repeat runs (on a
+    # shared machine one run of each can land in a busy moment); the prism: float best of
+    # --repeat, naive (~1 min) and certified once
     cts, cells = box_inputs()
-    rows.append(run("box (legal.py)", cts, cells, repeat=args.repeat))
+    rows.append(run("box (legal.py)", cts, cells, repeat=args.repeat, naive_repeat=args.repeat,
+                    cert_repeat=args.repeat))
     cts, cells = box_inputs(split=True)
-    rows.append(run("box (split cells)", cts, cells, repeat=args.repeat))
+    rows.append(run("box (split cells)", cts, cells, repeat=args.repeat,
+                    naive_repeat=args.repeat, cert_repeat=args.repeat))
     if not args.quick:
         cts, cells = prism_inputs(args.sides)
         rows.append(run(f"prism {args.sides}-gon", cts, cells, repeat=args.repeat,

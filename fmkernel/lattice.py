@@ -1753,8 +1753,10 @@ class _SharedPoints:
     """
 
     def __init__(self, rows: _FloatRows, cells: Sequence[Cell], space: Space,
-                 facts: Sequence[_CellFacts]) -> None:
+                 facts: Sequence[_CellFacts], ids: Sequence[str]) -> None:
         n = space.dim
+        pos = {c: k for k, c in enumerate(ids)}
+        self._order = pos.__getitem__
         A, b, owner = [], [], []
         for k, cell in enumerate(cells):
             P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
@@ -1773,6 +1775,23 @@ class _SharedPoints:
         self.b_abs = np.abs(self.b) + 1.0
         self.row_max = np.abs(self.A).max(axis=1, initial=0.0)
         self.K = len(cells)
+        # rows by value, for sharing dual supports: every cell's equality / inequality rows
+        # and, per contact, its separation row
+        self.eq_keys: list[list[bytes]] = []
+        self.ub_keys: list[list[bytes]] = []
+        self.sep_keys: list[list[bytes]] = []
+        for cell in cells:
+            P = cell.polytope.lift(space).to_mode(Mode.FLOAT)
+            Ae = np.asarray(P.A_eq, float).reshape(-1, n)
+            Au = np.asarray(P.A_ub, float).reshape(-1, n)
+            ek = [np.append(Ae[i], float(P.b_eq[i])).tobytes() for i in range(Ae.shape[0])]
+            uk = [np.append(Au[i], float(P.b_ub[i])).tobytes() for i in range(Au.shape[0])]
+            self.eq_keys.append(ek)
+            self.ub_keys.append(uk)
+            self.sep_keys.append([uk[i] for i in (cell.separation[c] for c in
+                                                  sorted(cell.separation, key=self._order))])
+        self.eq_sets = [set(k) for k in self.eq_keys]
+        self.ub_sets = [set(k) for k in self.ub_keys]
         self.N = len(rows.sep[0][1]) if rows.sep else 0
         # every cell's separation rows stacked (K·N rows), for the slacks S_k(x) at once
         self.sep_A = np.concatenate([B[:, :n] for B, _ in rows.sep]) if rows.sep else None
@@ -1780,6 +1799,31 @@ class _SharedPoints:
         self.sep_d = np.concatenate([d for _, d in rows.sep]) if rows.sep else None
         self.bits = [1 << i for i in range(self.N)]
         self.facts = facts
+
+    def spread_support(self, c: int, zm: int, row_dual: np.ndarray, model: Any,
+                       home: int) -> None:
+        """Offer the support ``Z`` (mask ``zm``) of a ``t* = 0`` solve of C in cell ``home``
+        to the later cells that hold every row its duals use.
+
+        The optimal duals ``y`` of C's LP in ``L_home`` (``c = Aᵀy + z``) are dual feasible
+        for C's LP in ``L_k`` when each row with ``y_i ≠ 0`` is a row of ``L_k``'s LP with the
+        same data and sense (the cell's rows; the slack rows of the contacts in Z must be
+        their separation rows in ``L_k`` too; the contacts' rows and the bounds are the same
+        everywhere), with dual objective ``t* = 0``.  When C is valid in ``L_k`` (lemma 1,
+        checked by :func:`_infer`), ``t*_k >= 0`` and weak duality make ``y`` optimal there,
+        so by complementary slackness the rows of Z are tight on all of ``R_k(C)``: lemma 3
+        holds in ``L_k`` with the same support."""
+        u = np.abs(row_dual)
+        lim = 1e-9 * max(float(u.max(initial=0.0)), 1e-300)
+        q, m = model.q, model.m
+        eq = [self.eq_keys[home][i] for i in np.flatnonzero(u[:q] > lim).tolist()]
+        ub = [self.ub_keys[home][i] for i in np.flatnonzero(u[q:q + m] > lim).tolist()]
+        sl = np.flatnonzero(u[model.i_slack:model.i_slack + model.N] > lim).tolist()
+        for k in range(home + 1, self.K):
+            if not (self.eq_sets[k].issuperset(eq) and self.ub_sets[k].issuperset(ub)):
+                continue
+            if all(self.sep_keys[k][s] == self.sep_keys[home][s] for s in sl):
+                self.facts[k].add_support(c, zm)
 
     def spread(self, x: np.ndarray, Tm: int, home: int) -> None:
         """Offer the point ``x`` (contacts ``Tm`` made) of cell ``home`` to the later cells."""
@@ -1847,7 +1891,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
                   fallback: Callable[[frozenset[int]], LPResult],
                   rays: dict[frozenset[int], LPResult] | None = None,
                   duals: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = None,
-                  spread: Callable[[np.ndarray, int], None] | None = None
+                  spread: Callable[[np.ndarray, int], None] | None = None,
+                  share: Callable[[int, int, np.ndarray], None] | None = None
                   ) -> list[Verdict]:
     """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
 
@@ -1895,6 +1940,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
             zm = _mask(k for k, v in enumerate(dz) if v > lim) & ~c
             if zm:
                 facts.add_support(c, zm)
+                if share is not None:
+                    share(c, zm, model.duals()[0])
         if duals is not None and not exact and r.slack_duals is not None:
             duals[C] = model.duals()      # certified mode: read while they are current
         out.append(Verdict(cell.id, True, exact, t, x))
@@ -2213,6 +2260,9 @@ class _HotCell:
         self.ahead: dict[frozenset[int], Verdict] = {}
         self.spread: Callable[[np.ndarray, int], None] | None = (
             None if shared is None else lambda x, t: shared.spread(x, t, j))
+        self.share: Callable[[int, int, np.ndarray], None] | None = (
+            None if shared is None or shared.K < 2 else
+            lambda c, z, u: shared.spread_support(c, z, u, model, j))
 
     def infer_invalid(self, C: frozenset[int]) -> None:
         """C is invalid by the current dual ray (it uses no row of a contact outside C):
@@ -2235,7 +2285,7 @@ class _HotCell:
         dus: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = (
             None if ctx is None else {})
         hv = _hot_verdicts(self.model, sets, self.cell, self.facts, self.stats, self.n,
-                           self.fallback, rays, dus, self.spread)
+                           self.fallback, rays, dus, self.spread, self.share)
         for C, v in zip(sets, hv, strict=True):
             if ctx is not None:
                 assert rays is not None and dus is not None
@@ -2457,7 +2507,8 @@ def contact_lattice(
                         _CellProofs(), [cls_exact[j].separation[c.id] for c in cts_exact])
                     if shared is None:
                         all_facts = [_CellFacts(len(cts)) for _ in cls_]
-                        shared = _SharedPoints(rows, cls_, space, all_facts)
+                        shared = _SharedPoints(rows, cls_, space, all_facts,
+                                               [c.id for c in cts])
                     hot[j] = _HotCell(rows.hot_model(cts, cell, j, space), cell, j,
                                       shared.facts[j], stats, n,
                                       _cold(run, cts, cell, space), ctx, shared)
