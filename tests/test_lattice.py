@@ -1079,3 +1079,49 @@ def test_motzkin_vector_re_embedded_in_supersets() -> None:
                         _check_certificate(item)
                         checked += 1
     assert checked > 0 and refused >= 0
+
+
+def _past_extent_cells(cts: Sequence[Contact], cell: Cell) -> list[Cell]:
+    """``cell`` plus, per contact with an extent row ``e·x <= f``, the cell with that
+    contact's separation row replaced by ``−e·x <= −f`` (the contact is past its extent):
+    many cells sharing most rows, as the benchmark's split box."""
+    space = cell.polytope.space
+    P = cell.polytope.to_mode(Mode.EXACT)
+    out = [cell]
+    for k, c in enumerate(cts):
+        H = c.polytope.lift(space).to_mode(Mode.EXACT)
+        if not H.A_ub.shape[0]:
+            continue
+        A = np.array(P.A_ub, dtype=object)
+        b = np.array(P.b_ub, dtype=object)
+        r = cell.separation[c.id]
+        A[r], b[r] = -H.A_ub[0], -H.b_ub[0]
+        poly = HPolytope.build(space, A_ub=A, b_ub=b, mode=Mode.EXACT,
+                               labels_ub=list(P.labels_ub))
+        out.append(Cell(f"L{k}", poly, dict(cell.separation)))
+    return out
+
+
+def test_shared_points_and_supports_across_cells_against_brute_force() -> None:
+    """Points and dual supports offered between cells that share rows (lemmas 1–3 in the
+    other cells): the float and certified lattices still equal the brute force, cell by
+    cell, and some verdicts are decided with no LP."""
+    inferred = 0
+    for seed in range(8):
+        cts, cells = random_example(seed)
+        many = _past_extent_cells(cts, cells[0])
+        truth = brute_force(cts, many)
+        fl = contact_lattice(cts, many, dimensions=False)
+        assert lattice_map(fl) == truth, seed
+        ex = contact_lattice(cts, many, mode=Mode.EXACT, dimensions=False)
+        assert {s.key: (s.cells, s.exact_cells) for s in fl.states if s.valid} == {
+            s.key: (s.cells, s.exact_cells) for s in ex.states if s.valid}, seed
+        ce = contact_lattice(cts, many, certify=True, dimensions=False)
+        assert lattice_map(ce) == truth, seed
+        for s in (*ce.states, *ce.invalid):
+            for v in s.verdicts:
+                for c in v.certificates:
+                    if c.kind != "exact-lp":
+                        _check_certificate(c)
+        inferred += fl.stats.inferred
+    assert inferred > 0
