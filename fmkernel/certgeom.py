@@ -1026,20 +1026,16 @@ def derive_region(rec: Any, region: Poly, blocks: Mapping[str, Poly]) -> Poly | 
                 tuple(b))
 
 
-def _target(blocks: Mapping[str, Poly], name: Any, velocity: Sequence[Fraction],
-            pose: Sequence[str], onto: Sequence[str]) -> tuple[tuple[Fraction, ...], Fraction]:
-    """The new contact's C-surface row ``σ N · y <= σ D`` lifted onto ``onto``, oriented so that
-    ``σ N · v > 0`` for ``v`` the sum of the cone generators (the motion approaches the
-    contact)."""
+def _target(blocks: Mapping[str, Poly], name: Any, onto: Sequence[str]
+            ) -> tuple[tuple[Fraction, ...], Fraction]:
+    """The new contact's "before" row ``−N · y <= −D`` lifted onto ``onto``: the separated side
+    ``g = N · y − D >= 0`` of its C-surface (the gap convention of ``docs/contacts.md``: the
+    free side is fixed by the contact, not by the motion)."""
     blk = _block(blocks, name, "target")
     if len(blk.A_eq) != 1:
         raise _Bad(f"target block {name} has {len(blk.A_eq)} equality rows, not one C-surface")
     N = _lift_row(blk.A_eq[0], blk.variables, onto)
-    nv = _dot([N[onto.index(v)] for v in pose], velocity)
-    if nv == 0:
-        raise _Bad("the velocity cone's axis is parallel to the target's C-surface")
-    s = 1 if nv > 0 else -1
-    return tuple(s * x for x in N), s * blk.b_eq[0]
+    return tuple(-x for x in N), -blk.b_eq[0]
 
 
 def _sqrt_upper(q: Fraction, bits: int = 160) -> Fraction:
@@ -1184,14 +1180,14 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
     """The lifted sound forward projection F_i of DESIGN §6 (:func:`fmkernel.sound_proj.
     sound_step`) from its start region and the recorded velocity cone K_i.
 
-    ``rec = {"start", "step", "target", "generators"}``: ``start`` names R_i — a block, or the
-    F_{i−1} block of another projection record, whose landing set R_i = F_{i−1} ∩ {σN·y = σD}
-    is used —, ``step`` = i, ``target`` the new contact's block and ``generators`` the cone
-    generators k_j (pose order; the target row is oriented by their sum).  Over the variables
-    of R_i, then ``s<i>.<pose>`` and ``lam<i>_<j> >= 0``:
+    ``rec = {"start", "step", "target", "cone" | "generators"}``: ``start`` names R_i — a
+    block, or the F_{i−1} block of another projection record, whose landing set R_i = F_{i−1} ∩
+    {−N·y = −D} is used —, ``step`` = i, ``target`` the new contact's block, and the velocity
+    cone K_i: a ``cone`` proved by :func:`derive_cone`, or recorded ``generators`` k_j (pose
+    order).  Over the variables of R_i, then ``s<i>.<pose>`` and ``lam<i>_<j> >= 0``:
 
         R_i's rows with their pose columns moved to s;     y_pose − s_pose − Σ_j lam_j k_j = 0;
-        σ N · y <= σ D (before the new contact);           the space's pose bounds on s.
+        −N · y <= −D (before the contact: its separated side);   the space's pose bounds on s.
     """
     try:
         if not isinstance(rec, Mapping) or not (("cone" in rec) ^ ("generators" in rec)):
@@ -1206,18 +1202,13 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
             prev = records[r["start"]]
             if not isinstance(prev, Mapping):
                 raise _Bad("start: malformed projection record")
-            trans, rot = _pose_names(start.variables)
-            ppose = [v for v in start.variables if v in trans + rot]
-            pv = [sum(c, Fraction(0)) for c in zip(*_generators(prev, blocks, records,
-                                                               ppose), strict=True)]
-            a, d = _target(blocks, prev.get("target"), pv, ppose, start.variables)
+            a, d = _target(blocks, prev.get("target"), start.variables)
             start = Poly(start.variables, start.lower, start.upper, (*start.A_eq, a),
                          (*start.b_eq, d), start.A_ub, start.b_ub)
         trans, rot = _pose_names(start.variables)
         pose = [v for v in start.variables if v in trans + rot]
         pidx = [start.variables.index(v) for v in pose]
         K = _generators(r, blocks, records, pose)
-        v = [sum(c, Fraction(0)) for c in zip(*K, strict=True)]
         n_old, n_p, n_l = len(start.variables), len(pose), len(K)
         variables = (*start.variables, *(f"s{i}.{x}" for x in pose),
                      *(f"lam{i}_{j}" for j in range(n_l)))
@@ -1236,7 +1227,7 @@ def derive_projection(rec: Any, blocks: Mapping[str, Poly],
             for j in range(n_l):
                 row[n_old + n_p + j] = -K[j][k]
             motion.append(tuple(row))
-        N, D = _target(blocks, r["target"], v, pose, start.variables)
+        N, D = _target(blocks, r["target"], start.variables)
         A_ub = [widen(a) for a in start.A_ub] + [tuple(N) + (Fraction(0),) * (n_p + n_l)]
         b_ub = [*start.b_ub, D]
         for k, c in enumerate(pidx):

@@ -333,8 +333,9 @@ def test_start_region_is_the_box_and_the_initial_contacts() -> None:
 
 def test_lifted_forward_projection_by_hand() -> None:
     """DESIGN §6 / sound_proj.sound_step, planar, R = {dx <= 1, |dx| <= 5 as bounds}, target
-    dz = −1, cone generators (0, −1, 0), (1, −1, 0): their sum moves down, so the target row
-    is oriented −dz <= 1.  Over (dx, dz, dθ, s0.dx, s0.dz, s0.dθ, lam0_0, lam0_1):
+    the contact dz = −1 (gap dz + 1, separated above), cone generators (0, −1, 0), (1, −1, 0):
+    "before the contact" is the separated side −dz <= 1.  Over (dx, dz, dθ, s0.dx, s0.dz,
+    s0.dθ, lam0_0, lam0_1):
     s0.dx <= 1 (R's row on the start pose); y − s − Σ lam_j k_j = 0; −dz <= 1; ±s0.dx <= 5.
     The next step starts on the landing set F_0 ∩ {−dz = 1}."""
     from fmkernel.certgeom import derive_projection, poly_difference
