@@ -450,15 +450,12 @@ def _feature(obj: Any, kind: str, d: int, what: str) -> dict[str, Any]:
             fn = f["face_normals"]
             if not isinstance(fn, list) or len(fn) != 2:
                 raise _Bad(f"{what}.face_normals must be the two faces' unit normals")
+            # (not required to be exactly perpendicular to the edge: an irrational normal is
+            # modelled by a rational unit vector near it, DESIGN §8)
             out["face_normals"] = [_unit(v, 3, f"{what}.face_normals[{i}]")
                                    for i, v in enumerate(fn)]
-            for i, v in enumerate(out["face_normals"]):
-                if _dot(v, e) != 0:
-                    raise _Bad(f"{what}.face_normals[{i}] is not perpendicular to the edge")
         else:
             out["normal"] = _unit(f["normal"], 2, f"{what}.normal")
-            if _dot(out["normal"], e) != 0:
-                raise _Bad(f"{what}.normal is not perpendicular to the edge")
     return out
 
 

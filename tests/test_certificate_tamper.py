@@ -270,3 +270,19 @@ def test_malformed_records_give_a_message_not_a_traceback(box_cert, value) -> No
         except CertificateFormatError:
             continue
         assert not rep.valid, path
+
+
+def test_a_modelled_irrational_normal_is_re_derived_and_tamper_proof() -> None:
+    """The chamfer (a 45° edge) has an irrational normal, modelled by a rational unit vector
+    (DESIGN §8) not exactly perpendicular to the edge; its contact block still re-derives, and
+    every number of the certificate changed in turn is rejected."""
+    rep = run_pipeline(load_plan(EX / "planar_peg_chamfer_descent.toml"), certify=True)
+    cert = build_certificate(certificate_items(rep))
+    check = check_certificate(cert)
+    assert check.valid and check.items[0].reason == ""
+    geo = cert["items"][0]
+    n = [F(x) for x in geo["contacts"]["chamfer/contact/P1"]["stationary"]["normal"]]
+    assert n[0] ** 2 + n[1] ** 2 == 1 and n[0] != -n[1]
+    paths = _all_paths(cert)
+    bad = [p for p in paths if not _rejected(_tampered(cert, p), p)]
+    assert len(paths) > 200 and bad == []
