@@ -30,7 +30,7 @@ import numpy as np
 import pytest
 
 from fmkernel.lattice import contact_lattice
-from fmkernel.legal import build_legal, legal_at
+from fmkernel.legal import build_legal, legal_at, reach
 from fmkernel.numbers import Mode
 from fmkernel.overlap import (
     ConvexPiece,
@@ -348,14 +348,9 @@ class PlanarSlot(Example):
         if cp in EXTRA:
             text = (EXAMPLES / "planar_peg_slot.toml").read_text().replace(
                 'id = "inside"\nat = 2.5', f'id = "{cp}"\n{EXTRA[cp]}')
+            # at "bottom" the automatic neighbourhood reaches the walls (r = 0.05, see
+            # test_bottom_groups_by_hand); the extent-slack rule alone gave 0.002
             self.init_plan(loads_plan(text, source=cp, base_dir=EXAMPLES), cp)
-            if cp == "bottom":
-                # the automatic neighbourhood is 0.002 here (an extent row has only the
-                # clearance as slack); sample a 10× larger box, its extent rows handled
-                asm = load_assembly(self.plan)
-                pose = asm.critical_point(cp).pose
-                self.legal = build_legal(self.primitive, self.space, radius=0.02,
-                                         parts=(asm.moving_at(pose), asm.stationary))
         else:
             super().__init__("planar_peg_slot.toml", cp)
         self.c = np.array(CENTRES[cp])
@@ -512,6 +507,11 @@ def test_bottom_groups_by_hand() -> None:
     each top corner V1 at the mouth corner V3 has one usable plane, the wall (V1 beside it, V3
     beside the peg's side); "V1 above the rim" and "V3 above the peg's top" are idle."""
     ex = example("slot-bottom")
+    # the neighbourhood by hand: a bottom corner on a wall, gap dx − τ_w + 0.01, is up to
+    # 0.015 away (|τ_w| <= 0.005; weight 1); a top corner on a wall, dx − 2 dθ − τ_w + 0.01,
+    # weighs 1 + 2/ℓ = 2 (ℓ = 2): 0.0075.  Twice 0.015, rounded up: r = 0.05
+    assert ex.legal.arm == 2.0 and ex.legal.radius == 0.05
+    assert max(reach(ex.legal.contacts, ex.space)) == pytest.approx(0.015, rel=1e-12)
     ids = [c.id for c in ex.legal.contacts]
     by = {tuple(tuple(ids[i] for i in ax) for ax in g.axes): tuple(ids[i] for i in g.idle)
           for g in ex.legal.groups}
