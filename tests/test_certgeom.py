@@ -428,3 +428,50 @@ def test_atan_lower_is_a_tight_lower_bound() -> None:
             exact = mpmath.atan(mpmath.mpf(t.numerator) / t.denominator)
             gap = exact - mpmath.mpf(lo.numerator) / lo.denominator
             assert 0 <= gap < mpmath.mpf(10) ** -40
+
+
+def test_a_two_step_chain_of_the_kernel_re_derives() -> None:
+    """The checker's construction agrees with :func:`fmkernel.sound_proj.sound_chain` over two
+    steps (down onto a floor, then sliding along it to a wall): F_1 starts on F_0's landing
+    set and its cone is tangent to the floor (the chain's active contacts)."""
+    import numpy as np
+
+    from fmkernel.certgeom import check_geometry
+    from fmkernel.numbers import Mode
+    from fmkernel.polytope import HPolytope
+    from fmkernel.sound_proj import sound_chain
+    from fmkernel.space import Space, Variable
+    from fmkernel.uncertainty import VelocityError, initial_region
+
+    space = Space.pose(planar=True).extend([Variable("tau", F(-1, 10), F(1, 10),
+                                                     kind="tolerance")])
+    R0 = initial_region(space, [F(1, 20), F(1, 20), F(1, 50)], [0, F(1, 2), 0], Mode.EXACT)
+    floor = HPolytope.build(space, A_eq=[[0, 1, 0, 0]], b_eq=[0], mode=Mode.EXACT)
+    wall = HPolytope.build(space, A_eq=[[-1, 0, 0, 1]], b_eq=[-1], mode=Mode.EXACT)
+    steps = sound_chain(R0, [[0, -1, 0], [1, 0, 0]], [floor, wall],
+                        VelocityError(half_angle="1/10"))
+
+    def cone(st: Any) -> dict[str, Any]:
+        G = np.asarray(st.cone.generators, dtype=object)[:, :3]
+        v = list(np.asarray(st.cone.v, dtype=object)[:3])
+        q = [[(a - b) / 2 for a, b in zip(G[2 * j], G[2 * j + 1], strict=True)]
+             for j in range(len(G) // 2)]
+        return {"velocity": [str(x) for x in v], "half_angle": "1/10",
+                "tan": str(st.cone.tan_bound), "spokes": [[str(x) for x in r] for r in q]}
+
+    blocks = {"R0": R0.to_lp(), "floor": floor.to_lp(), "wall": wall.to_lp(),
+              "F0": steps[0].F.lifted.to_lp(), "F1": steps[1].F.lifted.to_lp()}
+    item = {"blocks": {}, "regions": {"R0": {"center": ["0", "1/2", "0"],
+                                             "half_widths": ["1/20", "1/20", "1/50"],
+                                             "contacts": []}},
+            "projections": {
+                "F0": {"start": "R0", "step": 0, "target": "floor", "cone": cone(steps[0])},
+                "F1": {"start": "F0", "step": 1, "target": "wall", "cone": cone(steps[1])}}}
+    chk, recorded = check_geometry(item, blocks)
+    assert chk.ok, chk.reason
+    assert recorded == ("block floor (no record: its rows)", "block wall (no record: its rows)")
+    # the second step's cone is 1-dimensional laterally (θ only, dz pinned by the floor)
+    assert len(item["projections"]["F1"]["cone"]["spokes"]) == 1
+    # started from R_0 instead of the landing set, F_1 differs
+    item["projections"]["F1"]["start"] = "R0"
+    assert not check_geometry(item, blocks)[0].ok
