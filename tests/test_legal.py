@@ -257,6 +257,19 @@ def test_walls_neighbourhood_reaches_every_wall_contact_by_hand() -> None:
     assert set(small.unreached) == set(far)
 
 
+def test_walls_neighbourhood_is_capped_at_0_2_rad() -> None:
+    """With the walls receding by dc = 2 the vertex contacts are 2.02/(1 + 1/√2) = 1.18 away
+    and the edge contacts 2.02/(1 + √2) = 0.84: twice 1.18 would be 2.37 → 5, but rotations
+    stay within 0.2 rad: r <= 0.2 · 5√2 = 1.41 → 1.  The eight vertex–wall contacts are
+    unreached (reported), the edge–rim-edge ones reached."""
+    plan = loads_plan(walls_text(**{"dc = 0.05": "dc = 2"}), source="far.toml")
+    legal = legal_at(plan, "inrim")
+    assert legal.radius == 1.0
+    kinds = {pc.id: pc.type for pc in contacts_at(plan, "inrim")}
+    assert sorted(legal.unreached) == sorted(i for i, t in kinds.items() if t == "vertex_face")
+    assert len(legal.unreached) == 8
+
+
 def test_walls_states_by_hand() -> None:
     """The wall contacts are states now.  P11 (E3 on the x− rim edge) alone: dx = −0.05 + τ_x
     with the rotations keeping the rest off — exact.  The whole x− side on the wall, {P1, P3,
