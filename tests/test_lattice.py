@@ -1125,3 +1125,31 @@ def test_shared_points_and_supports_across_cells_against_brute_force() -> None:
                         _check_certificate(c)
         inferred += fl.stats.inferred
     assert inferred > 0
+
+
+def test_invalid_singletons_read_off_a_pairs_dual_ray_certified() -> None:
+    """The comb: in cell K_j only l_j and l_j+1 are valid, so most pairs decided ahead are
+    infeasible and their dual rays (using one contact's rows, or none) decide singletons with
+    no LP.  The certified lattice equals the brute force and every invalid verdict carries a
+    Farkas vector that re-checks with Fractions."""
+    cts, cells = comb_example(6, Mode.EXACT)
+    truth = brute_force(cts, cells)
+    fl = contact_lattice(cts, cells, dimensions=False)
+    ce = contact_lattice(cts, cells, certify=True, dimensions=False)
+    assert lattice_map(fl) == lattice_map(ce) == truth
+    # verdicts by hand: 5 for ∅, 6·5 singletons, 5 pairs {l_j, l_j+1}
+    verdicts = (sum(len(s.verdicts) for s in fl.states if s.valid)
+                + sum(len(s.verdicts) for s in fl.invalid))
+    assert verdicts == 5 + 6 * 5 + 5
+    assert fl.stats.lattice_lps + fl.stats.inferred == verdicts + fl.stats.discarded
+    assert fl.stats.lattice_lps < verdicts
+    invalid = 0
+    for s in (*ce.states, *ce.invalid):
+        for v in s.verdicts:
+            assert v.certificates
+            for c in v.certificates:
+                _check_certificate(c)
+            if not v.valid:
+                invalid += 1
+                assert {c.claim for c in v.certificates} == {"invalid"}
+    assert invalid == 5 * 4 + 5       # per cell 4 invalid singletons and its one pair
