@@ -1022,6 +1022,8 @@ class _BinaryPool:
         self.bound_bf = np.array([float(v) for v in rhs], dtype=float)
         #: float point (by id, kept alive) -> its exactly moved versions that proved
         self.snapped: dict[int, tuple[Any, list[tuple[list[int], int]]]] = {}
+        #: (float point id, set, cell) whose widened point proof failed -> the point (alive)
+        self.failed: dict[tuple[int, frozenset[int], int], Any] = {}
 
     def region(self, C: frozenset[int], j: int, delta: float | np.ndarray = 0.0
                ) -> LPProblem:
@@ -1096,7 +1098,12 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
         return None
     x = np.asarray(fv.witness, dtype=float)
     if touch is not None and not fv.exact and touch != C:
-        got = _certify_point_once(fv, touch, j, pool, None)
+        key = (id(fv.witness), touch, j)
+        got = None
+        if pool.failed.get(key) is not fv.witness:       # not tried in vain before
+            got = _certify_point_once(fv, touch, j, pool, None)
+            if got is None:
+                pool.failed[key] = fv.witness
         if got is not None:
             v = got[0]
             p = pool.region(C, j)
