@@ -1955,19 +1955,40 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
     return out
 
 
+class _MaskList(list[int]):
+    """A list of contact masks with a numpy copy grown in place (for :func:`_masks_where`)."""
+
+    def array(self) -> np.ndarray:
+        a: np.ndarray | None = getattr(self, "_a", None)
+        filled: int = getattr(self, "_filled", 0)
+        k = len(self)
+        wide = any(v.bit_length() >= 63 for v in self[filled:k])
+        if a is None or k > a.shape[0] or (wide and a.dtype != object):
+            b = np.zeros(max(64, 2 * k), dtype=object if wide or (a is not None and
+                                                                  a.dtype == object)
+                         else np.int64)
+            if a is not None:
+                b[:filled] = a[:filled]
+            a = b
+        if filled < k:
+            a[filled:k] = self[filled:k]
+        self._a, self._filled = a, k
+        return a[:k]
+
+
 @dataclass(eq=False)
 class _CellProofs:
     """Certified hot path: the exact proofs found so far in one cell, for reuse (lemmas of
     :func:`_certify_reused`)."""
 
     #: proved points: the point ``points[i]`` lies in ``R(T)`` exactly, ``T = point_masks[i]``
-    point_masks: list[int] = field(default_factory=list)
+    point_masks: list[int] = field(default_factory=_MaskList)
     points: list[Any] = field(default_factory=list)
     #: proved exact witnesses (every ``l ∉ C`` strictly separated), C as a mask
     exact_masks: list[int] = field(default_factory=list)
     exact_points: list[list[Any]] = field(default_factory=list)
     #: proved Motzkin vectors of :func:`_hom_from_blocks` (C): C, supp z (mask), (C, Farkas)
-    mz_masks: list[int] = field(default_factory=list)
+    mz_masks: list[int] = field(default_factory=_MaskList)
     mz_support: list[int] = field(default_factory=list)
     motzkin: list[tuple[frozenset[int], Farkas]] = field(default_factory=list)
     _rows: Any = None
@@ -2116,7 +2137,8 @@ def _masks_where(values: list[int], c: int, superset: bool) -> list[int]:
         if superset:
             return [i for i, v in enumerate(values) if v & c == c]
         return [i for i, v in enumerate(values) if v & c == v]
-    a = np.array(values, dtype=np.int64 if max(values).bit_length() < 63 else object)
+    a = (values.array() if isinstance(values, _MaskList) else
+         np.array(values, dtype=np.int64 if max(values).bit_length() < 63 else object))
     hit = (a & c) == c if superset else (a & c) == a
     out: list[int] = np.flatnonzero(hit).tolist()
     return out
