@@ -900,13 +900,18 @@ def convex_pieces(loops: Sequence[np.ndarray], normal: Any, tol: float = 0.0
         Outer loop then holes (any orientation), floats or Fractions.
     normal : array_like, shape (3,)
     tol : float
-        Coincidence tolerance for floats (0 for exact input).
+        Coincidence tolerance for floats (0 for exact input).  With Fraction coordinates it is
+        used as the Fraction it stands for, so ``tol=0.0`` never turns a comparison such as
+        ``x <= xl + tol`` into a float one (``-4/5 + 0.0`` is the double nearest ``-0.8``).
 
     Returns
     -------
     list of tuple of PolygonSide
         One tuple per convex piece.
     """
+    first = np.asarray(loops[0], dtype=object).reshape(-1)[0] if len(loops) else 0.0
+    if isinstance(first, Fraction):
+        tol = Fraction(tol)  # type: ignore[assignment]  # exact input: exact comparisons
     nf = np.array([float(c) for c in np.asarray(normal, dtype=object).reshape(-1)])
     k = int(np.argmax(np.abs(nf)))
     X, Y = [a for a in range(3) if a != k]
