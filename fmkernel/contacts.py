@@ -42,8 +42,8 @@ from .errors import InputError
 from .exact_geometry import (
     ModelChange,
     exact_from_float,
+    exact_part_model,
     exact_vector,
-    rational_unit_vector,
 )
 from .numbers import Mode, format_number
 from .polytope import HPolytope
@@ -770,7 +770,9 @@ class PrimitiveContact:
                         "rhs": num(b)}
                        for lab, r, b in zip(self.extent_labels, self.extent_A, self.extent_b,
                                             strict=True)],
-            "model_changes": [{"what": m.what, "angle": m.angle} for m in self.model_changes],
+            "model_changes": [{"what": m.what, "angle": m.angle,
+                               **({} if m.distance is None else {"distance": m.distance})}
+                              for m in self.model_changes],
         }
 
 
@@ -1022,14 +1024,6 @@ def convex_pieces(loops: Sequence[np.ndarray], normal: Any, tol: float = 0.0
 # From the part model (fmkernel.parts) to contact geometry
 # ------------------------------------------------------------------------------------------------
 
-def _newell(P: np.ndarray) -> np.ndarray:
-    k = len(P)
-    out = [sum(((P[i][a] - P[(i + 1) % k][a]) * (P[i][b] + P[(i + 1) % k][b])
-                for i in range(k)), 0 * P[0][0])
-           for a, b in ((1, 2), (2, 0), (0, 1))]
-    return np.array(out, dtype=object)
-
-
 def _point(x: Any, mode: Mode) -> np.ndarray:
     if mode is Mode.FLOAT:
         return np.array(x, dtype=float).reshape(-1)
@@ -1038,35 +1032,41 @@ def _point(x: Any, mode: Mode) -> np.ndarray:
     return out
 
 
+def _note(changes: list[ModelChange], ch: ModelChange | None) -> None:
+    if ch is not None and all(c.what != ch.what for c in changes):
+        changes.append(ch)
+
+
 def _face_normal(part: Any, face: Any, mode: Mode, changes: list[ModelChange]) -> np.ndarray:
     if mode is Mode.FLOAT:
         return np.array(face.normal, dtype=float)
-    loop = np.array([_point(p, mode) for p in face.polygon], dtype=object)
-    d = _newell(loop)
-    if float(np.dot(np.array(d, dtype=float), np.array(face.normal, dtype=float))) < 0:
-        d = -d
-    n, ch = rational_unit_vector(d, what=f"{face.name} normal")
-    if ch is not None and all(c.what != ch.what for c in changes):
-        changes.append(ch)
+    plane = exact_part_model(part).planes[face.name]
+    _note(changes, plane.change)
     out = np.empty(3, dtype=object)
-    out[:] = list(n)
+    out[:] = list(plane.normal)
     return out
 
 
-def _planar_edge_normal(edge: Any, mode: Mode, changes: list[ModelChange]) -> np.ndarray:
+def _planar_edge_normal(part: Any, edge: Any, mode: Mode, changes: list[ModelChange]
+                        ) -> np.ndarray:
     if mode is Mode.FLOAT:
         return np.array(edge.normal, dtype=float)
-    p0, p1 = _point(edge.p0, mode), _point(edge.p1, mode)
-    d = p1 - p0
-    cand = [d[2], -d[0]]
-    nf = np.array(edge.normal, dtype=float)
-    if float(cand[0]) * nf[0] + float(cand[1]) * nf[2] < 0:
-        cand = [-cand[0], -cand[1]]
-    n, ch = rational_unit_vector(cand, what=f"{edge.name} normal")
-    if ch is not None and all(c.what != ch.what for c in changes):
-        changes.append(ch)
+    plane = exact_part_model(part).planes[edge.name]
+    _note(changes, plane.change)
     out = np.empty(3, dtype=object)
-    out[:] = [n[0], Fraction(0), n[1]]
+    out[:] = [plane.normal[0], Fraction(0), plane.normal[1]]
+    return out
+
+
+def _exact_position(part: Any, vertex: str | None, read: np.ndarray,
+                    changes: list[ModelChange]) -> np.ndarray:
+    """A vertex's position in the exact part model (:func:`exact_part_model`), noting a move."""
+    model = exact_part_model(part)
+    if vertex is None or vertex not in model.positions:
+        return read
+    _note(changes, model.moved.get(vertex))
+    out = np.empty(3, dtype=object)
+    out[:] = list(model.positions[vertex])
     return out
 
 
@@ -1118,22 +1118,37 @@ def feature_geometry(part: Any, name: str, mode: Mode = Mode.FLOAT,
     modes, so that float and exact rows describe the same plane.
     """
     changes = changes if changes is not None else []
+    exact = mode is Mode.EXACT
     feat = part.feature(name)
     if hasattr(feat, "position"):
-        return {"name": feat.name, "kind": "vertex", "position": _point(feat.position, mode)}
+        pos = _point(feat.position, mode)
+        if exact:
+            pos = _exact_position(part, feat.name, pos, changes)
+        return {"name": feat.name, "kind": "vertex", "position": pos}
     if hasattr(feat, "polygon"):
-        loops = [np.array([_point(p, mode) for p in L], dtype=object if mode is Mode.EXACT
-                          else float) for L in (feat.polygon, *feat.holes)]
+        loops = [np.array([_point(p, mode) for p in L], dtype=object if exact else float)
+                 for L in (feat.polygon, *feat.holes)]
+        vnames = _loop_vertex_names(part, loops)
+        if exact:
+            # the polygon of the exact model: its vertices lie in the face's exact plane
+            moved: list[ModelChange] = []
+            for L, row in zip(loops, vnames, strict=True):
+                for i, vn in enumerate(row):
+                    L[i] = _exact_position(part, vn, L[i], moved)
         nrm = _face_normal(part, feat, mode, changes)
         return {"name": feat.name, "kind": "face", "normal": nrm,
                 "point": loops[0][0], "polygon": loops[0], "holes": loops[1:], "loops": loops,
                 "loop_edges": [_loop_edge_names(part, feat, L) for L in loops],
-                "loop_vertices": _loop_vertex_names(part, loops)}
+                "loop_vertices": vnames}
     if hasattr(feat, "p0"):
-        d: dict[str, Any] = {"name": feat.name, "kind": "edge", "p0": _point(feat.p0, mode),
-                             "p1": _point(feat.p1, mode), "vertices": list(feat.vertices)}
+        p0, p1 = _point(feat.p0, mode), _point(feat.p1, mode)
+        if exact:
+            p0 = _exact_position(part, feat.vertices[0], p0, changes)
+            p1 = _exact_position(part, feat.vertices[1], p1, changes)
+        d: dict[str, Any] = {"name": feat.name, "kind": "edge", "p0": p0,
+                             "p1": p1, "vertices": list(feat.vertices)}
         if getattr(part, "planar", False):
-            d["normal"] = _planar_edge_normal(feat, mode, changes)
+            d["normal"] = _planar_edge_normal(part, feat, mode, changes)
             d["face_normals"] = [d["normal"]]
         else:
             d["face_normals"] = [_face_normal(part, part.feature(f), mode, changes)

@@ -11,7 +11,8 @@ true direction can be made as small as asked.  Every replacement is reported as 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import weakref
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
@@ -23,12 +24,19 @@ from .numbers import parse_exact
 
 __all__ = [
     "DEFAULT_ANGLE_TOL",
+    "OFFSET_BITS",
     "SNAP_DENOMINATOR",
     "SNAP_RTOL",
+    "ExactPartModel",
+    "ExactPlane",
     "ModelChange",
     "exact_from_float",
+    "exact_part_model",
     "exact_vector",
     "inverse_stereographic",
+    "newell_vector",
+    "primitive_direction",
+    "rational_plane_offset",
     "rational_sqrt",
     "rational_unit_vector",
 ]
@@ -57,9 +65,14 @@ class ModelChange:
     angle: float
     original: tuple[float, ...]
     model: tuple[Fraction, ...]
+    distance: float | None = None
+    """For a moved vertex (``what`` = ``"<vertex> position"``): how far it moved; ``angle`` 0."""
 
     def describe(self) -> str:
         """One line for reports: what moved and by how much."""
+        if self.distance is not None:
+            return (f"{self.what}: moved {self.distance:.3g} onto the intersection of its "
+                    "faces' rational planes")
         return (f"{self.what}: irrational unit vector replaced by a rational one "
                 f"{self.angle:.3g} rad away")
 
@@ -194,14 +207,18 @@ def rational_unit_vector(
     root = rational_sqrt(norm2)
     if root is not None:
         return tuple(c / root for c in v), None
-    f = np.array([float(c) for c in v])
+    # canonical input: the same model for every positive multiple of the direction (Newell
+    # vectors of one plane differ by the polygon's area) and the negated model for -direction
+    ints = primitive_direction(v)
+    top = max(abs(c) for c in ints)
+    f = np.array([float(Fraction(c, top)) for c in ints])
     f = f / np.linalg.norm(f)
     axis = int(np.argmax(np.abs(f)))
     sign = 1 if f[axis] > 0 else -1
     y = [f[i] / (1.0 + abs(f[axis])) for i in range(len(f)) if i != axis]
     den = 16
     while True:
-        yq = [Fraction(c).limit_denominator(den) for c in y]
+        yq = [(1 if c >= 0 else -1) * Fraction(abs(c)).limit_denominator(den) for c in y]
         n_q = inverse_stereographic(yq, axis, sign)
         ang = _angle(f, np.array([float(c) for c in n_q]))
         if ang <= tol or den > 10**15:
@@ -209,3 +226,196 @@ def rational_unit_vector(
         den *= 16
     change = ModelChange(what=what, angle=ang, original=tuple(float(c) for c in f), model=n_q)
     return n_q, change
+
+
+def primitive_direction(v: Sequence[Any]) -> tuple[int, ...]:
+    """A nonzero rational vector scaled by a positive rational to coprime integers.
+
+    Examples
+    --------
+    >>> primitive_direction([Fraction(1, 5), Fraction(-1, 5), 0])
+    (1, -1, 0)
+    """
+    q = [parse_exact(c) if not isinstance(c, Fraction) else c for c in v]
+    lcm = 1
+    for c in q:
+        lcm = lcm * c.denominator // math.gcd(lcm, c.denominator)
+    ints = [int(c * lcm) for c in q]
+    g = 0
+    for k in ints:
+        g = math.gcd(g, k)
+    if g == 0:
+        raise InputError("zero vector has no direction", fix="check the geometry")
+    return tuple(k // g for k in ints)
+
+
+def newell_vector(loop: Sequence[Sequence[Fraction]]) -> tuple[Fraction, Fraction, Fraction]:
+    """Newell's area vector ``sum_i P_i × P_{i+1}`` of a closed polygon, shape (3,).
+
+    For a planar polygon it is exactly twice the area times the unit normal (counter-clockwise
+    about it), so it is an exact rational normal direction for rational vertices.
+    """
+    k = len(loop)
+    out = [sum((loop[i][a] * loop[(i + 1) % k][b] - loop[i][b] * loop[(i + 1) % k][a]
+                for i in range(k)), Fraction(0)) for a, b in ((1, 2), (2, 0), (0, 1))]
+    return out[0], out[1], out[2]
+
+
+OFFSET_BITS = 64
+"""An irrational plane offset is rounded to a multiple of ``2**-OFFSET_BITS``."""
+
+
+def rational_plane_offset(direction: Sequence[Any], point: Sequence[Any]) -> Fraction:
+    """The signed distance ``d·x / |d|`` of the plane through ``point`` normal to ``direction``.
+
+    Exact when ``|d|`` is rational; otherwise truncated towards zero to a multiple of
+    ``2**-OFFSET_BITS`` (error < 5.5e-20).  Canonical: it depends only on the plane (any
+    positive multiple of the direction, any point of the plane), and negating the direction
+    negates it, so coincident faces of two parts get the same exact plane.
+    """
+    d = primitive_direction(direction)
+    x = [parse_exact(c) if not isinstance(c, Fraction) else c for c in point]
+    e = sum((a * b for a, b in zip(d, x, strict=True)), Fraction(0))
+    D = sum(c * c for c in d)
+    root = math.isqrt(D)
+    if root * root == D:
+        return e / root
+    K = 1 << OFFSET_BITS
+    mag = math.isqrt((e.numerator * e.numerator * K * K) // (e.denominator * e.denominator * D))
+    return Fraction(mag if e >= 0 else -mag, K)
+
+
+@dataclass(frozen=True)
+class ExactPlane:
+    """The exact model of a face (planar parts: an edge line): ``normal · x = offset``.
+
+    ``normal`` is a rational unit vector (3 components; 2, in x–z, for a planar part's edge),
+    ``change`` its :class:`ModelChange` (``None`` if the true normal is rational).
+    """
+
+    normal: tuple[Fraction, ...]
+    offset: Fraction
+    change: ModelChange | None
+
+
+@dataclass(frozen=True)
+class ExactPartModel:
+    """A part's exact-mode geometry (DESIGN §8): the polyhedron of its faces' rational planes.
+
+    Attributes
+    ----------
+    planes : mapping of str to ExactPlane
+        Per face (planar part: per edge).
+    positions : mapping of str to tuple of Fraction
+        Per vertex, world (3,): the intersection of its faces' planes (planar: of its edges'
+        lines) when they meet in one point, else the exactly read position.
+    moved : mapping of str to ModelChange
+        The vertices that the intersection moved off their read position (only next to a face
+        with an irrational normal), with the distance.
+    """
+
+    planes: Mapping[str, ExactPlane]
+    positions: Mapping[str, tuple[Fraction, ...]]
+    moved: Mapping[str, ModelChange]
+
+
+def _solve_exact(A: list[list[Fraction]], b: list[Fraction]) -> list[Fraction] | None:
+    """The solution of the square system ``A x = b`` by Gauss–Jordan, ``None`` if singular."""
+    n = len(A)
+    M = [[*A[i], b[i]] for i in range(n)]
+    for c in range(n):
+        piv = next((r for r in range(c, n) if M[r][c] != 0), None)
+        if piv is None:
+            return None
+        M[c], M[piv] = M[piv], M[c]
+        for r in range(n):
+            if r != c and M[r][c] != 0:
+                f = M[r][c] / M[c][c]
+                M[r] = [x - f * y for x, y in zip(M[r], M[c], strict=True)]
+    return [M[i][n] / M[i][i] for i in range(n)]
+
+
+def _meet(planes: Sequence[ExactPlane], dim: int) -> list[Fraction] | None:
+    """The single common point of the planes (``dim`` independent ones among them, all the
+    others through it), else ``None``."""
+    for idx in _combinations(len(planes), dim):
+        x = _solve_exact([list(planes[i].normal) for i in idx], [planes[i].offset for i in idx])
+        if x is None:
+            continue
+        if all(sum((a * b for a, b in zip(p.normal, x, strict=True)), Fraction(0)) == p.offset
+               for p in planes):
+            return x
+        return None
+    return None
+
+
+def _combinations(n: int, k: int) -> list[tuple[int, ...]]:
+    import itertools
+    return list(itertools.combinations(range(n), k))
+
+
+_MODELS: weakref.WeakKeyDictionary[Any, ExactPartModel] = weakref.WeakKeyDictionary()
+
+
+def exact_part_model(part: Any) -> ExactPartModel:
+    """The exact model of a part (cached per part object).
+
+    Every face (planar part: edge) becomes the exact plane ``n_q · x = c``: ``n_q`` the rational
+    unit vector of its exact Newell normal (:func:`rational_unit_vector`), ``c`` the
+    :func:`rational_plane_offset` of the true plane.  A vertex becomes the common point of its
+    faces' planes: then a face's polygon lies in its exact plane and two faces meeting along an
+    edge meet along that edge's exact line, as in float — rounding each face's normal on its
+    own would leave them ~1e-16 apart (slivers in LEGAL).  Where the planes have no single
+    common point (a vertex of more than three faces with an irrational normal among them) the
+    read position is kept.
+
+    Parameters
+    ----------
+    part : fmkernel.parts.Part
+        Posed in the world frame; coordinates are read by :func:`exact_from_float`.
+    """
+    try:
+        return _MODELS[part]
+    except (KeyError, TypeError):
+        pass
+    planar = bool(getattr(part, "planar", False))
+    planes: dict[str, ExactPlane] = {}
+    if planar:
+        for e in part.edges:
+            p0, p1 = exact_vector(e.p0), exact_vector(e.p1)
+            d = [p1[2] - p0[2], p0[0] - p1[0]]
+            if float(d[0]) * float(e.normal[0]) + float(d[1]) * float(e.normal[2]) < 0:
+                d = [-d[0], -d[1]]
+            n, ch = rational_unit_vector(d, what=f"{e.name} normal")
+            planes[e.name] = ExactPlane(n, rational_plane_offset(d, [p0[0], p0[2]]), ch)
+    else:
+        for f in part.faces:
+            loop = [exact_vector(q) for q in f.polygon]
+            d3 = list(newell_vector(loop))
+            if sum(float(x) * float(y) for x, y in zip(d3, f.normal, strict=True)) < 0:
+                d3 = [-x for x in d3]
+            n, ch = rational_unit_vector(d3, what=f"{f.name} normal")
+            planes[f.name] = ExactPlane(n, rational_plane_offset(d3, loop[0]), ch)
+    positions: dict[str, tuple[Fraction, ...]] = {}
+    moved: dict[str, ModelChange] = {}
+    for v in part.vertices:
+        read = exact_vector(v.position)
+        names = v.edges if planar else v.faces
+        own = [planes[k] for k in names if k in planes]
+        pos = read
+        if any(p.change is not None for p in own):
+            x = _meet(own, 2 if planar else 3)
+            if x is not None:
+                pos = (x[0], read[1], x[1]) if planar else (x[0], x[1], x[2])
+        positions[v.name] = pos
+        if pos != read:
+            dist = math.sqrt(sum(float(a - b) ** 2 for a, b in zip(pos, read, strict=True)))
+            moved[v.name] = ModelChange(what=f"{v.name} position", angle=0.0,
+                                        original=tuple(float(c) for c in read), model=pos,
+                                        distance=dist)
+    model = ExactPartModel(planes, positions, moved)
+    try:
+        _MODELS[part] = model
+    except TypeError:
+        pass
+    return model

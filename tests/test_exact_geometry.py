@@ -198,3 +198,120 @@ def test_prism_contacts_agree_float_and_exact(sides):
             A0, b0 = rows_f[lab]
             assert np.max(np.abs(_floats(r) - A0)) <= ext_bound, lab
             assert abs(float(c) - b0) <= ext_bound, lab
+
+
+def test_rational_unit_vector_is_canonical():
+    # one model per direction: Newell vectors of one plane differ by the area, and the two
+    # parts' faces of a peg-in-hole contact have opposite normals
+    n, _ = rational_unit_vector([1, 1, 0])
+    assert rational_unit_vector([Fraction(1, 5), Fraction(1, 5), 0])[0] == n
+    assert rational_unit_vector([-3, -3, 0])[0] == tuple(-c for c in n)
+    m, _ = rational_unit_vector([3, 1, 0])
+    assert rational_unit_vector([Fraction(-3, 7), Fraction(-1, 7), 0])[0] == tuple(-c for c in m)
+
+
+# Pell numbers: a/b = 6625109/15994428 is a convergent of sqrt(2) - 1 (b^2 - 2ab - a^2 = -1).
+PELL_A, PELL_B = 6625109, 15994428
+
+
+def test_twelve_gon_wall_by_hand():
+    """block.F6 of the 12-gon hole, the wall from (-0.8, -0.6) to (-0.6, -0.8), z in [-1, 0].
+
+    Its true normal (1, 1, 0)/sqrt 2 is irrational.  From the pole -e_x its stereographic
+    coordinate is y = sqrt 2 - 1; the denominators 16, 256, ... of the approximations of y grow
+    until the inverse image is within 1e-12 rad: at 16^6 the best approximation is the Pell
+    convergent a/b, so n = ((b^2 - a^2), 2ab, 0)/(a^2 + b^2), and since b^2 - a^2 = 2ab - 1,
+    n_y - n_x = 1/(a^2 + b^2).  The plane is n·x = c with c the distance 1.4/sqrt 2 = 0.7 sqrt 2
+    of the wall from the axis, negative (the normal points into the hole), truncated to
+    64 bits: c = -floor(2^64 sqrt(0.98))/2^64.  Both peg corners on the wall lie in that plane
+    exactly (the peg's wall is the same plane), so their vertex-face contacts have the
+    clearance alone as the gap at X = 0: rhs = -dc = -1/50 (before the exact part model the
+    plane through the first polygon vertex missed the corner (-0.6, -0.8) by
+    0.2 (n_y - n_x) = 6.7e-16: rhs = -1/50 + 1/(5 (a^2 + b^2)), a sliver).
+    """
+    import math
+
+    from fmkernel.numbers import Mode
+    from fmkernel.plan import contacts_at, loads_plan
+
+    a, b = PELL_A, PELL_B
+    assert b * b - 2 * a * b - a * a == -1
+    s = a * a + b * b
+    n = (Fraction(b * b - a * a, s), Fraction(2 * a * b, s), Fraction(0))
+    assert sum(c * c for c in n) == 1 and n[1] - n[0] == Fraction(1, s)
+    # within 1e-12 rad of (1, 1, 0)/sqrt 2 (the angle is about (n_y - n_x)/sqrt 2)
+    assert 0 < (n[1] - n[0]) / math.sqrt(2) < 1e-12
+    c = Fraction(-math.isqrt(98 * 2**128 // 100), 2**64)
+    assert abs(float(c) + 0.7 * math.sqrt(2)) < 1e-15
+
+    plan = loads_plan(prism_plan(12), source="<12-gon prism>")
+    wall = [p for p in contacts_at(plan, "inserted", mode=Mode.EXACT)
+            if p.stationary == "block.F6"]
+    assert sorted(p.moving for p in wall) == ["peg.V2", "peg.V6"]
+    for p in wall:
+        face = p.features["stationary"]
+        assert tuple(face["normal"]) == n
+        assert sum((x * y for x, y in zip(n, face["point"], strict=True)), Fraction(0)) == c
+        # the whole polygon lies in the plane, and so does the touching peg corner
+        for P in face["polygon"]:
+            assert sum((x * y for x, y in zip(n, P, strict=True)), Fraction(0)) == c
+        V = p.features["moving"]["position"]
+        assert sum((x * y for x, y in zip(n, V, strict=True)), Fraction(0)) == c
+        near = (-0.8, -0.6, -0.5) if p.moving == "peg.V2" else (-0.6, -0.8, -0.5)
+        # moved onto the three planes: by ~ (angle 2e-15) x (arm 1) / sin 30 deg
+        assert np.max(np.abs(_floats(V) - near)) < 1e-14
+        # row = [n; r × n] (r = V - p, p = (0, 0, -1/2) the posed reference point), rhs = -dc
+        r = [V[0], V[1], V[2] + Fraction(1, 2)]
+        rxn = (r[1] * n[2] - r[2] * n[1], r[2] * n[0] - r[0] * n[2], r[0] * n[1] - r[1] * n[0])
+        row = dict(zip(p.space.names, p.row, strict=True))
+        assert (row["dx"], row["dy"], row["dz"]) == n
+        assert (row["rx"], row["ry"], row["rz"]) == rxn
+        assert p.rhs == Fraction(-1, 50)
+        assert {m.what for m in p.model_changes} >= {"block.F6 normal", f"{p.moving} position"}
+
+
+def test_exact_part_model_faces_meet_along_their_edges():
+    """Every polygon vertex lies in its face's exact plane, every edge in both its faces'
+    planes, and the peg's walls are the hole's walls (negated): no slivers between them."""
+    from fmkernel.exact_geometry import exact_part_model
+    from fmkernel.plan import load_assembly, loads_plan
+
+    asm = load_assembly(loads_plan(prism_plan(7), source="<7-gon prism>"))
+    peg, block = asm.moving_at(asm.critical_point("inserted").pose), asm.stationary
+    for part in (peg, block):
+        model = exact_part_model(part)
+        for f in part.faces:
+            pl = model.planes[f.name]
+            assert sum(c * c for c in pl.normal) == 1
+            for v in f.vertices:
+                P = model.positions[v]
+                assert sum((x * y for x, y in zip(pl.normal, P, strict=True)),
+                           Fraction(0)) == pl.offset, (f.name, v)
+        for e in part.edges:
+            for fn in e.faces:
+                pl = model.planes[fn]
+                for v in e.vertices:
+                    assert sum((x * y for x, y in zip(pl.normal, model.positions[v],
+                                                      strict=True)), Fraction(0)) == pl.offset
+        assert model.moved and max(m.distance or 0.0 for m in model.moved.values()) < 1e-12
+    pm, bm = exact_part_model(peg), exact_part_model(block)
+    walls = 0
+    for f in peg.faces:
+        for g in block.faces:
+            if np.allclose(f.normal, -g.normal) and abs(f.normal @ (f.point - g.point)) < 1e-12:
+                walls += 1
+                p, q = pm.planes[f.name], bm.planes[g.name]
+                assert p.normal == tuple(-c for c in q.normal) and p.offset == -q.offset
+    assert walls == 7
+
+
+def test_prism_legal_has_no_slivers():
+    """LEGAL of the inserted 8-gon peg is one cell in both modes (the exact one had 43 cells
+    ~1e-16 wide when each face's rational normal was rounded on its own)."""
+    from fmkernel.legal import legal_at
+    from fmkernel.numbers import Mode
+    from fmkernel.plan import loads_plan
+
+    plan = loads_plan(prism_plan(8), source="<8-gon prism>")
+    assert len(legal_at(plan, "inserted", Mode.FLOAT).cells) == 1
+    assert len(legal_at(plan, "inserted", Mode.EXACT).cells) == 1
