@@ -1187,6 +1187,108 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
                    (Certificate(claim, "witness", p, r),)), C
 
 
+def _basis_vertex(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                  pool: _BinaryPool) -> tuple[list[int], int] | None:
+    """The exact vertex ``(x, t)`` of a hot solve's optimal basis, as ``(num, den)``.
+
+    ``vr`` is :meth:`fmkernel.lpbatch.HotCellModel.vertex_rows` read right after the solve:
+    the ``n + 1`` nonbasic rows and columns, each at one of its bounds.  The rows (binary
+    floats: exact data when ``pool.ok``) are scaled to integers over one power of two
+    (:func:`fmkernel.exactcheck.dyadic_integers`), the column bounds taken exactly
+    (``pool.lo``, ``pool.hi``; ``t <= 1``), and the square system is solved in rationals
+    (``flint.fmpq_mat``).  None when it is singular.  Nothing is claimed about the point:
+    the callers prove what they use of it.
+    """
+    from .exactcheck import dyadic_integers
+
+    rows, values, cols, upper = vr
+    n = pool.space.dim
+    k = n + 1
+    if rows.size + cols.size != k:
+        return None
+    entries: list[int] = []
+    rhs: list[Any] = []
+    if rows.size:
+        ints, D = dyadic_integers(model.rows_A[rows])
+        entries.extend(ints)
+        for v in values.tolist():
+            f = Fraction(v)
+            rhs.append(flint.fmpq(f.numerator * D, f.denominator))
+    for c, up in zip(cols.tolist(), upper.tolist(), strict=True):
+        e = [0] * k
+        e[c] = 1
+        entries.extend(e)
+        b: Any = (Fraction(1) if up else None) if c == n else (pool.hi[c] if up else pool.lo[c])
+        if b is None:
+            return None
+        fb = Fraction(b)
+        rhs.append(flint.fmpq(fb.numerator, fb.denominator))
+    try:
+        z = flint.fmpq_mat(k, k, entries).solve(flint.fmpq_mat(k, 1, rhs)).entries()
+    except ZeroDivisionError:
+        return None
+    den = math.lcm(*(int(v.q) for v in z))
+    return [int(v.p) * (den // int(v.q)) for v in z], den
+
+
+def _valid_from_vertex(C: frozenset[int], j: int, fv: Verdict, pt: tuple[list[int], int],
+                       pool: _BinaryPool) -> Verdict | None:
+    """A "valid" witness of (C, cell j) from the exact basis vertex ``pt`` (its ``x`` part),
+    proved by :func:`fmkernel.fastcheck.prove_point` against the region; else None."""
+    num, den = pt
+    n = pool.space.dim
+    p = pool.region(C, j)
+    r, _ = _proved_point(p, (num[:n], den), "the exact vertex of the hot solve's basis")
+    if r is None:
+        return None
+    return Verdict(fv.cell, True, False, None, r.witness, (Certificate("valid", "witness", p, r),))
+
+
+def _exact_from_vertex(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int],
+                       rows: _HomRows) -> Verdict | None:
+    """An "exactly C" witness from the exact basis vertex ``pt = (x, t)`` when ``t > 0``.
+
+    With ``m = min_l (b_l − a_l x) > 0`` over the separation rows of ``l ∉ C``, the point
+    ``(x̃, λ, t) = (x/m, 1/m, 1)`` of :func:`_hom_from_blocks` (C) is checked exactly on
+    every row (:meth:`_HomRows.int_rows`, Python integers): region rows ``<= 0`` (equalities
+    ``= 0``) and ``a_l x̃ − λ b_l + 1 <= 0``; with ``λ > 0`` it shows ``x ∈ R(C)`` with every
+    other contact strictly separated.  None when any check fails.
+    """
+    num, den = pt
+    n = rows.n
+    if num[n] <= 0:
+        return None                       # t <= 0 at the vertex: no strict separation here
+    x = num[:n]
+    G = rows.int_rows(C)
+    q = len(rows.i_eq)
+    n_sep = rows.N - len(C)
+    m_reg = len(G) - n_sep
+    slack_min: Fraction | None = None
+    for g, s in G[m_reg:]:
+        val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a_l x − b_l)
+        sl = Fraction(-val, s * den)
+        if not sl > 0:
+            return None
+        slack_min = sl if slack_min is None or sl < slack_min else slack_min
+    if slack_min is None:
+        return None
+    P, Q = slack_min.denominator, slack_min.numerator                 # λ = 1/m = P/Q
+    W = [P * v for v in x] + [P * den, Q * den]                       # over Q·den
+    for i, (g, _) in enumerate(G):
+        val = sum(map(int.__mul__, g, W))
+        if (val != 0) if i < q else (val > 0):
+            return None
+    D = Q * den
+    wit = np.array([Fraction(v, D) for v in W], dtype=object)
+    res = LPResult(LPStatus.FEASIBLE, witness=wit, exact=True, certified=True,
+                   backend="certified(highs-hot)",
+                   message="the exact vertex of the hot solve's basis, every other contact "
+                           f"separated by >= {fraction_to_str(slack_min)}")
+    xw = np.array([Fraction(v, den) for v in x], dtype=object)
+    return Verdict(fv.cell, True, True, None, xw,
+                   (Certificate("exact", "witness", rows.problem(C), res),))
+
+
 def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
                      exact_cells: Sequence[HPolytope],
                      exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
@@ -1395,7 +1497,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  stats: LPStats, touch: frozenset[int] | None = None,
                  proved: list[tuple[frozenset[int], Any]] | None = None,
                  reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None,
-                 alt: Sequence[np.ndarray] = (), hom_rows: _HomRows | None = None
+                 alt: Sequence[np.ndarray] = (), hom_rows: _HomRows | None = None,
+                 vertex: Callable[[], tuple[list[int], int] | None] | None = None
                  ) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
 
@@ -1404,6 +1507,11 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     to ``proved``.
     ``reuse_mz(C)`` offers a Motzkin certificate re-embedded from a proved subset (lemma 4 of
     :func:`_certify_reused`) before the hot duals are tried.
+    ``vertex()`` gives the exact vertex ``(x, t)`` of the hot solve's basis
+    (:func:`_basis_vertex`; solves with ``t* = 0`` only): tried as the validity witness when
+    the moved float point does not prove, and as an "exactly C" witness when ``t > 0``
+    exactly and no Motzkin vector proves "not exact" (:func:`_exact_from_vertex`) — before
+    any certified re-solve.
 
     invalid: the hot solve's dual ray (:func:`_invalid_from_batch`); exact: the hot point
     (:func:`_certify_from_point`); valid, not exact: the hot point as the validity witness and
@@ -1429,6 +1537,11 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     elif fv.witness is not None:
         got = _certify_from_point(fv, C, j, pool, touch, alt)
         pv = None if got is None else got[0]
+        vert = None if got is not None or vertex is None else vertex()
+        if got is None and vert is not None:
+            pv = _valid_from_vertex(C, j, fv, vert, pool)
+            if pv is not None:
+                got = (pv, C)
         if got is not None and proved is not None:
             proved.append((got[1], got[0].witness))
         if pv is not None and (pv.exact or not others):
@@ -1461,6 +1574,13 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                     stats.motzkin_certified += 1
                     v = Verdict(fv.cell, True, False, None, as_exact_array(list(rp.witness)),
                                 (Certificate("valid", "witness", preg, rp), mz))
+        if vert is None and v is None and pv is not None and not pv.exact and others:
+            vert = None if vertex is None else vertex()
+        if (v is None and pv is not None and not pv.exact and others and vert is not None
+                and hom_rows is not None):
+            v = _exact_from_vertex(C, fv, vert, hom_rows)
+            if v is not None:
+                stats.point_certified += 1
         if v is None and pv is not None and not pv.exact and others:
             hom = homogenized_problem(in_q, others, cell_exact, space)
             r = run.certified(hom)
@@ -1899,7 +2019,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
                   rays: dict[frozenset[int], LPResult] | None = None,
                   duals: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = None,
                   spread: Callable[[np.ndarray, int], None] | None = None,
-                  share: Callable[[int, int, np.ndarray], None] | None = None
+                  share: Callable[[int, int, np.ndarray], None] | None = None,
+                  vertices: dict[frozenset[int], Any] | None = None
                   ) -> list[Verdict]:
     """Float verdicts of one level in one cell: inferred (:func:`_infer`) or one hot solve each.
 
@@ -1951,6 +2072,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
                     share(c, zm, model.duals()[0])
         if duals is not None and not exact and r.slack_duals is not None:
             duals[C] = model.duals()      # certified mode: read while they are current
+            if vertices is not None:
+                vertices[C] = model.vertex_rows()
         out.append(Verdict(cell.id, True, exact, t, x))
     return out
 
@@ -2313,19 +2436,22 @@ class _HotCell:
         rays: dict[frozenset[int], LPResult] | None = None if ctx is None else {}
         dus: dict[frozenset[int], tuple[np.ndarray, np.ndarray]] | None = (
             None if ctx is None else {})
+        verts: dict[frozenset[int], Any] | None = None if ctx is None else {}
         hv = _hot_verdicts(self.model, sets, self.cell, self.facts, self.stats, self.n,
-                           self.fallback, rays, dus, self.spread, self.share)
+                           self.fallback, rays, dus, self.spread, self.share, verts)
         for C, v in zip(sets, hv, strict=True):
             if ctx is not None:
-                assert rays is not None and dus is not None
-                v = self._certify(C, v, rays.get(C), dus.get(C), ctx)
+                assert rays is not None and dus is not None and verts is not None
+                v = self._certify(C, v, rays.get(C), dus.get(C), ctx, verts.get(C))
             self.ahead[C] = v
 
     def _certify(self, C: frozenset[int], fv: Verdict, ray: LPResult | None,
-                 hd: tuple[np.ndarray, np.ndarray] | None, ctx: _CertContext) -> Verdict:
+                 hd: tuple[np.ndarray, np.ndarray] | None, ctx: _CertContext,
+                 vr: Any = None) -> Verdict:
         """Prove one float verdict: by reuse (:func:`_certify_reused`), else from the hot
         solve's data (:func:`_certify_hot`; an inferred "not exact" whose Motzkin vector
-        cannot be reused is solved once on the hot model for its duals)."""
+        cannot be reused is solved once on the hot model for its duals).  ``vr``: the
+        solve's :meth:`~fmkernel.lpbatch.HotCellModel.vertex_rows` (with ``hd``)."""
         v = _certify_reused(fv, C, self.j, ctx)
         if v is not None:
             self.stats.reused += 1
@@ -2348,15 +2474,33 @@ class _HotCell:
                 if (r.status is LPStatus.OPTIMAL and r.t is not None
                         and r.t <= 1e-3 * FLOAT_SLACK_TOL):
                     hd = self.model.duals()
+                    vr = self.model.vertex_rows()
         proved: list[tuple[frozenset[int], Any]] = []
         alt: list[np.ndarray] = []
         if fv.valid and fv.witness is not None:
             # other float points of R(C) in this cell (for a degenerate vertex)
             alt = [self.facts.xs[i] for i in self.facts.covering(_mask(C))[:8]]
+        vertex: Callable[[], tuple[list[int], int] | None] | None = None
+        if fv.valid and ctx.pool.ok:
+            memo: list[tuple[list[int], int] | None] = []
+
+            def vertex() -> tuple[list[int], int] | None:
+                # the basis read with the duals, else (a verdict inferred or solved without
+                # them) one hot solve of C now, counted in certify_lps
+                if not memo:
+                    rows = vr
+                    if rows is None:
+                        self.stats.certify_lps += 1
+                        r = self.model.solve(C)
+                        rows = self.model.vertex_rows() if r.status is LPStatus.OPTIMAL else None
+                    memo.append(None if rows is None else _basis_vertex(self.model, rows,
+                                                                        ctx.pool))
+                return memo[0]
+
         v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
                          ctx.pool, ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
                          ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse, alt,
-                         ctx.proofs.hom_rows(self.j, ctx) if ctx.pool.ok else None)
+                         ctx.proofs.hom_rows(self.j, ctx) if ctx.pool.ok else None, vertex)
         _record_proofs(v, C, self.j, ctx, proved)
         return v
 

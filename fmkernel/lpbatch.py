@@ -171,6 +171,8 @@ class HotCellModel:
         h.passModel(cols, rows, len(value), 2, 1, 0.0, cost, self.lo, self.hi, row_lo, row_hi,
                     start, index, value, np.zeros(cols, dtype=np.int32))
         self.h: Any = h
+        #: the current row bounds (mirrored: :meth:`vertex_rows` reads the active side)
+        self.row_lo, self.row_hi = row_lo.copy(), row_hi.copy()
         self._switch: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.current: frozenset[int] = frozenset()
         self.solves = 0
@@ -208,6 +210,8 @@ class HotCellModel:
         for i in diff:
             idx, lo, hi = self._rows_of(i, i in C)
             self.h.changeRowsBounds(len(idx), idx, lo, hi)
+            self.row_lo[idx] = lo
+            self.row_hi[idx] = hi
         self.current = C
 
     # -- solving ------------------------------------------------------------------------------
@@ -275,6 +279,39 @@ class HotCellModel:
         (``c = Aᵀ y + z`` for ``minimize −t``), one entry per model row / column."""
         sol = self.h.getSolution()
         return (np.array(sol.row_dual, dtype=float), np.array(sol.col_dual, dtype=float))
+
+    def vertex_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """The rows and bounds that define the vertex of the last optimal basis.
+
+        Returns
+        -------
+        (rows, values, cols, upper) or None
+            ``rows`` (int array): the nonbasic model rows (row order of the module docstring),
+            each at the bound ``values`` (float) HiGHS holds it at; ``cols``: the nonbasic
+            columns (``n`` is ``t``), at their upper bound where ``upper`` is True, else at
+            their lower bound.  ``len(rows) + len(cols) == n + 1`` (a basis).  None when a
+            nonbasic row or column sits at an infinite bound or at zero as a free variable
+            (the vertex is then not the solution of these equations).
+        """
+        b = self.h.getBasis()
+        if not b.valid:
+            return None
+        rs = np.array([int(s) for s in b.row_status], dtype=np.int8)
+        cs = np.array([int(s) for s in b.col_status], dtype=np.int8)
+        # HighsBasisStatus: kLower 0, kBasic 1, kUpper 2, kZero 3, kNonbasic 4
+        rows = np.flatnonzero(rs != 1)
+        cols = np.flatnonzero(cs != 1)
+        if rows.size + cols.size != self.n + 1:
+            return None
+        r_st, c_st = rs[rows], cs[cols]
+        if np.any((r_st != 0) & (r_st != 2)) or np.any((c_st != 0) & (c_st != 2)):
+            return None
+        values = np.where(r_st == 2, self.row_hi[rows], self.row_lo[rows])
+        upper = c_st == 2
+        cb = np.where(upper, self.hi[cols], self.lo[cols])
+        if not (np.all(np.isfinite(values)) and np.all(np.isfinite(cb))):
+            return None
+        return rows, values, cols, upper
 
     def ray_contacts(self, rtol: float = 1e-9) -> frozenset[int] | None:
         """Contacts whose C-surface or extent rows carry weight in the last solve's dual ray

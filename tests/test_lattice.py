@@ -1153,3 +1153,79 @@ def test_invalid_singletons_read_off_a_pairs_dual_ray_certified() -> None:
                 invalid += 1
                 assert {c.claim for c in v.certificates} == {"invalid"}
     assert invalid == 5 * 4 + 5       # per cell 4 invalid singletons and its one pair
+
+
+def _wall_floor_example() -> tuple[list[Contact], list[Cell], Space]:
+    """Binary data (powers of two): walls at dx = ∓1/64, a floor at dz = −1/32, |pose| <= 1/8.
+
+    g1 = dx + 1/64, g2 = 1/64 − dx, g3 = dz + 1/32 (gap functions, separated when positive);
+    LEGAL = one cell {g1, g2, g3 >= 0}, each contact separated by its own g_i >= 0.
+    """
+    space = Space.pose(planar=True, bound=F(1, 8))
+    gaps = {"c1": ({"dx": 1}, F(1, 64)), "c2": ({"dx": -1}, F(1, 64)),
+            "c3": ({"dz": 1}, F(1, 32))}
+    cts = [gap_contact(space, k, g, g0, [], Mode.FLOAT) for k, (g, g0) in gaps.items()]
+    L = HPolytope.from_rows(space, ub=[(neg(g), g0) for g, g0 in gaps.values()],
+                            mode=Mode.FLOAT, labels_ub=[f"{k} separated" for k in gaps])
+    return cts, [Cell.build("L", L, {k: f"{k} separated" for k in gaps})], space
+
+
+def test_basis_vertex_exact_witness_and_its_rejections() -> None:
+    """The exact vertex of the hot basis (certified re-solve avoided): for C = {c1} the
+    max-slack optimum is t* = 1/32 at dx = −1/64 (by hand: c2's slack row dx + t <= 1/64 is
+    the binding one), so the vertex is an "exactly C" witness whose certificate re-checks in
+    Fractions; a vertex moved by 2^-70 off the C-surface, one with t = 0, and one where c2 is
+    touched (dx = 1/64 is off c1's surface too) are all refused, as validity witnesses too."""
+    from fmkernel.lattice import (
+        Verdict,
+        _basis_vertex,
+        _BinaryPool,
+        _check_inputs,
+        _exact_from_vertex,
+        _FloatRows,
+        _HomRows,
+        _valid_from_vertex,
+    )
+
+    cts, cells, _ = _wall_floor_example()
+    space = _check_inputs(cts, cells)
+    assert space.names[:2] == ("dx", "dz")
+    pool = _BinaryPool(cts, cells, space)
+    assert pool.ok
+    ex_cells = [c.polytope.lift(space).to_mode(Mode.EXACT) for c in cells]
+    ex_blocks = []
+    for c in cts:
+        H = c.polytope.lift(space).to_mode(Mode.EXACT)
+        ex_blocks.append((np.concatenate([H.A_eq, -H.A_eq, H.A_ub]),
+                          np.concatenate([H.b_eq, -H.b_eq, H.b_ub]),
+                          ["<=", ">=", *(H.labels_ub or [""] * H.A_ub.shape[0])]))
+    rows = _HomRows(0, pool, ex_cells, ex_blocks)
+    model = _FloatRows(cts, cells, space).hot_model(cts, cells[0], 0, space)
+    C = frozenset({0})
+    r = model.solve(C)
+    assert r.status is LPStatus.OPTIMAL and r.t == pytest.approx(1 / 32)
+    pt = _basis_vertex(model, model.vertex_rows(), pool)
+    assert pt is not None
+    num, den = pt
+    x = [F(v, den) for v in num]
+    assert x[0] == F(-1, 64) and x[-1] == F(1, 32)          # dx on c1's surface, t* by hand
+    assert all(-F(1, 8) <= v <= F(1, 8) for v in x[:-1])
+    fv = Verdict("L", True, False, 0.0, np.array([float(v) for v in x[:-1]]))
+    v = _exact_from_vertex(C, fv, pt, rows)
+    assert v is not None and v.exact and v.valid and list(v.witness) == x[:-1]
+    (cert,) = v.certificates
+    assert cert.claim == "exact" and cert.result.exact
+    _check_certificate(cert)
+    valid = _valid_from_vertex(C, 0, fv, pt, pool)
+    assert valid is not None and list(valid.witness) == x[:-1]
+    _check_certificate(valid.certificates[0])
+    # rejections: off the C-surface by 2^-70, t = 0, c2 touched (and c1 not made)
+    D = den << 70
+    moved = ([num[0] * 2**70 + 1, *(v * 2**70 for v in num[1:])], D)
+    no_t = ([*num[:-1], 0], den)
+    far = ([-num[0], *num[1:]], den)                                       # dx = +1/64
+    assert F(far[0][0], den) == F(1, 64)
+    for bad in (moved, no_t, far):
+        assert _exact_from_vertex(C, fv, bad, rows) is None
+    for bad in (moved, far):
+        assert _valid_from_vertex(C, 0, fv, bad, pool) is None
