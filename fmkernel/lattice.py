@@ -1187,17 +1187,15 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
                    (Certificate(claim, "witness", p, r),)), C
 
 
-def _basis_vertex(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                  pool: _BinaryPool) -> tuple[list[int], int] | None:
-    """The exact vertex ``(x, t)`` of a hot solve's optimal basis, as ``(num, den)``.
+def _basis_system(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                  pool: _BinaryPool) -> list[tuple[list[int], Any]] | None:
+    """The ``n + 1`` equations of a hot solve's optimal basis over ``(x, t)``, exactly.
 
     ``vr`` is :meth:`fmkernel.lpbatch.HotCellModel.vertex_rows` read right after the solve:
-    the ``n + 1`` nonbasic rows and columns, each at one of its bounds.  The rows (binary
-    floats: exact data when ``pool.ok``) are scaled to integers over one power of two
+    the nonbasic rows and columns, each at one of its bounds.  The rows (binary floats: exact
+    data when ``pool.ok``) are scaled to integers over one power of two
     (:func:`fmkernel.exactcheck.dyadic_integers`), the column bounds taken exactly
-    (``pool.lo``, ``pool.hi``; ``t <= 1``), and the square system is solved in rationals
-    (``flint.fmpq_mat``).  None when it is singular.  Nothing is claimed about the point:
-    the callers prove what they use of it.
+    (``pool.lo``, ``pool.hi``; ``t <= 1``).  Each equation is ``(integers, fmpq rhs)``.
     """
     from .exactcheck import dyadic_integers
 
@@ -1206,42 +1204,143 @@ def _basis_vertex(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     k = n + 1
     if rows.size + cols.size != k:
         return None
-    entries: list[int] = []
-    rhs: list[Any] = []
+    out: list[tuple[list[int], Any]] = []
     if rows.size:
         ints, D = dyadic_integers(model.rows_A[rows])
-        entries.extend(ints)
-        for v in values.tolist():
+        for i, v in enumerate(values.tolist()):
             f = Fraction(v)
-            rhs.append(flint.fmpq(f.numerator * D, f.denominator))
+            out.append((ints[i * k:(i + 1) * k], flint.fmpq(f.numerator * D, f.denominator)))
     for c, up in zip(cols.tolist(), upper.tolist(), strict=True):
         e = [0] * k
         e[c] = 1
-        entries.extend(e)
         b: Any = (Fraction(1) if up else None) if c == n else (pool.hi[c] if up else pool.lo[c])
         if b is None:
             return None
         fb = Fraction(b)
-        rhs.append(flint.fmpq(fb.numerator, fb.denominator))
+        out.append((e, flint.fmpq(fb.numerator, fb.denominator)))
+    return out
+
+
+def _solve_square(eqs: Sequence[tuple[list[int], Any]]) -> tuple[list[int], int] | None:
+    """The solution of ``k`` exact equations in ``k`` unknowns as ``(num, den)`` (rationals,
+    ``flint.fmpq_mat``), or None when they are singular."""
+    k = len(eqs)
     try:
-        z = flint.fmpq_mat(k, k, entries).solve(flint.fmpq_mat(k, 1, rhs)).entries()
+        z = flint.fmpq_mat(k, k, [v for r, _ in eqs for v in r]).solve(
+            flint.fmpq_mat(k, 1, [b for _, b in eqs])).entries()
     except ZeroDivisionError:
         return None
     den = math.lcm(*(int(v.q) for v in z))
     return [int(v.p) * (den // int(v.q)) for v in z], den
 
 
+def _basis_vertex(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                  pool: _BinaryPool) -> tuple[list[int], int] | None:
+    """The exact vertex ``(x, t)`` of a hot solve's optimal basis (:func:`_basis_system`,
+    solved in rationals), as ``(num, den)``; None when singular.  Nothing is claimed about
+    the point: the callers prove what they use of it."""
+    eqs = _basis_system(model, vr, pool)
+    return None if eqs is None else _solve_square(eqs)
+
+
+def _row_equation(p: LPProblem, failed: str, k: int) -> tuple[list[int], Any] | None:
+    """Row ``failed`` (``"ub[i]"``, ``"eq[i]"``, ``"lower[j]"``, ``"upper[j]"``) of the float
+    region problem ``p`` as an exact equation over ``(x, t)`` (``t`` coefficient 0)."""
+    from .exactcheck import dyadic_integers
+
+    kind, _, rest = failed.partition("[")
+    i = int(rest[:-1])
+    if kind in ("ub", "eq"):
+        a, b = (p.A_ub[i], p.b_ub[i]) if kind == "ub" else (p.A_eq[i], p.b_eq[i])
+        ints, D = dyadic_integers(np.asarray(a, dtype=float))
+        f = Fraction(float(b))
+        return [*ints, 0], flint.fmpq(f.numerator * D, f.denominator)
+    bound = p.lower[i] if kind == "lower" else p.upper[i]
+    if bound is None:
+        return None
+    e = [0] * k
+    e[i] = 1
+    fb = Fraction(bound)
+    return e, flint.fmpq(fb.numerator, fb.denominator)
+
+
+_Eq = tuple[list[int], Any]          # one exact equation over (x, t): integers, fmpq rhs
+
+
+def _valid_at(C: frozenset[int], j: int, fv: Verdict, pt: tuple[list[int], int],
+              pool: _BinaryPool) -> tuple[Verdict | None, _Eq | None]:
+    """:func:`_valid_from_vertex` with, on failure, the violated row as an equation over
+    ``(x, t)`` (:func:`_row_equation`; None when there is none to swap in)."""
+    num, den = pt
+    n = pool.space.dim
+    p = pool.region(C, j)
+    r, failed = _proved_point(p, (num[:n], den), "the exact vertex of the hot solve's basis")
+    if r is not None:
+        return Verdict(fv.cell, True, False, None, r.witness,
+                       (Certificate("valid", "witness", p, r),)), None
+    return None, None if failed is None else _row_equation(p, failed, n + 1)
+
+
 def _valid_from_vertex(C: frozenset[int], j: int, fv: Verdict, pt: tuple[list[int], int],
                        pool: _BinaryPool) -> Verdict | None:
     """A "valid" witness of (C, cell j) from the exact basis vertex ``pt`` (its ``x`` part),
     proved by :func:`fmkernel.fastcheck.prove_point` against the region; else None."""
+    return _valid_at(C, j, fv, pt, pool)[0]
+
+
+def _exact_at(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int], rows: _HomRows,
+              model: Any = None) -> tuple[Verdict | None, _Eq | None]:
+    """:func:`_exact_from_vertex` with, on failure, the violated row as an equation over
+    ``(x, t)``: a region row ``a x = b``, or (with the hot ``model``) the violated
+    separation row's slack row ``a_l x + ‖a_l‖∞ t = b_l``."""
     num, den = pt
-    n = pool.space.dim
-    p = pool.region(C, j)
-    r, _ = _proved_point(p, (num[:n], den), "the exact vertex of the hot solve's basis")
-    if r is None:
-        return None
-    return Verdict(fv.cell, True, False, None, r.witness, (Certificate("valid", "witness", p, r),))
+    n = rows.n
+    if num[n] <= 0:
+        return None, None                 # t <= 0 at the vertex: no strict separation here
+    x = num[:n]
+    G = rows.int_rows(C)
+    q = len(rows.i_eq)
+    out = [k for k in range(rows.N) if k not in C]
+    m_reg = len(G) - len(out)
+
+    def region_eq(i: int) -> _Eq:
+        g = G[i][0]
+        return [*g[:n], 0], flint.fmpq(-g[n])
+
+    for i, (g, _) in enumerate(G[:m_reg]):
+        val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a x − b)
+        if (val != 0) if i < q else (val > 0):
+            return None, region_eq(i)
+    slack_min: Fraction | None = None
+    for kk, (g, s) in zip(out, G[m_reg:], strict=True):
+        val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a_l x − b_l)
+        sl = Fraction(-val, s * den)
+        if not sl > 0:
+            if model is None:
+                return None, None
+            from .exactcheck import dyadic_integers
+
+            ints, D = dyadic_integers(model.rows_A[model.i_slack + kk])
+            f = Fraction(float(model.sep_b[kk]))
+            return None, (ints, flint.fmpq(f.numerator * D, f.denominator))
+        slack_min = sl if slack_min is None or sl < slack_min else slack_min
+    if slack_min is None:
+        return None, None
+    P, Q = slack_min.denominator, slack_min.numerator                 # λ = 1/m = P/Q
+    W = [P * v for v in x] + [P * den, Q * den]                       # over Q·den
+    for i, (g, _) in enumerate(G):                                    # the whole proof, again
+        val = sum(map(int.__mul__, g, W))
+        if (val != 0) if i < q else (val > 0):
+            return None, None
+    D = Q * den
+    wit = np.array([Fraction(v, D) for v in W], dtype=object)
+    res = LPResult(LPStatus.FEASIBLE, witness=wit, exact=True, certified=True,
+                   backend="certified(highs-hot)",
+                   message="the exact vertex of the hot solve's basis, every other contact "
+                           f"separated by >= {fraction_to_str(slack_min)}")
+    xw = np.array([Fraction(v, den) for v in x], dtype=object)
+    return Verdict(fv.cell, True, True, None, xw,
+                   (Certificate("exact", "witness", rows.problem(C), res),)), None
 
 
 def _exact_from_vertex(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int],
@@ -1254,39 +1353,49 @@ def _exact_from_vertex(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int]
     ``= 0``) and ``a_l x̃ − λ b_l + 1 <= 0``; with ``λ > 0`` it shows ``x ∈ R(C)`` with every
     other contact strictly separated.  None when any check fails.
     """
-    num, den = pt
-    n = rows.n
-    if num[n] <= 0:
-        return None                       # t <= 0 at the vertex: no strict separation here
-    x = num[:n]
-    G = rows.int_rows(C)
-    q = len(rows.i_eq)
-    n_sep = rows.N - len(C)
-    m_reg = len(G) - n_sep
-    slack_min: Fraction | None = None
-    for g, s in G[m_reg:]:
-        val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a_l x − b_l)
-        sl = Fraction(-val, s * den)
-        if not sl > 0:
-            return None
-        slack_min = sl if slack_min is None or sl < slack_min else slack_min
-    if slack_min is None:
+    return _exact_at(C, fv, pt, rows)[0]
+
+
+def _from_basis(eqs: Sequence[_Eq],
+                check: Callable[[tuple[list[int], int]], tuple[Verdict | None, _Eq | None]],
+                tries: int = 1) -> tuple[Verdict, tuple[list[int], int]] | None:
+    """A verdict proved at the exact vertex of ``eqs`` (:func:`_basis_system`), repaired at a
+    degenerate vertex.
+
+    ``check(pt)`` proves the claim at the vertex ``pt = (x, t)`` or returns the violated row
+    as an equation.  Planes a few ulps apart meet a float vertex but not the exact one: the
+    violated row is then swapped in for each basis equation in turn and the new vertex
+    checked (an exact pivot tried by proof), up to ``tries`` rounds.  Returns the verdict and
+    the vertex it was proved at, or None.  Every accepted verdict is ``check``'s proof.
+    """
+    pt = _solve_square(eqs)
+    if pt is None:
         return None
-    P, Q = slack_min.denominator, slack_min.numerator                 # λ = 1/m = P/Q
-    W = [P * v for v in x] + [P * den, Q * den]                       # over Q·den
-    for i, (g, _) in enumerate(G):
-        val = sum(map(int.__mul__, g, W))
-        if (val != 0) if i < q else (val > 0):
-            return None
-    D = Q * den
-    wit = np.array([Fraction(v, D) for v in W], dtype=object)
-    res = LPResult(LPStatus.FEASIBLE, witness=wit, exact=True, certified=True,
-                   backend="certified(highs-hot)",
-                   message="the exact vertex of the hot solve's basis, every other contact "
-                           f"separated by >= {fraction_to_str(slack_min)}")
-    xw = np.array([Fraction(v, den) for v in x], dtype=object)
-    return Verdict(fv.cell, True, True, None, xw,
-                   (Certificate("exact", "witness", rows.problem(C), res),))
+    v, row = check(pt)
+    if v is not None:
+        return v, pt
+    if tries <= 0 or row is None:
+        return None
+    for i in range(len(eqs)):
+        got = _from_basis([*eqs[:i], row, *eqs[i + 1:]], check, tries - 1)
+        if got is not None:
+            return got
+    return None
+
+
+def _valid_from_basis(C: frozenset[int], j: int, fv: Verdict, eqs: Sequence[_Eq],
+                      pool: _BinaryPool, tries: int = 1
+                      ) -> tuple[Verdict, tuple[list[int], int]] | None:
+    """A "valid" witness from the exact basis vertex (:func:`_from_basis`, :func:`_valid_at`)."""
+    return _from_basis(eqs, lambda pt: _valid_at(C, j, fv, pt, pool), tries)
+
+
+def _exact_from_basis(C: frozenset[int], fv: Verdict, eqs: Sequence[_Eq], rows: _HomRows,
+                      model: Any, tries: int = 1) -> Verdict | None:
+    """An "exactly C" witness from the exact basis vertex (:func:`_from_basis`,
+    :func:`_exact_at`)."""
+    got = _from_basis(eqs, lambda pt: _exact_at(C, fv, pt, rows, model), tries)
+    return None if got is None else got[0]
 
 
 def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
@@ -1498,7 +1607,7 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  proved: list[tuple[frozenset[int], Any]] | None = None,
                  reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None,
                  alt: Sequence[np.ndarray] = (), hom_rows: _HomRows | None = None,
-                 vertex: Callable[[], tuple[list[int], int] | None] | None = None
+                 vertex: Callable[[], list[tuple[list[int], Any]] | None] | None = None
                  ) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
 
@@ -1507,11 +1616,11 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     to ``proved``.
     ``reuse_mz(C)`` offers a Motzkin certificate re-embedded from a proved subset (lemma 4 of
     :func:`_certify_reused`) before the hot duals are tried.
-    ``vertex()`` gives the exact vertex ``(x, t)`` of the hot solve's basis
-    (:func:`_basis_vertex`; solves with ``t* = 0`` only): tried as the validity witness when
-    the moved float point does not prove, and as an "exactly C" witness when ``t > 0``
-    exactly and no Motzkin vector proves "not exact" (:func:`_exact_from_vertex`) — before
-    any certified re-solve.
+    ``vertex()`` gives the exact equations of the hot solve's basis (:func:`_basis_system`):
+    their vertex ``(x, t)`` is tried as the validity witness when the moved float point does
+    not prove (repaired at a degenerate vertex, :func:`_valid_from_basis`), and as an
+    "exactly C" witness when ``t > 0`` exactly and no Motzkin vector proves "not exact"
+    (:func:`_exact_from_vertex`) — before any certified re-solve.
 
     invalid: the hot solve's dual ray (:func:`_invalid_from_batch`); exact: the hot point
     (:func:`_certify_from_point`); valid, not exact: the hot point as the validity witness and
@@ -1537,10 +1646,12 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     elif fv.witness is not None:
         got = _certify_from_point(fv, C, j, pool, touch, alt)
         pv = None if got is None else got[0]
-        vert = None if got is not None or vertex is None else vertex()
-        if got is None and vert is not None:
-            pv = _valid_from_vertex(C, j, fv, vert, pool)
-            if pv is not None:
+        vert: tuple[list[int], int] | None = None
+        eqs = None if got is not None or vertex is None else vertex()
+        if got is None and eqs is not None:
+            vg = _valid_from_basis(C, j, fv, eqs, pool, 1)
+            if vg is not None:
+                pv, vert = vg
                 got = (pv, C)
         if got is not None and proved is not None:
             proved.append((got[1], got[0].witness))
@@ -1574,11 +1685,15 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                     stats.motzkin_certified += 1
                     v = Verdict(fv.cell, True, False, None, as_exact_array(list(rp.witness)),
                                 (Certificate("valid", "witness", preg, rp), mz))
-        if vert is None and v is None and pv is not None and not pv.exact and others:
-            vert = None if vertex is None else vertex()
-        if (v is None and pv is not None and not pv.exact and others and vert is not None
-                and hom_rows is not None):
-            v = _exact_from_vertex(C, fv, vert, hom_rows)
+        if v is None and pv is not None and not pv.exact and others and hom_rows is not None:
+            # no Motzkin vector: the float t* = 0 may be a few-ulp boundary case, exact at the
+            # basis vertex (the repaired one when validity needed it)
+            if vert is not None:
+                v = _exact_from_vertex(C, fv, vert, hom_rows)
+            else:
+                eqs = None if vertex is None else vertex()
+                if eqs is not None and hot_duals is not None:
+                    v = _exact_from_basis(C, fv, eqs, hom_rows, hot_duals[0])
             if v is not None:
                 stats.point_certified += 1
         if v is None and pv is not None and not pv.exact and others:
@@ -2480,11 +2595,11 @@ class _HotCell:
         if fv.valid and fv.witness is not None:
             # other float points of R(C) in this cell (for a degenerate vertex)
             alt = [self.facts.xs[i] for i in self.facts.covering(_mask(C))[:8]]
-        vertex: Callable[[], tuple[list[int], int] | None] | None = None
+        vertex: Callable[[], list[tuple[list[int], Any]] | None] | None = None
         if fv.valid and ctx.pool.ok:
-            memo: list[tuple[list[int], int] | None] = []
+            memo: list[list[tuple[list[int], Any]] | None] = []
 
-            def vertex() -> tuple[list[int], int] | None:
+            def vertex() -> list[tuple[list[int], Any]] | None:
                 # the basis read with the duals, else (a verdict inferred or solved without
                 # them) one hot solve of C now, counted in certify_lps
                 if not memo:
@@ -2493,7 +2608,7 @@ class _HotCell:
                         self.stats.certify_lps += 1
                         r = self.model.solve(C)
                         rows = self.model.vertex_rows() if r.status is LPStatus.OPTIMAL else None
-                    memo.append(None if rows is None else _basis_vertex(self.model, rows,
+                    memo.append(None if rows is None else _basis_system(self.model, rows,
                                                                         ctx.pool))
                 return memo[0]
 

@@ -1229,3 +1229,32 @@ def test_basis_vertex_exact_witness_and_its_rejections() -> None:
         assert _exact_from_vertex(C, fv, bad, rows) is None
     for bad in (moved, far):
         assert _valid_from_vertex(C, 0, fv, bad, pool) is None
+
+
+def test_degenerate_vertex_repair_swaps_in_the_violated_row() -> None:
+    """The repair of a degenerate basis vertex (exact pivot tried by proof), on equations
+    over (x, t) written out by hand: the basis {x = 0, t = 1} gives (0, 1); the check wants
+    x = 1/2 and names that row, so swapping it in for x = 0 gives (1/2, 1) — and swapping it
+    for t = 1 is singular (two rows on x).  With no rounds left, or a check that never
+    accepts, nothing is returned: only the check's own proof is ever accepted."""
+    import flint
+
+    from fmkernel.lattice import Verdict, _from_basis
+
+    eqs = [([1, 0], flint.fmpq(0)), ([0, 1], flint.fmpq(1))]
+    want = ([2, 0], flint.fmpq(1))                           # 2x = 1
+    seen: list[tuple[F, F]] = []
+
+    def check(pt: tuple[list[int], int]) -> tuple[Verdict | None, Any]:
+        x, t = (F(v, pt[1]) for v in pt[0])
+        seen.append((x, t))
+        return (Verdict("L", True, False), None) if x == F(1, 2) else (None, want)
+
+    got = _from_basis(eqs, check, 1)
+    assert got is not None
+    num, den = got[1]
+    assert [F(v, den) for v in num] == [F(1, 2), 1]
+    assert seen == [(0, 1), (F(1, 2), 1)]
+    seen.clear()
+    assert _from_basis(eqs, check, 0) is None and seen == [(0, 1)]
+    assert _from_basis(eqs, lambda pt: (None, want), 2) is None
