@@ -55,8 +55,10 @@ from .lp import LPProblem
 from .numbers import parse_exact
 
 __all__ = [
+    "CLAIMS",
     "SECTIONS",
     "Assembled",
+    "BoundClaim",
     "ContactBlock",
     "Poly",
     "assemble",
@@ -70,8 +72,10 @@ __all__ = [
     "derive_contact_block",
     "derive_projection",
     "derive_region",
+    "derive_step_claim",
     "poly_difference",
     "poly_of",
+    "poly_problem",
     "referenced_blocks",
     "unused_blocks",
 ]
@@ -1327,3 +1331,106 @@ def check_geometry(item: Mapping[str, Any], blocks: Mapping[str, LPProblem]
         if name not in seen and (b.m_eq or b.m_ub):
             notes.append(f"block {name} (no record: its rows)")
     return Check(True), tuple(notes)
+
+
+# ---------------------------------------------------------------------------------------------
+# the step claims of a projection (sound_proj.StepReport.ok besides the excluded contacts)
+# ---------------------------------------------------------------------------------------------
+#: The claims a ``"step-claim"`` item makes about one projection record's step (DESIGN §6).
+CLAIMS = ("lands-within-extent", "starts-before-contact", "generators-approach")
+
+
+@dataclass(frozen=True)
+class BoundClaim:
+    """``max objective · x over polytope <= bound`` (exact rationals).
+
+    Attributes
+    ----------
+    polytope : Poly
+    objective : tuple of Fraction, length n (the polytope's variables)
+    bound : Fraction
+    """
+
+    polytope: Poly
+    objective: tuple[Fraction, ...]
+    bound: Fraction
+
+
+def poly_problem(P: Poly) -> LPProblem:
+    """A derived :class:`Poly` as an exact :class:`~fmkernel.lp.LPProblem`."""
+    from .numbers import Mode
+
+    return LPProblem.build(P.variables, A_eq=[list(r) for r in P.A_eq], b_eq=list(P.b_eq),
+                           A_ub=[list(r) for r in P.A_ub], b_ub=list(P.b_ub),
+                           bounds=[None if lo is None and hi is None else [lo, hi]
+                                   for lo, hi in zip(P.lower, P.upper, strict=True)],
+                           mode=Mode.EXACT)
+
+
+def derive_step_claim(geometry: Mapping[str, Any], blocks: Mapping[str, Poly],
+                      projection: Any, claim: Any, row: Any = None
+                      ) -> BoundClaim | list[Fraction] | str:
+    """What a step claim of the projection record of block ``projection`` asserts, rebuilt
+    from the geometry (:func:`fmkernel.sound_proj.verify_pnt`, ``StepReport.ok``).
+
+    With ``−N·y <= −D`` the target's separated side (:func:`_target`, the before-row of
+    :func:`derive_projection`):
+
+    * ``"lands-within-extent"``, ``row = k``: every landing point lies within extent row k of
+      the target block, ``max a_k·y over R_{i+1} <= b_k``, where R_{i+1} is the F_i block
+      with the equality ``−N·y = −D`` appended (``lands_within_extent``);
+    * ``"starts-before-contact"``: ``max −N·y over R_i <= −D``, where R_i is the record's
+      start block — with ``−N'·y = −D'`` of the previous target appended when the start is
+      another projection's F block (``starts_before_contact``);
+    * ``"generators-approach"``: the rates ``−N·k_j`` of the record's cone generators k_j
+      (pose order; proved by :func:`derive_cone`), each of which must be ``> 0``
+      (``SoundStep.all_generators_approach``).
+
+    Returns
+    -------
+    BoundClaim, list of Fraction (the rates), or str
+        A one-line reason when the claim cannot be rebuilt.
+    """
+    try:
+        recs = geometry.get("projections") or {}
+        if not isinstance(recs, Mapping) or not isinstance(projection, str) or not isinstance(
+                recs.get(projection), Mapping):
+            raise _Bad(f"block {projection!r} has no projection record")
+        rec = recs[projection]
+        F = _block(blocks, projection, "projection")
+        if claim == "lands-within-extent":
+            if isinstance(row, bool) or not isinstance(row, int):
+                raise _Bad("row must be an extent row index of the target block")
+            tgt = _block(blocks, rec.get("target"), "target")
+            if not 0 <= row < len(tgt.A_ub):
+                raise _Bad(f"row {row}: the target block has {len(tgt.A_ub)} extent rows")
+            a, d = _target(blocks, rec.get("target"), F.variables)
+            P = Poly(F.variables, F.lower, F.upper, (*F.A_eq, a), (*F.b_eq, d), F.A_ub,
+                     F.b_ub)
+            return BoundClaim(P, _lift_row(tgt.A_ub[row], tgt.variables, F.variables),
+                              tgt.b_ub[row])
+        if row is not None:
+            raise _Bad(f"a {claim} claim has no row")
+        if claim == "starts-before-contact":
+            S = _block(blocks, rec.get("start"), "start")
+            if rec.get("start") in recs:
+                prev = recs[rec["start"]]
+                if not isinstance(prev, Mapping):
+                    raise _Bad("start: malformed projection record")
+                a, d = _target(blocks, prev.get("target"), S.variables)
+                S = Poly(S.variables, S.lower, S.upper, (*S.A_eq, a), (*S.b_eq, d), S.A_ub,
+                         S.b_ub)
+            c, bound = _target(blocks, rec.get("target"), S.variables)
+            return BoundClaim(S, c, bound)
+        if claim == "generators-approach":
+            S = _block(blocks, rec.get("start"), "start")
+            trans, rot = _pose_names(S.variables)
+            pose = [v for v in S.variables if v in trans + rot]
+            K = _generators(rec, blocks, {**recs, _REGIONS: geometry.get("regions") or {}},
+                            pose)
+            c, _ = _target(blocks, rec.get("target"), S.variables)
+            cp = [c[S.variables.index(v)] for v in pose]
+            return [_dot(cp, k) for k in K]
+        raise _Bad(f"claim {claim!r} is not one of {', '.join(CLAIMS)}")
+    except _Bad as exc:
+        return str(exc)

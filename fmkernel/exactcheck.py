@@ -46,6 +46,7 @@ from .numbers import parse_exact
 __all__ = [
     "Check",
     "ExactSystem",
+    "check_bound",
     "check_farkas",
     "check_integer_farkas",
     "check_integer_point",
@@ -338,4 +339,78 @@ def check_integer_farkas(s: ExactSystem, num: Sequence[int], t: int) -> Check:
     if not value < 0:
         return Check(False, "y·b", "y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi = "
                      f"{Fraction(value, s.D * t)} (need < 0)")
+    return Check(True)
+
+
+def check_bound(problem: LPProblem, objective: Sequence[Any], bound: Any, dual: Farkas
+                ) -> Check:
+    """Check exactly that ``max objective·x`` over the problem's polytope is ``<= bound``.
+
+    The proof is a dual vector ``y = (y_eq, y_ub, y_lower, y_upper)`` (``y_eq`` free, the
+    others ``>= 0``, 0 on absent bounds) with
+
+        y_eq·A_eq + y_ub·A_ub − y_lower + y_upper = objective          (every column)
+        y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi <= bound
+
+    (weak LP duality: for every feasible x, ``objective·x = y·(rows at x) <= y·b``).
+
+    Parameters
+    ----------
+    problem : LPProblem
+        The polytope (exact entries).
+    objective : sequence of rationals, length n
+    bound : rational
+    dual : Farkas
+        ``eq`` (m_eq,), ``ub`` (m_ub,), ``lower`` (n,), ``upper`` (n,).
+
+    Returns
+    -------
+    Check
+        ``failed`` is ``"dual.<part>"`` for a wrong length, ``"dual.<part>[k]"`` for a
+        negative multiplier or one on an absent bound, ``"column <variable>"`` where the
+        combination differs from the objective, ``"y·b"`` when the dual value exceeds
+        ``bound``.
+    """
+    e = problem.exact_view
+    n = len(e.variables)
+    c = [parse_exact(x) for x in objective]
+    if len(c) != n:
+        return Check(False, "objective", f"has {len(c)} entries, needs {n}")
+    beta = parse_exact(bound)
+    sizes = {"eq": len(e.b_eq), "ub": len(e.b_ub), "lower": n, "upper": n}
+    y: dict[str, list[Fraction]] = {}
+    for key, size in sizes.items():
+        arr = getattr(dual, key)
+        y[key] = [parse_exact(a) for a in (arr if arr is not None else [])]
+        if len(y[key]) != size:
+            return Check(False, f"dual.{key}", f"has {len(y[key])} entries, needs {size}")
+    for key in ("ub", "lower", "upper"):
+        for k, v in enumerate(y[key]):
+            if v < 0:
+                return Check(False, f"dual.{key}[{k}]", f"multiplier {v} is negative")
+    for key, side in (("lower", e.lower), ("upper", e.upper)):
+        for j, v in enumerate(y[key]):
+            if v != 0 and side[j] is None:
+                return Check(False, f"dual.{key}[{j}]", f"multiplier {v} on the absent {key} "
+                             f"bound of {e.variables[j]}")
+    col = [y["upper"][j] - y["lower"][j] for j in range(n)]
+    value = Fraction(0)
+    for A, b, mult in ((e.A_eq, e.b_eq, y["eq"]), (e.A_ub, e.b_ub, y["ub"])):
+        for i, yi in enumerate(mult):
+            if yi:
+                for j in range(n):
+                    col[j] += yi * Fraction(A[i][j])
+                value += yi * Fraction(b[i])
+    for j in range(n):
+        if col[j] != c[j]:
+            return Check(False, f"column {e.variables[j]}",
+                         f"y_eq·A_eq + y_ub·A_ub − y_lower + y_upper = {col[j]} in column "
+                         f"{e.variables[j]}, the objective has {c[j]}")
+        if y["lower"][j]:
+            value -= y["lower"][j] * Fraction(e.lower[j])
+        if y["upper"][j]:
+            value += y["upper"][j] * Fraction(e.upper[j])
+    if not value <= beta:
+        return Check(False, "y·b", f"y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi = {value}"
+                     f" (need <= {beta})")
     return Check(True)
