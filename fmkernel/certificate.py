@@ -22,6 +22,14 @@ forward projections with their velocity cones; :func:`fmkernel.certgeom.check_ge
 :mod:`fmkernel.certgeom` and compared number by number with its recorded problem before its
 proof is checked, so a proof of a different problem fails.
 
+Kind ``"step-claim"`` (this module) proves the other decisions of a verified PNT step
+(``sound_proj.StepReport.ok``): every landing point within an extent row, R_i before the new
+C-surface (each "max of a linear function over a polytope <= bound", by an exact dual vector,
+:func:`fmkernel.exactcheck.check_bound`), every cone generator approaching it (exact rates).
+The item names a projection block; the polytope, objective and bound are rebuilt from its
+record (:func:`fmkernel.certgeom.derive_step_claim`), and the geometry item fails if a
+projection record lacks any of its claims.
+
 :func:`check_certificate` re-verifies every item with rational arithmetic only
 (:mod:`fmkernel.exactcheck`; no LP solver).  A structurally broken file raises
 :class:`CertificateFormatError` (exit 2 in the CLI); a well-formed certificate whose proof does
@@ -39,7 +47,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FmkernelError, InputError
-from .exactcheck import Check, check_farkas, check_witness
+from .exactcheck import Check, check_bound, check_farkas, check_witness
 from .io import dumps_json
 from .lp import Farkas, LPProblem, LPResult, LPStatus
 from .numbers import Mode, fraction_to_str, load_json_exact, parse_exact
@@ -48,6 +56,7 @@ __all__ = [
     "FORMAT",
     "KIND_GEOMETRY",
     "KIND_LP",
+    "KIND_STEP",
     "VERSION",
     "CertificateFormatError",
     "CheckReport",
@@ -67,6 +76,7 @@ FORMAT = "fmkernel-certificate"
 VERSION = 1
 KIND_LP = "lp-feasibility"
 KIND_GEOMETRY = "geometry"
+KIND_STEP = "step-claim"
 
 PROBLEM_KEYS = ("variables", "A_eq", "b_eq", "A_ub", "b_ub", "bounds")
 
@@ -384,10 +394,12 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
     _check_header(obj, source)
     _load_builtin_item_kinds()
     _GEOMETRY_CACHE.clear()
+    _POLY_CACHE.clear()
     try:
         return _check_items(obj, source)
     finally:
         _GEOMETRY_CACHE.clear()
+        _POLY_CACHE.clear()
 
 
 def _check_items(obj: Mapping[str, Any], source: str | None) -> CheckReport:
@@ -411,6 +423,10 @@ def _check_items(obj: Mapping[str, Any], source: str | None) -> CheckReport:
         if kind == KIND_GEOMETRY:
             reports.append(_check_geometry_item(obj["items"], item, k, where))
             continue
+        if kind == KIND_STEP:
+            verdict, chk = _check_step_item(obj["items"], item, where)
+            reports.append(ItemReport(k, ident, kind, verdict, chk.ok, chk.failed, chk.reason))
+            continue
         verdict, chk = _KINDS[kind](item, where)
         if chk.ok and kind == KIND_LP and "derivation" in item:
             chk = _check_item_derivation(obj["items"], item, where)
@@ -425,6 +441,8 @@ def _check_items(obj: Mapping[str, Any], source: str | None) -> CheckReport:
 # --------------------------------------------------------------------------------------------
 #: The parsed geometry of the certificate being checked (cleared by check_certificate).
 _GEOMETRY_CACHE: dict[int, tuple[dict[str, LPProblem], str | None]] = {}
+#: Its blocks as certgeom polytopes, for the step claims (cleared with it).
+_POLY_CACHE: dict[int, dict[str, Any]] = {}
 
 
 def _geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | None]:
@@ -531,7 +549,8 @@ def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, 
     blocks, _ = _geometry(items)
     ders = [it["derivation"] for it in items if isinstance(it, Mapping)
             and isinstance(it.get("derivation"), Mapping)]
-    refs = referenced_blocks(item)
+    refs = referenced_blocks(item) | {it.get("projection") for it in items
+                                      if isinstance(it, Mapping) and it.get("kind") == KIND_STEP}
     unused = [b for b in unused_blocks(blocks, ders) if b not in refs]
     ident = str(item["id"])
     if unused:
@@ -545,8 +564,117 @@ def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, 
     chk, recorded = check_geometry(item, blocks)
     if not chk.ok:
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, chk.failed, chk.reason)
+    missing = _missing_step_claims(items, item, blocks)
+    if missing is not None:
+        return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, missing[0], missing[1])
     note = ("taken as recorded: " + "; ".join(recorded)) if recorded else ""
     return ItemReport(k, ident, KIND_GEOMETRY, "blocks", True, None, note)
+
+
+def _missing_step_claims(items: Sequence[Any], item: Mapping[str, Any],
+                         blocks: Mapping[str, LPProblem]) -> tuple[str, str] | None:
+    """The first claim of ``StepReport.ok`` that no ``step-claim`` item makes for a projection
+    record of the geometry: ``starts-before-contact``, ``generators-approach`` and one
+    ``lands-within-extent`` per extent row of the record's target block."""
+    have = {(it.get("projection"), it.get("claim"), it.get("row")) for it in items
+            if isinstance(it, Mapping) and it.get("kind") == KIND_STEP}
+    for name, rec in (item.get("projections") or {}).items():
+        target = rec.get("target") if isinstance(rec, Mapping) else None
+        rows = blocks[target].m_ub if isinstance(target, str) and target in blocks else 0
+        need = [(name, "starts-before-contact", None), (name, "generators-approach", None)] + [
+            (name, "lands-within-extent", r) for r in range(rows)]
+        for want in need:
+            if want not in have:
+                what = want[1] + ("" if want[2] is None else f" (extent row {want[2]})")
+                return (f"claims.{name}", f"no step-claim item proves {what} for projection "
+                        f"{name}, so the step's verdict rests on an unchecked decision")
+    return None
+
+
+def _check_step_item(items: Sequence[Any], item: Mapping[str, Any], where: str
+                     ) -> tuple[str, Check]:
+    """Checker of ``"step-claim"`` items: the claim is rebuilt from the geometry
+    (:func:`fmkernel.certgeom.derive_step_claim`), then its dual vector (``max <= bound``),
+    Farkas vector (the polytope is empty, so the maximum is below any bound) or rates
+    (``N·k_j > 0``) are checked exactly."""
+    from .certgeom import CLAIMS, derive_step_claim, poly_of
+
+    allowed = {"kind", "id", "claim", "projection", "row", "dual", "farkas", "rates", "note"}
+    extra = sorted(set(item) - allowed)
+    if extra:
+        raise CertificateFormatError(f"unknown field {extra[0]!r}", source=where,
+                                     field=extra[0])
+    claim = item.get("claim")
+    if claim not in CLAIMS:
+        raise CertificateFormatError(f"claim is {claim!r}", source=where, field="claim",
+                                     fix=f"use one of {', '.join(CLAIMS)}")
+    proofs = [key for key in ("dual", "farkas", "rates") if key in item]
+    want = ["rates"] if claim == "generators-approach" else ["dual", "farkas"]
+    if len(proofs) != 1 or proofs[0] not in want:
+        raise CertificateFormatError(f"a {claim} item has exactly one of {' or '.join(want)}",
+                                     source=where, field=want[0])
+    blocks, _ = _geometry(items)
+    geo = next((it for it in items if isinstance(it, Mapping)
+                and it.get("kind") == KIND_GEOMETRY), {})
+    if id(items) not in _POLY_CACHE:
+        _POLY_CACHE[id(items)] = {k: poly_of(b) for k, b in blocks.items()}
+    row = item.get("row")
+    if isinstance(row, bool) or not (row is None or isinstance(row, int)):
+        raise CertificateFormatError("must be a row index (an integer)", source=where,
+                                     field="row")
+    got = derive_step_claim(geo, _POLY_CACHE[id(items)], item.get("projection"), claim, row)
+    chk = Check(False, "claim", got) if isinstance(got, str) else _step_proof(item, got,
+                                                                                proofs[0], where)
+    if chk.ok:
+        return claim, chk
+    names = ", ".join(f"block {b} " for b in _claim_blocks(geo, item.get("projection")))
+    return claim, Check(False, chk.failed, f"{chk.reason} (the claim is rebuilt from {names})")
+
+
+def _claim_blocks(geo: Mapping[str, Any], projection: Any) -> list[str]:
+    """The blocks a step claim of ``projection`` is rebuilt from (for messages): the F block,
+    its target and start, and down the chain of starts every earlier target and the start
+    region with its initial contacts (the active contacts of the velocity cone)."""
+    recs = geo.get("projections") or {}
+    regions = geo.get("regions") or {}
+    out, name = [str(projection)], projection
+    while isinstance(recs, Mapping) and isinstance(name, str) and isinstance(
+            recs.get(name), Mapping) and len(out) < 4 * len(recs) + 4:
+        rec = recs[name]
+        out += [str(rec.get("target")), str(rec.get("start"))]
+        name = rec.get("start")
+    reg = regions.get(name) if isinstance(regions, Mapping) and isinstance(name, str) else None
+    if isinstance(reg, Mapping) and isinstance(reg.get("contacts"), list):
+        out += [str(x) for x in reg["contacts"]]
+    return list(dict.fromkeys(out))
+
+
+def _step_proof(item: Mapping[str, Any], got: Any, key: str, where: str) -> Check:
+    """The exact check of a rebuilt step claim's rates, dual or Farkas vector."""
+    from .certgeom import poly_problem
+
+    if isinstance(got, list):
+        rates = _exact_list(item["rates"], len(got), where, "rates")
+        for j, (g, w) in enumerate(zip(rates, got, strict=True)):
+            if g != w:
+                return Check(False, f"rates[{j}]", f"recorded {g}, −N·k_{j} of the recorded "
+                             f"cone is {w}")
+            if not w > 0:
+                return Check(False, f"rates[{j}]", f"−N·k_{j} = {w}: generator {j} does not "
+                             "approach the new C-surface")
+        return Check(True)
+    p = poly_problem(got.polytope)
+    fk = item[key]
+    if not isinstance(fk, Mapping) or set(fk) != {"eq", "ub", "lower", "upper"}:
+        raise CertificateFormatError('must be {"eq", "ub", "lower", "upper"}', source=where,
+                                     field=key)
+    sizes = {"eq": p.m_eq, "ub": p.m_ub, "lower": p.n, "upper": p.n}
+    parts = {k: np.array(_exact_list(fk[k], sizes[k], where, f"{key}.{k}"), dtype=object)
+             for k in sizes}
+    vec = Farkas(parts["eq"], parts["ub"], parts["lower"], parts["upper"], exact=True)
+    if key == "farkas":
+        return check_farkas(p, vec)
+    return check_bound(p, got.objective, got.bound, vec)
 
 
 def _exact_list(values: Any, n: int, where: str, field: str) -> list[Fraction]:
@@ -606,3 +734,4 @@ def _check_lp_item(item: Mapping[str, Any], where: str) -> tuple[str, Check]:
 
 register_item_kind(KIND_LP, _check_lp_item)
 _KINDS[KIND_GEOMETRY] = lambda item, where: ("blocks", Check(True))  # checked in the loop
+_KINDS[KIND_STEP] = lambda item, where: ("claim", Check(True))       # checked in the loop

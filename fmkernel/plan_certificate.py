@@ -4,7 +4,9 @@
 :func:`certificate_items` turns a certified :class:`fmkernel.pipeline.PipelineReport` into
 ``fmkernel-certificate`` items: the validity witness of every traversed state (from the
 certified lattice), every forward-projection emptiness proof (Farkas vectors of the certified
-projection) and the wrench halfspaces of every sliding state (item kind
+projection), the other decisions of each step — landing within the extent, R_i before the
+new contact, every generator approaching it (item kind ``"step-claim"``, exact duals:
+:func:`step_claim_items`) — and the wrench halfspaces of every sliding state (item kind
 ``"wrench-halfspaces"``, registered when this module is imported: its checker ties each
 recorded normal and contact point to the recorded C-surface row ``[N; r × N]`` and re-derives
 η and m_i of eq. (5)–(16) from the recorded points, normals, velocities and μ with rationals).
@@ -27,13 +29,14 @@ import numpy as np
 from .certgeom import check_derivation
 from .certificate import (
     KIND_GEOMETRY,
+    KIND_STEP,
     CertificateFormatError,
     problem_from_json,
     problem_to_json,
     register_item_kind,
 )
 from .errors import FmkernelError, InputError
-from .exactcheck import Check
+from .exactcheck import Check, check_bound, check_farkas
 from .lattice import Lattice
 from .numbers import Mode, fraction_to_str, parse_exact
 from .polytope import HPolytope
@@ -43,7 +46,8 @@ from .verify import StateWrench
 if TYPE_CHECKING:
     from .pipeline import PipelineReport
 
-__all__ = ["KIND_WRENCH", "certificate_items", "derive_wrench_halfspaces", "wrench_item"]
+__all__ = ["KIND_WRENCH", "bound_proof", "certificate_items", "derive_wrench_halfspaces",
+           "step_claim_items", "wrench_item"]
 
 KIND_WRENCH = "wrench-halfspaces"
 
@@ -293,6 +297,9 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
       traversed state C (from :func:`fmkernel.lattice.lattice_certificate`);
     * ``pnt{k}/{cp}/step{i}/{H}``: the Farkas vector (or witness) of each undesired contact's
       forward-projection test (:func:`fmkernel.verify.certificate_items`);
+    * ``pnt{k}/{cp}/step{i}/generators approach {H}``, ``…/starts before {H}``, ``…/lands
+      within {H} ub[r]``: the other decisions of ``StepReport.ok`` (kind ``"step-claim"``,
+      :func:`step_claim_items`);
     * ``wrench/pnt{k}/{cp}/{C}``: the §7 halfspaces of each sliding state.
 
     Raises
@@ -324,6 +331,9 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
                     len(pose_indices(c.verify.R0.space)) == 3)))
     for it in verify_items(report.verify):
         items.append(_with_derivation(it, geo, _projection_derivation(it, report, geo)))
+    for k, vcp in enumerate(report.verify.critical_points):
+        for step in range(len(vcp.sound or ())):
+            items += step_claim_items(geo, report, k, step)
     mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
     for c in report.critical_points:
         space = c.verify.R0.space
@@ -342,6 +352,174 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
     if geo.blocks:
         items.insert(0, geo.item())
     return items
+
+
+# ---------------------------------------------------------------------------------------------
+# the step claims: landing within the extent, R_i before the contact, the generators approach
+# ---------------------------------------------------------------------------------------------
+def _to_float(rows: Any, n: int) -> np.ndarray:
+    return np.array([[float(x) for x in r] for r in rows], dtype=float).reshape(-1, n)
+
+
+def _absorb(P: Any, c: Sequence[Fraction], y_eq: Sequence[Fraction], y_ub: Sequence[Fraction]
+            ) -> tuple[list[Fraction], ...] | None:
+    """Complete rounded row multipliers to a dual vector whose column identity holds exactly:
+    the residual ``r = c − y_eq·A_eq − y_ub·A_ub`` goes to the bound multipliers
+    (``y_upper_j = max(r_j, 0)``, ``y_lower_j = max(−r_j, 0)``); None if it needs an absent
+    bound."""
+    e = P.exact_view
+    n = len(e.variables)
+    r = list(c)
+    for A, y in ((e.A_eq, y_eq), (e.A_ub, y_ub)):
+        for i, yi in enumerate(y):
+            if yi:
+                for j in range(n):
+                    r[j] -= yi * Fraction(A[i][j])
+    lo = [max(-x, Fraction(0)) for x in r]
+    hi = [max(x, Fraction(0)) for x in r]
+    if any((lo[j] and e.lower[j] is None) or (hi[j] and e.upper[j] is None) for j in range(n)):
+        return None
+    return list(y_eq), list(y_ub), lo, hi
+
+
+def _exact_dual(P: Any, c: Sequence[Fraction]) -> tuple[list[Fraction], ...] | None:
+    """The optimal dual vector by the exact solver (``cdd-gmp``): minimize
+    ``y_eq·b_eq + y_ub·b_ub − y_lower·lo + y_upper·hi`` subject to the column identity."""
+    from .lp import LPProblem, LPStatus, solve
+
+    e = P.exact_view
+    n, me, mu = len(e.variables), len(e.b_eq), len(e.b_ub)
+    lo_j = [j for j in range(n) if e.lower[j] is not None]
+    hi_j = [j for j in range(n) if e.upper[j] is not None]
+    names = ([f"eq{i}" for i in range(me)] + [f"ub{i}" for i in range(mu)]
+             + [f"lo{j}" for j in lo_j] + [f"hi{j}" for j in hi_j])
+    A = [[Fraction(e.A_eq[i][j]) for i in range(me)] + [Fraction(e.A_ub[i][j]) for i in range(mu)]
+         + [Fraction(-1 if j == k else 0) for k in lo_j] + [Fraction(1 if j == k else 0)
+                                                           for k in hi_j] for j in range(n)]
+    cost = ([Fraction(x) for x in e.b_eq] + [Fraction(x) for x in e.b_ub]
+            + [-Fraction(e.lower[j]) for j in lo_j] + [Fraction(e.upper[j]) for j in hi_j])
+    dual = LPProblem.build(names, A_eq=A, b_eq=list(c), c=cost, mode=Mode.EXACT,
+                           bounds=[None] * me + [[0, None]] * (len(names) - me))
+    res = solve(dual, backend="cdd-gmp")
+    if res.status is not LPStatus.OPTIMAL or res.witness is None:
+        return None
+    w = [Fraction(x) for x in res.witness]
+    lo, hi = [Fraction(0)] * n, [Fraction(0)] * n
+    for t, j in enumerate(lo_j):
+        lo[j] = w[me + mu + t]
+    for t, j in enumerate(hi_j):
+        hi[j] = w[me + mu + len(lo_j) + t]
+    return w[:me], w[me:me + mu], lo, hi
+
+
+def bound_proof(claim: Any, ident: str) -> dict[str, Any]:
+    """The exact proof of ``max c·x over P <= bound`` (a :class:`fmkernel.certgeom.BoundClaim`):
+    ``{"dual": {...}}``, or ``{"farkas": {...}}`` when P is empty.
+
+    The dual is HiGHS' optimal row duals (``scipy.optimize.linprog``) rounded to the grid
+    ``2^-K`` (``max |y| 2^K < 2^48``), then snapped to denominators up to 10⁶, each completed by
+    :func:`_absorb`; if neither holds exactly, the dual LP solved by ``cdd-gmp``.  Every
+    candidate is checked by :func:`fmkernel.exactcheck.check_bound` before it is returned.
+
+    Raises
+    ------
+    FmkernelError
+        If no exact proof is found (the claim is then not certified).
+    """
+    from scipy.optimize import linprog
+
+    from .certgeom import poly_problem
+    from .lp import Farkas, LPStatus, solve
+
+    P = poly_problem(claim.polytope)
+    e = P.exact_view
+    n = len(e.variables)
+    c = list(claim.objective)
+    vec = lambda parts: {k: _strs(v) for k, v in zip(("eq", "ub", "lower", "upper"),  # noqa: E731
+                                                      parts, strict=True)}
+    res = linprog(-np.array([float(x) for x in c]),
+                  A_ub=_to_float(e.A_ub, n) if len(e.b_ub) else None,
+                  b_ub=[float(x) for x in e.b_ub] if len(e.b_ub) else None,
+                  A_eq=_to_float(e.A_eq, n) if len(e.b_eq) else None,
+                  b_eq=[float(x) for x in e.b_eq] if len(e.b_eq) else None,
+                  bounds=[(None if lo is None else float(lo), None if hi is None else float(hi))
+                          for lo, hi in zip(e.lower, e.upper, strict=True)], method="highs")
+    if res.status == 2:
+        r = solve(P, certify=True)
+        if r.status is LPStatus.INFEASIBLE and r.farkas is not None and check_farkas(
+                P, r.farkas).ok:
+            return {"farkas": vec([r.farkas.eq, r.farkas.ub, r.farkas.lower, r.farkas.upper]),
+                    "note": f"the polytope is empty ({r.message})"}
+    cands: list[tuple[str, Any]] = []
+    if res.status == 0:
+        ye = [-x for x in (res.eqlin.marginals if len(e.b_eq) else [])]
+        yu = [max(-x, 0.0) for x in (res.ineqlin.marginals if len(e.b_ub) else [])]
+        top = max([abs(x) for x in [*ye, *yu]] + [1e-300])
+        K = max(0, 48 - int(np.ceil(np.log2(top))) - 1)
+        grid = lambda x: Fraction(round(x * 2 ** K), 2 ** K)  # noqa: E731
+        snap = lambda x: Fraction(x / top).limit_denominator(10**6) * Fraction(top)  # noqa: E731
+        for note, f in (("dual from HiGHS, rounded", grid), ("dual from HiGHS, snapped", snap)):
+            cands.append((note, lambda f=f: _absorb(P, c, [f(x) for x in ye],
+                                                    [max(f(x), Fraction(0)) for x in yu])))
+    cands.append(("dual by cdd-gmp", lambda: _exact_dual(P, c)))
+    for note, make in cands:
+        parts = make()
+        if parts is None:
+            continue
+        y_eq, y_ub, y_lo, y_hi = (np.array(p, dtype=object) for p in parts)
+        if check_bound(P, c, claim.bound, Farkas(y_eq, y_ub, y_lo, y_hi, exact=True)).ok:
+            return {"dual": vec(parts), "note": note}
+    raise FmkernelError(f"{ident}: no exact dual proves max <= {claim.bound}, so the step is not "
+                        "certified")
+
+
+def step_claim_items(geo: _Geometry, report: PipelineReport, k: int, step: int
+                     ) -> list[dict[str, Any]]:
+    """The ``"step-claim"`` items of step ``step`` of pnt k (``StepReport.ok`` besides the
+    excluded contacts, :mod:`fmkernel.sound_proj`): every generator of K_i approaches the new
+    C-surface, R_i lies before it, and every landing point lies within each extent row of the
+    target block — each rebuilt by :func:`fmkernel.certgeom.derive_step_claim` from the
+    projection record, and proved exactly (:func:`bound_proof`).
+
+    Raises
+    ------
+    FmkernelError
+        If F_i has no projection record (nothing to rebuild the claims from) or a claim is
+        not proved.
+    """
+    from .certgeom import BoundClaim, derive_step_claim
+
+    cp = report.verify.critical_points[k]
+    name = _projection_block(geo, report, k, step)
+    base = f"pnt{k}/{cp.critical_point}/step{step}"
+    rec = geo.records["projections"].get(name)
+    if rec is None:
+        raise FmkernelError(f"{base}: F_{step} does not re-derive from a projection record, so "
+                            "its landing, start and approach claims cannot be certified")
+    geo.use([name])
+    geometry = {"projections": geo.records["projections"], "regions": geo.records["regions"]}
+    polys = {b: geo.poly(b) for b in geo.blocks}
+    target = rec["target"]
+    head = {"kind": KIND_STEP, "projection": name}
+    rates = derive_step_claim(geometry, polys, name, "generators-approach")
+    if not isinstance(rates, list) or not all(r > 0 for r in rates):
+        raise FmkernelError(f"{base}: the cone generators do not all approach {target} "
+                            f"({rates})")
+    out = [{**head, "id": f"{base}/generators approach {target}",
+            "claim": "generators-approach", "rates": _strs(rates)}]
+    claims: list[tuple[str, str, int | None]] = [
+        (f"{base}/starts before {target}", "starts-before-contact", None)]
+    claims += [(f"{base}/lands within {target} ub[{r}]", "lands-within-extent", r)
+               for r in range(len(polys[target].A_ub))]
+    for ident, claim, row in claims:
+        got = derive_step_claim(geometry, polys, name, claim, row)
+        if not isinstance(got, BoundClaim):
+            raise FmkernelError(f"{ident}: {got}")
+        item: dict[str, Any] = {**head, "id": ident, "claim": claim}
+        if row is not None:
+            item["row"] = row
+        out.append({**item, **bound_proof(got, ident)})
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

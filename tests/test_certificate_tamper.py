@@ -24,7 +24,12 @@ import numpy as np
 import pytest
 
 from fmkernel.certgeom import SECTIONS
-from fmkernel.certificate import CertificateFormatError, build_certificate, check_certificate
+from fmkernel.certificate import (
+    KIND_STEP,
+    CertificateFormatError,
+    build_certificate,
+    check_certificate,
+)
 from fmkernel.pipeline import KIND_WRENCH, certificate_items, run_pipeline
 from fmkernel.plan import load_plan
 
@@ -72,6 +77,13 @@ def _record_paths(cert: dict[str, Any]) -> list[tuple[Any, ...]]:
     return [("items", 0, s, *p) for s in SECTIONS for p in _number_paths(geo.get(s, {}), ())]
 
 
+def _value(cert: dict[str, Any], path: tuple[Any, ...]) -> Any:
+    o: Any = cert
+    for k in path:
+        o = o[k]
+    return o
+
+
 def _tampered(cert: dict[str, Any], path: tuple[Any, ...]) -> dict[str, Any]:
     c = copy.deepcopy(cert)
     o: Any = c
@@ -95,12 +107,18 @@ def _rejected(cert: dict[str, Any], path: tuple[Any, ...]) -> bool:
         return f"item {index} " in str(exc) or (block is not None and block in str(exc))
     if rep.valid:
         return False
-    if block is None:
-        return [f.index for f in rep.failures] == [index]
+    if block is None:   # (a changed extent row index also leaves that row's claim missing)
+        proj = cert["items"][index].get("projection")
+        return [f.index for f in rep.failures if f.failed != f"claims.{proj}"] == [index]
+
+    def rebuilt_from_it(f: Any) -> bool:   # a step claim rebuilt from the changed block
+        return cert["items"][f.index]["kind"] == KIND_STEP and f"block {block} " in f.reason
+
     if path[2] in SECTIONS:
-        return [(f.index, f.failed) for f in rep.failures] == [(0, f"{path[2]}.{block}")]
-    return all(f.failed.startswith(("derivation", *SECTIONS)) and f"{block} " in f.reason
-               for f in rep.failures)
+        return [(f.index, f.failed) for f in rep.failures if not rebuilt_from_it(f)] == [
+            (0, f"{path[2]}.{block}")]
+    return all((f.failed.startswith(("derivation", *SECTIONS)) or rebuilt_from_it(f))
+               and f"{block} " in f.reason for f in rep.failures)
 
 
 def test_box_certificate_holds_and_re_derives_every_block(box_cert) -> None:
@@ -126,15 +144,22 @@ def test_tampering_any_number_is_rejected_naming_the_item(box_cert) -> None:
     included), plus every wrench and derivation number, each +1: every change is rejected and
     the message names the changed item."""
     paths = _all_paths(box_cert)
-    assert len(paths) > 8800
+    assert len(paths) > 9500
     assert {box_cert["items"][p[1]]["kind"] for p in paths} == {"geometry", "lp-feasibility",
-                                                                KIND_WRENCH}
+                                                                KIND_WRENCH, KIND_STEP}
     sample = random.Random(7).sample(paths, 400)
     sample += [p for p in paths if (box_cert["items"][p[1]]["kind"] == KIND_WRENCH
                                     or "derivation" in p) and p not in sample]
-    # the sample reaches every part: blocks, records, problems, proofs, derivations, wrenches
+    # the step claims: every rate, row index and nonzero multiplier, 60 of the zero ones
+    step = [p for p in paths if box_cert["items"][p[1]]["kind"] == KIND_STEP
+            and p not in sample]
+    zero = [p for p in step if p[2] == "dual" and _value(box_cert, p) in ("0", 0)]
+    sample += [p for p in step if p not in zero] + random.Random(8).sample(zero, 60)
+    # the sample reaches every part: blocks, records, problems, proofs, derivations, wrenches,
+    # step claims (rates, extent rows, duals)
     assert {p[2] for p in sample} >= {"blocks", "contacts", "projections", "problem", "farkas",
-                                      "witness", "derivation", "jamming"}
+                                      "witness", "derivation", "jamming", "rates", "row",
+                                      "dual"}
     bad = [p for p in sample if not _rejected(_tampered(box_cert, p), p)]
     assert bad == []
 

@@ -96,8 +96,9 @@ def test_certify_then_check_certificate(tmp_path: Path) -> None:
     assert "VERIFIED: 2 PNT(s)" in r.stdout and "wrench-halfspaces" in r.stdout
     r = run("check-certificate", cert)
     assert r.exit_code == 0, r.output
-    # 12 proof items and the geometry item their rows are rebuilt from
-    assert "valid certificate (13 items)" in r.stdout
+    # 12 proof items, 12 step claims (per PNT: approach, start, 4 extent rows) and the geometry
+    # item their rows are rebuilt from
+    assert "valid certificate (25 items)" in r.stdout
     assert "item 0 (geometry, geometry, blocks): ok" in r.stdout
     # change one Farkas multiplier: rejected, and the message names the item
     obj = json.loads(cert.read_text())
