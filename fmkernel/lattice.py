@@ -1607,8 +1607,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  proved: list[tuple[frozenset[int], Any]] | None = None,
                  reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None,
                  alt: Sequence[np.ndarray] = (), hom_rows: _HomRows | None = None,
-                 vertex: Callable[[], list[tuple[list[int], Any]] | None] | None = None
-                 ) -> Verdict:
+                 vertex: Callable[[], list[tuple[list[int], Any]] | None] | None = None,
+                 vertex_first: bool = False) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
 
     ``touch`` (the contacts the float point makes) widens the point proof of a valid, not
@@ -1620,7 +1620,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     their vertex ``(x, t)`` is tried as the validity witness when the moved float point does
     not prove (repaired at a degenerate vertex, :func:`_valid_from_basis`), and as an
     "exactly C" witness when ``t > 0`` exactly and no Motzkin vector proves "not exact"
-    (:func:`_exact_from_vertex`) — before any certified re-solve.
+    (:func:`_exact_from_vertex`) — before any certified re-solve.  With ``vertex_first`` (the
+    basis was read with the solve) the vertex is tried before the moved float point.
 
     invalid: the hot solve's dual ray (:func:`_invalid_from_batch`); exact: the hot point
     (:func:`_certify_from_point`); valid, not exact: the hot point as the validity witness and
@@ -1644,9 +1645,26 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                 stats.batch_certified += 1
                 v = Verdict(fv.cell, False, False, certificates=(quick,))
     elif fv.witness is not None:
-        got = _certify_from_point(fv, C, j, pool, touch, alt)
-        pv = None if got is None else got[0]
         vert: tuple[list[int], int] | None = None
+        got: tuple[Verdict, frozenset[int]] | None = None
+        if vertex_first and vertex is not None and not fv.exact:
+            # the exact vertex of the solve's basis, proved in R(touch) (it then serves every
+            # subset of touch) or else in R(C): no QR, no snapping
+            eqs0 = vertex()
+            vert = None if eqs0 is None else _solve_square(eqs0)
+            if vert is not None:
+                for T in ((touch, C) if touch is not None and touch != C else (C,)):
+                    pT, _ = _valid_at(T, j, fv, vert, pool)
+                    if pT is not None:
+                        cert = pT.certificates[0]
+                        if T != C:           # R(T) ⊆ R(C): the same point proves C valid
+                            cert = Certificate("valid", "witness", pool.region(C, j),
+                                               cert.result)
+                        got = (Verdict(fv.cell, True, False, None, pT.witness, (cert,)), T)
+                        break
+        if got is None:
+            got = _certify_from_point(fv, C, j, pool, touch, alt)
+        pv = None if got is None else got[0]
         eqs = None if got is not None or vertex is None else vertex()
         if got is None and eqs is not None:
             vg = _valid_from_basis(C, j, fv, eqs, pool, 1)
@@ -1670,9 +1688,16 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                     stats.motzkin_certified += 1
             if mz is not None:
                 v = Verdict(fv.cell, True, False, None, pv.witness, (*pv.certificates, mz))
-        if pv is None and not fv.exact and others and hot_duals is not None:
-            # the point proof failed: the Motzkin vector still spares the homogenized solve
-            mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks, hom_rows)
+        if pv is None and not fv.exact and others and (hot_duals is not None
+                                                       or reuse_mz is not None):
+            # the point proof failed: a Motzkin vector (re-embedded from a proved subset, or
+            # from the hot duals) still spares the homogenized solve
+            mz = None if reuse_mz is None else reuse_mz(C)
+            if mz is not None:
+                stats.reused += 1
+            elif hot_duals is not None:
+                mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks,
+                                         hom_rows)
             if mz is not None:
                 preg = _region_from_blocks(exact_cells[j], [exact_blocks[i] for i in sorted(C)],
                                            space)
@@ -2187,8 +2212,8 @@ def _hot_verdicts(model: Any, sets: Sequence[frozenset[int]], cell: Cell, facts:
                     share(c, zm, model.duals()[0])
         if duals is not None and not exact and r.slack_duals is not None:
             duals[C] = model.duals()      # certified mode: read while they are current
-            if vertices is not None:
-                vertices[C] = model.vertex_rows()
+        if vertices is not None and (exact or (duals is not None and C in duals)):
+            vertices[C] = model.vertex_rows()
         out.append(Verdict(cell.id, True, exact, t, x))
     return out
 
@@ -2572,6 +2597,17 @@ class _HotCell:
             self.stats.reused += 1
             _record_proofs(v, C, self.j, ctx, ())
             return v
+        if (fv.exact and vr is not None and ctx.pool.ok and len(C) < self.facts.N
+                and fv.witness is not None):
+            # a float "exactly C" with t* > 0: the exact vertex of its basis (no QR, no
+            # snapping), proved on the homogenized rows in integers
+            eqs = _basis_system(self.model, vr, ctx.pool)
+            vx = None if eqs is None else _exact_from_basis(
+                C, fv, eqs, ctx.proofs.hom_rows(self.j, ctx), self.model, 0)
+            if vx is not None:
+                self.stats.point_certified += 1
+                _record_proofs(vx, C, self.j, ctx, ())
+                return vx
         touch: frozenset[int] | None = None
         if fv.valid and not fv.exact and fv.witness is not None:
             tm, _ = self.model.touching_mask(np.asarray(fv.witness, dtype=float))
@@ -2615,7 +2651,8 @@ class _HotCell:
         v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
                          ctx.pool, ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
                          ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse, alt,
-                         ctx.proofs.hom_rows(self.j, ctx) if ctx.pool.ok else None, vertex)
+                         ctx.proofs.hom_rows(self.j, ctx) if ctx.pool.ok else None, vertex,
+                         vr is not None)
         _record_proofs(v, C, self.j, ctx, proved)
         return v
 

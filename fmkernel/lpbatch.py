@@ -289,26 +289,35 @@ class HotCellModel:
             ``rows`` (int array): the nonbasic model rows (row order of the module docstring),
             each at the bound ``values`` (float) HiGHS holds it at; ``cols``: the nonbasic
             columns (``n`` is ``t``), at their upper bound where ``upper`` is True, else at
-            their lower bound.  ``len(rows) + len(cols) == n + 1`` (a basis).  None when a
-            nonbasic row or column sits at an infinite bound or at zero as a free variable
-            (the vertex is then not the solution of these equations).
+            their lower bound (the nearer one).  ``len(rows) + len(cols) == n + 1`` (a
+            basis).  None when a nonbasic row or column has no finite bound (a free variable
+            at zero: the vertex is then not the solution of these equations).  The vertex is
+            a candidate only: whoever uses it proves it.
         """
-        b = self.h.getBasis()
-        if not b.valid:
-            return None
-        rs = np.array([int(s) for s in b.row_status], dtype=np.int8)
-        cs = np.array([int(s) for s in b.col_status], dtype=np.int8)
-        # HighsBasisStatus: kLower 0, kBasic 1, kUpper 2, kZero 3, kNonbasic 4
-        rows = np.flatnonzero(rs != 1)
-        cols = np.flatnonzero(cs != 1)
+        _, basic = self.h.getBasicVariables()     # column j as j, row i as −1 − i
+        basic = np.asarray(basic, dtype=np.int64)
+        is_basic_col = np.zeros(self.n + 1, dtype=bool)
+        is_basic_row = np.zeros(self.total_rows, dtype=bool)
+        is_basic_col[basic[basic >= 0]] = True
+        is_basic_row[-1 - basic[basic < 0]] = True
+        rows = np.flatnonzero(~is_basic_row)
+        cols = np.flatnonzero(~is_basic_col)
         if rows.size + cols.size != self.n + 1:
             return None
-        r_st, c_st = rs[rows], cs[cols]
-        if np.any((r_st != 0) & (r_st != 2)) or np.any((c_st != 0) & (c_st != 2)):
-            return None
-        values = np.where(r_st == 2, self.row_hi[rows], self.row_lo[rows])
-        upper = c_st == 2
-        cb = np.where(upper, self.hi[cols], self.lo[cols])
+        # a nonbasic row sits at its finite bound (no row of the model is ranged: every row
+        # is an equality or has one finite side); a column at the nearer of its bounds
+        lo_r, hi_r = self.row_lo[rows], self.row_hi[rows]
+        values = np.where(np.isfinite(hi_r), hi_r, lo_r)
+        if cols.size:
+            xv = np.asarray(self.h.getSolution().col_value, dtype=float)[cols]
+            lo_c, hi_c = self.lo[cols], self.hi[cols]
+            upper = np.abs(hi_c - xv) <= np.abs(xv - lo_c)
+            upper = np.where(np.isfinite(lo_c), upper, True)
+            upper = np.where(np.isfinite(hi_c), upper, False)
+            cb = np.where(upper, hi_c, lo_c)
+        else:
+            upper = np.zeros(0, dtype=bool)
+            cb = np.zeros(0)
         if not (np.all(np.isfinite(values)) and np.all(np.isfinite(cb))):
             return None
         return rows, values, cols, upper
