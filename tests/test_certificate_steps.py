@@ -250,3 +250,31 @@ def test_bound_proof_of_an_empty_polytope_is_a_farkas_vector() -> None:
           for k in ("eq", "ub", "lower", "upper")), exact=True)).ok
     with pytest.raises(FmkernelError, match="no exact dual"):
         bound_proof(BoundClaim(tight, (F(1), F(1)), F(1, 3) - F(1, 10**30)), "false")
+
+
+def test_a_second_step_starts_in_the_first_steps_landing_set() -> None:
+    """``planar_peg_rim_goal``'s PNT has two steps: step 1's R_1 is F_0 with P1's C-surface
+    appended (as ``−N·y = −D``), its objective the before-row of P2; every number of every
+    step claim changed in turn is rejected naming the item."""
+    from test_certificate_tamper import _all_paths, _rejected, _tampered
+
+    rep = run_pipeline(load_plan(EX / "planar_peg_rim_goal.toml"), certify=True)
+    cert = build_certificate(certificate_items(rep))
+    assert check_certificate(cert).valid
+    geo = cert["items"][0]
+    F1 = "pnt0/rim/step1/F"
+    assert geo["projections"][F1]["start"] == F0
+    polys = {k: poly_of(problem_from_json(b)) for k, b in geo["blocks"].items()}
+    got = derive_step_claim(geo, polys, F1, "starts-before-contact")
+    assert isinstance(got, BoundClaim)
+    Fb, P1, P2 = (geo["blocks"][b] for b in (F0, "rim/contact/P1", "rim/contact/P2"))
+    lift = lambda blk, row: [F(dict(zip(blk["variables"], row, strict=True)).get(v, 0))  # noqa: E731
+                             for v in Fb["variables"]]
+    by_hand = {**Fb, "A_eq": [*Fb["A_eq"], [str(-x) for x in lift(P1, P1["A_eq"][0])]],
+               "b_eq": [*Fb["b_eq"], str(-F(P1["b_eq"][0]))]}
+    assert got.polytope == poly_of(problem_from_json(by_hand))
+    assert list(got.objective) == [-x for x in lift(P2, P2["A_eq"][0])]
+    assert got.bound == -F(P2["b_eq"][0])
+    paths = [p for p in _all_paths(cert) if cert["items"][p[1]]["kind"] == KIND_STEP]
+    assert len(paths) > 200
+    assert [p for p in paths if not _rejected(_tampered(cert, p), p)] == []
