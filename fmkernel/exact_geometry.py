@@ -41,8 +41,12 @@ __all__ = [
     "rational_unit_vector",
 ]
 
-DEFAULT_ANGLE_TOL = 1e-12
-"""Default bound (radians) on the angle between a direction and its rational unit model."""
+DEFAULT_ANGLE_TOL = 1e-18
+"""Default bound (radians) on the angle between a direction and its rational unit model.
+
+Far below float round-off: a vertex that the exact part model (:func:`exact_part_model`) moves
+onto its faces' rational planes moves by about this angle times its distance, so its float
+value stays the one read from the plan."""
 
 
 @dataclass(frozen=True)
@@ -157,10 +161,23 @@ def inverse_stereographic(y: Sequence[Fraction], axis: int, sign: int) -> tuple[
     return tuple(out)
 
 
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(np.clip(np.dot(a, b) / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0))
-    s = float(np.linalg.norm(np.cross(a, b))) if a.size == 3 else abs(a[0] * b[1] - a[1] * b[0])
-    return math.atan2(s, c)
+_GUARD_BITS = 160
+"""Working precision (bits) of the stereographic coordinates of an irrational direction."""
+
+
+def _exact_angle(n_q: Sequence[Fraction], d: Sequence[int], D: int) -> float:
+    """The angle between the unit vector ``n_q`` and the integer direction ``d`` (``D = d·d``),
+    from the exact ``sin² = |n_q × d|² / D`` (resolved far below float round-off)."""
+    if len(d) == 3:
+        cr = [n_q[1] * d[2] - n_q[2] * d[1], n_q[2] * d[0] - n_q[0] * d[2],
+              n_q[0] * d[1] - n_q[1] * d[0]]
+        s2 = sum((c * c for c in cr), Fraction(0)) / D
+    else:
+        c = n_q[0] * d[1] - n_q[1] * d[0]
+        s2 = c * c / D
+    dot = sum((a * b for a, b in zip(n_q, d, strict=True)), Fraction(0))
+    s = math.sqrt(min(float(s2), 1.0))
+    return math.asin(s) if dot > 0 else math.pi - math.asin(s)
 
 
 def rational_unit_vector(
@@ -169,11 +186,13 @@ def rational_unit_vector(
     """A rational unit vector within angle ``tol`` of ``direction`` (2-D or 3-D).
 
     If the direction, read exactly, has a rational length, its exact normalization is returned
-    and no model change is reported.  Otherwise the direction is normalized in float, mapped to
-    stereographic coordinates from the pole opposite its largest component (well conditioned:
-    the denominator ``1 + |n_k|`` is at least 1), each coordinate is approximated by a rational
-    with growing denominators until the inverse image is within ``tol``, and the change is
-    reported.
+    and no model change is reported.  Otherwise the direction is scaled to coprime integers
+    (so every positive multiple gets the same model, and ``-direction`` the negated one), mapped
+    to stereographic coordinates ``d_i / (|d| + |d_k|)`` from the pole opposite its largest
+    component ``k`` (well conditioned), computed to 160 bits with an integer square root; each
+    coordinate is replaced by its best rational approximation with denominator 16, 256, ...
+    until the inverse image is within ``tol`` (the angle is evaluated exactly, not in float),
+    and the change is reported.
 
     Parameters
     ----------
@@ -210,21 +229,26 @@ def rational_unit_vector(
     # canonical input: the same model for every positive multiple of the direction (Newell
     # vectors of one plane differ by the polygon's area) and the negated model for -direction
     ints = primitive_direction(v)
-    top = max(abs(c) for c in ints)
-    f = np.array([float(Fraction(c, top)) for c in ints])
-    f = f / np.linalg.norm(f)
-    axis = int(np.argmax(np.abs(f)))
-    sign = 1 if f[axis] > 0 else -1
-    y = [f[i] / (1.0 + abs(f[axis])) for i in range(len(f)) if i != axis]
+    D = sum(c * c for c in ints)
+    axis = max(range(len(ints)), key=lambda i: (abs(ints[i]), -i))
+    sign = 1 if ints[axis] > 0 else -1
+    # stereographic coordinates y_i = d_i / (|d| + |d_axis|) to 2^-_GUARD_BITS (|d| by isqrt)
+    big = 1 << _GUARD_BITS
+    root_big = math.isqrt(D * big * big)
+    y = [Fraction(ints[i] * big, root_big + abs(ints[axis]) * big)
+         for i in range(len(ints)) if i != axis]
     den = 16
     while True:
-        yq = [(1 if c >= 0 else -1) * Fraction(abs(c)).limit_denominator(den) for c in y]
+        yq = [(1 if c >= 0 else -1) * abs(c).limit_denominator(den) for c in y]
         n_q = inverse_stereographic(yq, axis, sign)
-        ang = _angle(f, np.array([float(c) for c in n_q]))
-        if ang <= tol or den > 10**15:
+        ang = _exact_angle(n_q, ints, D)
+        if ang <= tol or den > 2**_GUARD_BITS:
             break
         den *= 16
-    change = ModelChange(what=what, angle=ang, original=tuple(float(c) for c in f), model=n_q)
+    norm = math.sqrt(float(Fraction(D, max(c * c for c in ints))))
+    top = max(abs(c) for c in ints)
+    original = tuple(float(Fraction(c, top)) / norm for c in ints)
+    change = ModelChange(what=what, angle=ang, original=original, model=n_q)
     return n_q, change
 
 

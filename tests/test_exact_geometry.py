@@ -210,8 +210,8 @@ def test_rational_unit_vector_is_canonical():
     assert rational_unit_vector([Fraction(-3, 7), Fraction(-1, 7), 0])[0] == tuple(-c for c in m)
 
 
-# Pell numbers: a/b = 6625109/15994428 is a convergent of sqrt(2) - 1 (b^2 - 2ab - a^2 = -1).
-PELL_A, PELL_B = 6625109, 15994428
+# Pell numbers: a/b = 1311738121/3166815962 is a convergent of sqrt(2) - 1 (b^2 - 2ab - a^2 = -1).
+PELL_A, PELL_B = 1311738121, 3166815962
 
 
 def test_twelve_gon_wall_by_hand():
@@ -219,15 +219,16 @@ def test_twelve_gon_wall_by_hand():
 
     Its true normal (1, 1, 0)/sqrt 2 is irrational.  From the pole -e_x its stereographic
     coordinate is y = sqrt 2 - 1; the denominators 16, 256, ... of the approximations of y grow
-    until the inverse image is within 1e-12 rad: at 16^6 the best approximation is the Pell
-    convergent a/b, so n = ((b^2 - a^2), 2ab, 0)/(a^2 + b^2), and since b^2 - a^2 = 2ab - 1,
+    until the inverse image is within 1e-18 rad: at 16^8 the best approximation is the Pell
+    convergent a/b (at 16^7 it is 93222358/225058681, 1.2e-17 rad away), so
+    n = ((b^2 - a^2), 2ab, 0)/(a^2 + b^2), and since b^2 - a^2 = 2ab - 1,
     n_y - n_x = 1/(a^2 + b^2).  The plane is n·x = c with c the distance 1.4/sqrt 2 = 0.7 sqrt 2
     of the wall from the axis, negative (the normal points into the hole), truncated to
     64 bits: c = -floor(2^64 sqrt(0.98))/2^64.  Both peg corners on the wall lie in that plane
     exactly (the peg's wall is the same plane), so their vertex-face contacts have the
     clearance alone as the gap at X = 0: rhs = -dc = -1/50 (before the exact part model the
     plane through the first polygon vertex missed the corner (-0.6, -0.8) by
-    0.2 (n_y - n_x) = 6.7e-16: rhs = -1/50 + 1/(5 (a^2 + b^2)), a sliver).
+    0.2 (n_y - n_x): rhs = -1/50 + 1/(5 (a^2 + b^2)), a sliver).
     """
     import math
 
@@ -239,8 +240,8 @@ def test_twelve_gon_wall_by_hand():
     s = a * a + b * b
     n = (Fraction(b * b - a * a, s), Fraction(2 * a * b, s), Fraction(0))
     assert sum(c * c for c in n) == 1 and n[1] - n[0] == Fraction(1, s)
-    # within 1e-12 rad of (1, 1, 0)/sqrt 2 (the angle is about (n_y - n_x)/sqrt 2)
-    assert 0 < (n[1] - n[0]) / math.sqrt(2) < 1e-12
+    # within 1e-18 rad of (1, 1, 0)/sqrt 2 (the angle is about (n_y - n_x)/sqrt 2)
+    assert 0 < (n[1] - n[0]) / math.sqrt(2) < 1e-18
     c = Fraction(-math.isqrt(98 * 2**128 // 100), 2**64)
     assert abs(float(c) + 0.7 * math.sqrt(2)) < 1e-15
 
@@ -258,8 +259,8 @@ def test_twelve_gon_wall_by_hand():
         V = p.features["moving"]["position"]
         assert sum((x * y for x, y in zip(n, V, strict=True)), Fraction(0)) == c
         near = (-0.8, -0.6, -0.5) if p.moving == "peg.V2" else (-0.6, -0.8, -0.5)
-        # moved onto the three planes: by ~ (angle 2e-15) x (arm 1) / sin 30 deg
-        assert np.max(np.abs(_floats(V) - near)) < 1e-14
+        # moved onto the three planes by ~ (angle 1e-18) x (arm 1) / sin 30 deg: the same floats
+        assert np.max(np.abs(_floats(V) - near)) == 0
         # row = [n; r × n] (r = V - p, p = (0, 0, -1/2) the posed reference point), rhs = -dc
         r = [V[0], V[1], V[2] + Fraction(1, 2)]
         rxn = (r[1] * n[2] - r[2] * n[1], r[2] * n[0] - r[0] * n[2], r[0] * n[1] - r[1] * n[0])
@@ -293,7 +294,7 @@ def test_exact_part_model_faces_meet_along_their_edges():
                 for v in e.vertices:
                     assert sum((x * y for x, y in zip(pl.normal, model.positions[v],
                                                       strict=True)), Fraction(0)) == pl.offset
-        assert model.moved and max(m.distance or 0.0 for m in model.moved.values()) < 1e-12
+        assert model.moved and max(m.distance or 0.0 for m in model.moved.values()) < 1e-17
     pm, bm = exact_part_model(peg), exact_part_model(block)
     walls = 0
     for f in peg.faces:
