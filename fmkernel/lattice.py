@@ -1024,6 +1024,21 @@ class _BinaryPool:
         self.snapped: dict[int, tuple[Any, list[tuple[list[int], int]]]] = {}
         #: (float point id, set, cell) whose widened point proof failed -> the point (alive)
         self.failed: dict[tuple[int, frozenset[int], int], Any] = {}
+        #: attempts and successes of the optional proof routes (:meth:`worth`)
+        self.tally: dict[str, list[int]] = {}
+
+    def worth(self, route: str, rate: float = 0.3, warmup: int = 20) -> bool:
+        """True while the optional proof route ``route`` pays (performance only: every route
+        ends in its own exact proof, and a skipped route leaves the verdict to the next one):
+        during its first ``warmup`` attempts, then while it succeeds in >= ``rate`` of them."""
+        tries, wins = self.tally.setdefault(route, [0, 0])
+        return tries < warmup or wins >= rate * tries
+
+    def note(self, route: str, ok: bool) -> None:
+        """Count one attempt of ``route`` (see :meth:`worth`)."""
+        t = self.tally.setdefault(route, [0, 0])
+        t[0] += 1
+        t[1] += int(ok)
 
     def region(self, C: frozenset[int], j: int, delta: float | np.ndarray = 0.0
                ) -> LPProblem:
@@ -1646,8 +1661,9 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                 v = Verdict(fv.cell, False, False, certificates=(quick,))
     elif fv.witness is not None:
         vert: tuple[list[int], int] | None = None
+        repaired = False                 # vert is a repaired vertex (not the basis's own)
         got: tuple[Verdict, frozenset[int]] | None = None
-        if vertex_first and vertex is not None and not fv.exact:
+        if vertex_first and vertex is not None and not fv.exact and pool.worth("vertex"):
             # the exact vertex of the solve's basis, proved in R(touch) (it then serves every
             # subset of touch) or else in R(C): no QR, no snapping
             eqs0 = vertex()
@@ -1662,6 +1678,7 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                                                cert.result)
                         got = (Verdict(fv.cell, True, False, None, pT.witness, (cert,)), T)
                         break
+            pool.note("vertex", got is not None)
         if got is None:
             got = _certify_from_point(fv, C, j, pool, touch, alt)
         pv = None if got is None else got[0]
@@ -1670,6 +1687,7 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             vg = _valid_from_basis(C, j, fv, eqs, pool, 1)
             if vg is not None:
                 pv, vert = vg
+                repaired = True
                 got = (pv, C)
         if got is not None and proved is not None:
             proved.append((got[1], got[0].witness))
@@ -1713,12 +1731,15 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
         if v is None and pv is not None and not pv.exact and others and hom_rows is not None:
             # no Motzkin vector: the float t* = 0 may be a few-ulp boundary case, exact at the
             # basis vertex (the repaired one when validity needed it)
-            if vert is not None:
+            if vert is not None and repaired:
                 v = _exact_from_vertex(C, fv, vert, hom_rows)
-            else:
+            if v is None:
                 eqs = None if vertex is None else vertex()
-                if eqs is not None and hot_duals is not None:
-                    v = _exact_from_basis(C, fv, eqs, hom_rows, hot_duals[0])
+                if eqs is not None:
+                    v = _exact_from_basis(C, fv, eqs, hom_rows,
+                                          None if hot_duals is None else hot_duals[0],
+                                          1 if pool.worth("repair-exact") else 0)
+                    pool.note("repair-exact", v is not None)
             if v is not None:
                 stats.point_certified += 1
         if v is None and pv is not None and not pv.exact and others:

@@ -207,11 +207,17 @@ class HotCellModel:
         diff = C ^ self.current
         if not diff:
             return
-        for i in diff:
+        if len(diff) == 1:
+            (i,) = diff
             idx, lo, hi = self._rows_of(i, i in C)
-            self.h.changeRowsBounds(len(idx), idx, lo, hi)
-            self.row_lo[idx] = lo
-            self.row_hi[idx] = hi
+        else:                                     # one call for every changed contact
+            parts = [self._rows_of(i, i in C) for i in diff]
+            idx = np.concatenate([p[0] for p in parts])
+            lo = np.concatenate([p[1] for p in parts])
+            hi = np.concatenate([p[2] for p in parts])
+        self.h.changeRowsBounds(len(idx), idx, lo, hi)
+        self.row_lo[idx] = lo
+        self.row_hi[idx] = hi
         self.current = C
 
     # -- solving ------------------------------------------------------------------------------

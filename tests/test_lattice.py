@@ -1258,3 +1258,18 @@ def test_degenerate_vertex_repair_swaps_in_the_violated_row() -> None:
     seen.clear()
     assert _from_basis(eqs, check, 0) is None and seen == [(0, 1)]
     assert _from_basis(eqs, lambda pt: (None, want), 2) is None
+
+
+def test_optional_proof_routes_are_dropped_only_when_they_do_not_pay() -> None:
+    """``_BinaryPool.worth``: a route is tried during its warm-up, then kept at a success
+    rate >= 30% and dropped below it (counted by hand: 6/20 = 30% pays, 5/20 does not)."""
+    from fmkernel.lattice import _BinaryPool, _check_inputs
+
+    cts, cells, _ = _wall_floor_example()
+    pool = _BinaryPool(cts, cells, _check_inputs(cts, cells))
+    for k in range(20):
+        assert pool.worth("a") and pool.worth("b")
+        pool.note("a", k < 6)
+        pool.note("b", k < 5)
+    assert pool.worth("a") and not pool.worth("b")
+    assert pool.tally == {"a": [20, 6], "b": [20, 5]}
