@@ -1322,10 +1322,6 @@ def _exact_at(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int], rows: _
         g = G[i][0]
         return [*g[:n], 0], flint.fmpq(-g[n])
 
-    for i, (g, _) in enumerate(G[:m_reg]):
-        val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a x − b)
-        if (val != 0) if i < q else (val > 0):
-            return None, region_eq(i)
     slack_min: Fraction | None = None
     for kk, (g, s) in zip(out, G[m_reg:], strict=True):
         val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a_l x − b_l)
@@ -1343,10 +1339,10 @@ def _exact_at(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int], rows: _
         return None, None
     P, Q = slack_min.denominator, slack_min.numerator                 # λ = 1/m = P/Q
     W = [P * v for v in x] + [P * den, Q * den]                       # over Q·den
-    for i, (g, _) in enumerate(G):                                    # the whole proof, again
+    for i, (g, _) in enumerate(G):                                    # the whole proof
         val = sum(map(int.__mul__, g, W))
         if (val != 0) if i < q else (val > 0):
-            return None, None
+            return None, region_eq(i) if i < m_reg else None
     D = Q * den
     wit = np.array([Fraction(v, D) for v in W], dtype=object)
     res = LPResult(LPStatus.FEASIBLE, witness=wit, exact=True, certified=True,
