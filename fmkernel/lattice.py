@@ -1026,6 +1026,7 @@ class _BinaryPool:
         self.failed: dict[tuple[int, frozenset[int], int], Any] = {}
         #: attempts and successes of the optional proof routes (:meth:`worth`)
         self.tally: dict[str, list[int]] = {}
+        self._regions: dict[tuple[frozenset[int], int], LPProblem] = {}
 
     def worth(self, route: str, rate: float = 0.3, warmup: int = 20) -> bool:
         """True while the optional proof route ``route`` pays (performance only: every route
@@ -1045,7 +1046,13 @@ class _BinaryPool:
         """:func:`batch_region_problem` of (C, cell j) (float rows, exact binary values);
         with ``delta > 0`` (powers of two: one, or one per other contact) the other contacts'
         separation rows tightened by ``delta`` are appended (the :func:`strict_problem` rows;
-        the caller checks that the subtraction is exact)."""
+        the caller checks that the subtraction is exact).  The plain regions are built once
+        per (C, j) (immutable problems, shared by the verdicts' certificates)."""
+        plain = not np.any(np.asarray(delta) > 0.0)
+        if plain:
+            got = self._regions.get((C, j))
+            if got is not None:
+                return got
         Ae, be, Au, bu, le, lu = self.cells[j]
         ins = sorted(C)
         A = [Au, *(self.blocks[i][0] for i in ins)]
@@ -1062,8 +1069,11 @@ class _BinaryPool:
         Aub, bub = np.concatenate(A, axis=0), np.concatenate(b)
         for arr in (Ae, be, Aub, bub):
             arr.flags.writeable = False
-        return LPProblem(self.space.names, Ae, be, Aub, bub, self.lo, self.hi, Mode.FLOAT,
-                         None, tuple(le), tuple(labels))
+        out = LPProblem(self.space.names, Ae, be, Aub, bub, self.lo, self.hi, Mode.FLOAT,
+                        None, tuple(le), tuple(labels))
+        if plain:
+            self._regions[C, j] = out
+        return out
 
     def surfaces(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
         """The equality rows of every point of the region: the cell's, the C-surfaces."""
