@@ -316,3 +316,35 @@ def test_prism_legal_has_no_slivers():
     plan = loads_plan(prism_plan(8), source="<8-gon prism>")
     assert len(legal_at(plan, "inserted", Mode.FLOAT).cells) == 1
     assert len(legal_at(plan, "inserted", Mode.EXACT).cells) == 1
+
+
+def test_planar_exact_model_keeps_the_chamfer_on_its_line():
+    """Planar part (x–z): the chamfers of examples/planar_peg_chamfer_descent.toml (x − z = 1.5
+    and its mirror image) have the irrational normals (±1, −1)/√2.  Each exact line
+    n_q·x = c passes through both its (moved) end vertices, and so does each neighbouring
+    edge's line; the moves are below float round-off, so the vertices print as the plan's
+    (1, −0.5) and (1.5, 0)."""
+
+    from pathlib import Path
+
+    from fmkernel.exact_geometry import exact_part_model
+    from fmkernel.plan import load_assembly, load_plan
+
+    ex = Path(__file__).resolve().parent.parent / "examples" / "planar_peg_chamfer_descent.toml"
+    block = load_assembly(load_plan(ex)).stationary
+    assert block.planar
+    model = exact_part_model(block)
+    for e in block.edges:
+        pl = model.planes[e.name]
+        assert len(pl.normal) == 2 and sum(c * c for c in pl.normal) == 1
+        for v in e.vertices:
+            P = model.positions[v]
+            assert pl.normal[0] * P[0] + pl.normal[1] * P[2] == pl.offset, (e.name, v)
+    # the slot has two chamfers, x − z = 1.5 and its mirror image −x − z = 1.5
+    chamfers = [e for e in block.edges if model.planes[e.name].change is not None]
+    ends = sorted(sorted(tuple(float(c) for c in model.positions[v][::2]) for v in e.vertices)
+                  for e in chamfers)
+    assert ends == [[(-1.5, 0.0), (-1.0, -0.5)], [(1.0, -0.5), (1.5, 0.0)]]
+    assert model.moved
+    assert all(m.distance is not None and 0 < m.distance < 1e-17 for m in model.moved.values())
+    assert set(model.moved) <= {v for e in chamfers for v in e.vertices}
