@@ -1112,9 +1112,11 @@ def feature_geometry(part: Any, name: str, mode: Mode = Mode.FLOAT,
                      changes: list[ModelChange] | None = None) -> dict[str, Any]:
     """The world geometry of a part feature as a :class:`ContactGeometry` feature dictionary.
 
-    Float mode: float64 arrays.  Exact mode: coordinates read as their shortest decimals
-    (:func:`fmkernel.exact_geometry.exact_from_float`), normals replaced by rational unit
-    vectors (reported in ``changes``).  A face's ``point`` is its first outer-loop vertex in both
+    Float mode: float64 arrays.  Exact mode: the exact part model
+    (:func:`fmkernel.exact_geometry.exact_part_model`): coordinates read as their shortest
+    decimals (:func:`fmkernel.exact_geometry.exact_from_float`), normals replaced by rational
+    unit vectors and vertices next to such a face moved onto its faces' exact planes (both
+    reported in ``changes``).  A face's ``point`` is its first outer-loop vertex in both
     modes, so that float and exact rows describe the same plane.
     """
     changes = changes if changes is not None else []
@@ -1130,11 +1132,13 @@ def feature_geometry(part: Any, name: str, mode: Mode = Mode.FLOAT,
                  for L in (feat.polygon, *feat.holes)]
         vnames = _loop_vertex_names(part, loops)
         if exact:
-            # the polygon of the exact model: its vertices lie in the face's exact plane
-            moved: list[ModelChange] = []
+            # the polygon of the exact model: its vertices lie in the face's exact plane.  Their
+            # moves (far below float round-off) are not listed per contact: the face's normal
+            # change is, and a vertex feature's or an edge's end's move is
+            polygon_moves: list[ModelChange] = []
             for L, row in zip(loops, vnames, strict=True):
                 for i, vn in enumerate(row):
-                    L[i] = _exact_position(part, vn, L[i], moved)
+                    L[i] = _exact_position(part, vn, L[i], polygon_moves)
         nrm = _face_normal(part, feat, mode, changes)
         return {"name": feat.name, "kind": "face", "normal": nrm,
                 "point": loops[0][0], "polygon": loops[0], "holes": loops[1:], "loops": loops,
