@@ -30,6 +30,13 @@ The item names a projection block; the polytope, objective and bound are rebuilt
 record (:func:`fmkernel.certgeom.derive_step_claim`), and the geometry item fails if a
 projection record lacks any of its claims.
 
+The geometry item's optional ``plan`` record lists, per PNT, every contact block of its
+critical point, its contact states and its F_i blocks; :func:`plan_record_failure` derives the
+undesired contacts of each step from it (:func:`undesired_contacts`) and requires exactly one
+exclusion item per undesired contact, the step claims, the chain of states and (when covered)
+a lattice validity item per state.  The top-level ``claim`` (:func:`plan_claim`) is confirmed
+only if it is the one that record supports and every item holds.
+
 :func:`check_certificate` re-verifies every item with rational arithmetic only
 (:mod:`fmkernel.exactcheck`; no LP solver).  A structurally broken file raises
 :class:`CertificateFormatError` (exit 2 in the CLI); a well-formed certificate whose proof does
@@ -53,6 +60,7 @@ from .lp import Farkas, LPProblem, LPResult, LPStatus
 from .numbers import Mode, fraction_to_str, load_json_exact, parse_exact
 
 __all__ = [
+    "COVERS",
     "FORMAT",
     "KIND_GEOMETRY",
     "KIND_LP",
@@ -67,9 +75,12 @@ __all__ = [
     "item_kinds",
     "load_certificate",
     "lp_item",
+    "plan_claim",
+    "plan_record_failure",
     "problem_from_json",
     "problem_to_json",
     "register_item_kind",
+    "undesired_contacts",
 ]
 
 FORMAT = "fmkernel-certificate"
@@ -113,13 +124,39 @@ class ItemReport:
 
 @dataclass(frozen=True)
 class CheckReport:
-    """The check of a whole certificate: valid iff every item holds."""
+    """The check of a whole certificate: valid iff every item holds and its top-level
+    ``claim`` (if any) is the one its geometry's plan record supports.
+
+    Attributes
+    ----------
+    items : tuple of ItemReport
+    claim : dict or None
+        The certificate's top-level claim (``{"verified", "plan", "covers", "pnts"}``), or
+        None when it makes none (it then proves its items only).
+    claim_failure : str or None
+        Why the claim is not the one the plan record supports.
+    """
 
     items: tuple[ItemReport, ...]
+    claim: Mapping[str, Any] | None = None
+    claim_failure: str | None = None
 
     @property
     def valid(self) -> bool:
-        return all(it.ok for it in self.items)
+        return all(it.ok for it in self.items) and self.claim_failure is None
+
+    @property
+    def proves(self) -> str:
+        """One line: what a valid certificate proves."""
+        c = self.claim
+        if c is None:
+            return "its items only (no plan claim)"
+        n = len(c["pnts"])
+        nots = [] if "path-states" in c["covers"] else [
+            "the lattice validity of the path's states is not covered"]
+        return (f"plan {c['plan']} verified over {n} PNT{'s' if n != 1 else ''} "
+                f"(covers: {', '.join(c['covers'])}"
+                + "".join(f"; {x}" for x in nots) + ")")
 
     @property
     def failures(self) -> tuple[ItemReport, ...]:
@@ -127,6 +164,9 @@ class CheckReport:
 
     def to_json(self) -> dict[str, Any]:
         return {"valid": self.valid, "format": FORMAT, "version": VERSION,
+                "claim": None if self.claim is None else dict(self.claim),
+                "claim_confirmed": self.valid and self.claim is not None,
+                "claim_failure": self.claim_failure,
                 "items": [{"index": it.index, "id": it.id, "kind": it.kind,
                            "verdict": it.verdict, "ok": it.ok, "failed": it.failed,
                            "reason": it.reason} for it in self.items]}
@@ -310,7 +350,8 @@ def lp_item(problem: LPProblem, result: LPResult, id: str) -> dict[str, Any]:
 
 
 def build_certificate(items: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """A certificate object holding ``items`` (ids must be unique)."""
+    """A certificate object holding ``items`` (ids must be unique), with the top-level
+    ``claim`` its geometry item's plan record supports (:func:`plan_claim`), if it has one."""
     ids = [it["id"] for it in items]
     if len(set(ids)) != len(ids):
         raise FmkernelError("certificate item ids must be unique")
@@ -318,9 +359,13 @@ def build_certificate(items: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         version = metadata.version("fmkernel")
     except metadata.PackageNotFoundError:  # pragma: no cover - running from a source tree
         version = None
-    return {"format": FORMAT, "version": VERSION,
-            "producer": {"tool": "fmkernel", "version": version},
-            "items": [dict(it) for it in items]}
+    out: dict[str, Any] = {"format": FORMAT, "version": VERSION,
+                           "producer": {"tool": "fmkernel", "version": version}}
+    claim = plan_claim(items)
+    if claim is not None:
+        out["claim"] = claim
+    out["items"] = [dict(it) for it in items]
+    return out
 
 
 def dumps_certificate(cert: Mapping[str, Any]) -> str:
@@ -396,7 +441,15 @@ def check_certificate(obj: Mapping[str, Any], *, source: str | None = None) -> C
     _GEOMETRY_CACHE.clear()
     _POLY_CACHE.clear()
     try:
-        return _check_items(obj, source)
+        rep = _check_items(obj, source)
+        claim = obj.get("claim")
+        if claim is None:
+            return rep
+        want = plan_claim(obj["items"])
+        fail = None if claim == want else (
+            f"the claim {dumps_json(claim).strip()} is not the one the geometry's plan record "
+            f"supports ({'none' if want is None else dumps_json(want).strip()})")
+        return CheckReport(rep.items, claim if isinstance(claim, Mapping) else None, fail)
     finally:
         _GEOMETRY_CACHE.clear()
         _POLY_CACHE.clear()
@@ -463,7 +516,7 @@ def _parse_geometry(items: Sequence[Any]) -> tuple[dict[str, LPProblem], str | N
     where = f"geometry item ({geo[0].get('id')})"
     blocks = geo[0].get("blocks")
     if set(geo[0]) - {"kind", "id", "blocks", "contacts", "cells", "regions", "projections",
-                      "note"} or not isinstance(blocks, Mapping) or not isinstance(
+                      "plan", "note"} or not isinstance(blocks, Mapping) or not isinstance(
                           geo[0].get("contacts", {}), Mapping):
         raise CertificateFormatError('a geometry item is {"kind", "id", "blocks", "contacts", '
                                      '"cells", "regions", "projections"}', source=where,
@@ -551,6 +604,11 @@ def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, 
             and isinstance(it.get("derivation"), Mapping)]
     refs = referenced_blocks(item) | {it.get("projection") for it in items
                                       if isinstance(it, Mapping) and it.get("kind") == KIND_STEP}
+    plan = item.get("plan")
+    if isinstance(plan, Mapping) and isinstance(plan.get("pnts"), list):
+        refs |= {c for e in plan["pnts"] if isinstance(e, Mapping)
+                 and isinstance(e.get("contacts"), list) for c in e["contacts"]
+                 if isinstance(c, str)}
     unused = [b for b in unused_blocks(blocks, ders) if b not in refs]
     ident = str(item["id"])
     if unused:
@@ -565,6 +623,8 @@ def _check_geometry_item(items: Sequence[Any], item: Mapping[str, Any], k: int, 
     if not chk.ok:
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, chk.failed, chk.reason)
     missing = _missing_step_claims(items, item, blocks)
+    if missing is None:
+        missing = plan_record_failure(items, item, blocks)
     if missing is not None:
         return ItemReport(k, ident, KIND_GEOMETRY, "blocks", False, missing[0], missing[1])
     note = ("taken as recorded: " + "; ".join(recorded)) if recorded else ""
@@ -589,6 +649,212 @@ def _missing_step_claims(items: Sequence[Any], item: Mapping[str, Any],
                 return (f"claims.{name}", f"no step-claim item proves {what} for projection "
                         f"{name}, so the step's verdict rests on an unchecked decision")
     return None
+
+
+#: What a plan record may cover: the first two always, ``path-states`` when the certificate
+#: holds the lattice validity of every state (``fmkernel certify``).
+COVERS = ("exclusions", "step-claims", "path-states")
+_PNT_KEYS = {"index", "critical_point", "contacts", "states", "projections", "carried_from"}
+
+
+def _plan_shape(rec: Any) -> None:
+    """The ``plan`` record's structure (else CertificateFormatError)."""
+    where = "geometry item: plan"
+    ok = (isinstance(rec, Mapping) and set(rec) == {"source", "covers", "pnts"}
+          and isinstance(rec["source"], str) and isinstance(rec["covers"], list)
+          and isinstance(rec["pnts"], list) and rec["pnts"])
+    if not ok:
+        raise CertificateFormatError('must be {"source", "covers", "pnts": [non-empty]}',
+                                     source=where, field="plan")
+    for k, e in enumerate(rec["pnts"]):
+        names = lambda x: isinstance(x, list) and all(  # noqa: E731
+            isinstance(v, str) for v in x)
+        if not (isinstance(e, Mapping) and set(e) == _PNT_KEYS and e["index"] == k
+                and not isinstance(e["index"], bool) and isinstance(e["critical_point"], str)
+                and names(e["contacts"]) and names(e["projections"])
+                and isinstance(e["states"], list) and all(names(x) for x in e["states"])
+                and len(e["states"]) == len(e["projections"]) + 1
+                and (e["carried_from"] is None or (e["carried_from"] == k - 1 and not
+                                                   isinstance(e["carried_from"], bool)))):
+            raise CertificateFormatError(
+                "a PNT is {index: k, critical_point, contacts: [blocks], states: [[blocks], "
+                "...] (one more than projections), projections: [F blocks], carried_from: "
+                "k-1 or null}", source=where, field=f"pnts[{k}]")
+
+
+def _pairs(recs: Mapping[str, Any], state: Sequence[str]) -> list[tuple[str, str]] | None:
+    """The (moving, stationary) feature names of a state's contact blocks, from their
+    records (None if a block has none)."""
+    out = []
+    for b in state:
+        r = recs.get(b)
+        if not isinstance(r, Mapping) or not all(isinstance(r.get(s), Mapping) and isinstance(
+                r[s].get("name"), str) for s in ("moving", "stationary")):
+            return None
+        out.append((r["moving"]["name"], r["stationary"]["name"]))
+    return sorted(out)
+
+
+def undesired_contacts(rec: Mapping[str, Any]) -> dict[tuple[int, int], list[str]]:
+    """The undesired contacts of each step, derived from a ``plan`` record: for PNT k and
+    step i, every contact block of the PNT's critical point not in C_{i+1} (paper §6: every
+    contact not in the next state is undesired), in the record's contact order."""
+    _plan_shape(rec)
+    return {(k, i): [h for h in e["contacts"] if h not in e["states"][i + 1]]
+            for k, e in enumerate(rec["pnts"]) for i in range(len(e["projections"]))}
+
+
+def plan_record_failure(items: Sequence[Any], item: Mapping[str, Any],
+                        blocks: Mapping[str, LPProblem]) -> tuple[str, str] | None:
+    """Check the geometry item's ``plan`` record against the items (the plan claim).
+
+    For PNT k at critical point cp with contact blocks ``contacts`` (every ``cp/contact/*``
+    block of the geometry, none other), states C_0 … C_m (contact blocks) and projections
+    F_0 … F_{m−1}:
+
+    * F_i has a projection record with ``step`` i, its start is F_{i−1} (i > 0) or a region
+      block whose record's initial contacts are C_0, and its target is the one block of
+      C_{i+1} − C_i (C_i ⊂ C_{i+1});
+    * the undesired contacts of step i are ``contacts − C_{i+1}``: each has exactly one
+      ``lp-feasibility`` item with derivation ``[F_i, H]`` and verdict ``infeasible``, and no
+      such item names another contact or an F block of no step;
+    * with ``path-states`` covered, every C_s has a feasible ``lattice/cp/…`` item whose
+      derivation is ``[cp/space, a cell with a record, the blocks of C_s]``;
+    * C_0 of PNT k is the last state of PNT k − 1: the same blocks at the same critical
+      point, the same feature pairs (from the contact records) at another;
+    * every projection record belongs to a step.
+
+    (Each item's own proof and derivation are checked by its item; the step claims of each
+    projection record by :func:`_missing_step_claims`.)
+
+    Returns
+    -------
+    (failed, reason) or None
+        ``failed`` names the PNT, step and contact: ``plan.pnt0/rim/step0/rim/contact/P1``.
+    """
+    rec = item.get("plan")
+    if rec is None:
+        return None
+    _plan_shape(rec)
+    covers = rec["covers"]
+    if not all(isinstance(c, str) for c in covers) or set(covers) - set(COVERS) or not {
+            "exclusions", "step-claims"} <= set(covers) or len(set(covers)) != len(covers):
+        return ("plan.covers", f"covers {covers}: must hold exclusions and step-claims, and "
+                "may hold path-states")
+    projs = item.get("projections") or {}
+    regions = item.get("regions") or {}
+    cells = item.get("cells") or {}
+    crecs = item.get("contacts") or {}
+    excl: dict[tuple[str, str], list[Mapping[str, Any]]] = {}
+    lattice: list[tuple[str, list[str]]] = []
+    for it in items:
+        if not isinstance(it, Mapping) or it.get("kind") != KIND_LP:
+            continue
+        der = it.get("derivation")
+        bl = der.get("blocks") if isinstance(der, Mapping) else None
+        if not isinstance(bl, list) or not all(isinstance(b, str) for b in bl):
+            continue
+        if len(bl) == 2 and bl[0] in projs:
+            excl.setdefault((bl[0], bl[1]), []).append(it)
+        elif str(it.get("id")).startswith("lattice/") and it.get("verdict") == "feasible" \
+                and len(bl) >= 2 and bl[1] in cells:
+            lattice.append((bl[0], bl[2:]))
+    stepped: set[str] = set()
+    pnts = rec["pnts"]
+    undesired = undesired_contacts(rec)
+    for k, e in enumerate(pnts):
+        cp, cts, states = e["critical_point"], e["contacts"], e["states"]
+        pre, tag = f"{cp}/contact/", f"plan.pnt{k}"
+        if len(set(cts)) != len(cts):
+            return (f"{tag}.contacts", f"PNT {k}: a contact block is listed twice")
+        for c in cts:
+            if not c.startswith(pre) or c not in blocks:
+                return (f"{tag}.contacts", f"PNT {k}: {c!r} is not a contact block "
+                        f"{pre}* of the geometry")
+        left = sorted(b for b in blocks if b.startswith(pre) and b not in cts)
+        if left:
+            return (f"{tag}.contacts", f"PNT {k}: contact block {left[0]} of {cp} is not in "
+                    "its contact list, so its undesired-contact exclusion would go unchecked")
+        for s, st in enumerate(states):
+            bad = [b for b in st if b not in cts]
+            if bad or len(set(st)) != len(st):
+                return (f"{tag}.states[{s}]", f"PNT {k}: state {s} {st} is not a set of its "
+                        "contact blocks")
+        for i, F in enumerate(e["projections"]):
+            where = f"{tag}/{cp}/step{i}"
+            pr = projs.get(F)
+            if F in stepped or not isinstance(pr, Mapping) or pr.get("step") != i:
+                return (where, f"PNT {k} step {i}: {F!r} is not the projection record of "
+                        f"step {i} (or belongs to another step)")
+            stepped.add(F)
+            start = pr.get("start")
+            if i > 0 and start != e["projections"][i - 1]:
+                return (where, f"PNT {k} step {i}: F_{i} starts from {start!r}, not from "
+                        f"F_{i - 1} {e['projections'][i - 1]!r}")
+            if i == 0:
+                reg = regions.get(start) if isinstance(start, str) else None
+                if start in projs or (isinstance(reg, Mapping) and sorted(
+                        map(str, reg.get("contacts") or [])) != sorted(states[0])):
+                    return (where, f"PNT {k} step 0: the start region {start!r} is not one "
+                            f"in the first state {states[0]}")
+            now, nxt = set(states[i]), set(states[i + 1])
+            if not now <= nxt or nxt - now != {pr.get("target")}:
+                return (f"{tag}.states[{i + 1}]", f"PNT {k} step {i}: state {states[i + 1]} "
+                        f"is not state {states[i]} plus the step's target contact "
+                        f"{pr.get('target')}")
+            und = undesired[(k, i)]
+            for h in und:
+                got = excl.get((F, h), [])
+                if len(got) != 1:
+                    return (f"{where}/{h}", f"PNT {k} step {i}: undesired contact {h} has "
+                            f"{len(got)} exclusion items (lp-feasibility over [{F}, {h}]), "
+                            "needs exactly 1")
+                if got[0].get("verdict") != "infeasible":
+                    return (f"{where}/{h}", f"PNT {k} step {i}: undesired contact {h} is not "
+                            f"excluded (item {got[0].get('id')} is {got[0].get('verdict')})")
+            for (F2, h), its in excl.items():
+                if F2 == F and h not in und:
+                    return (f"{where}/{h}", f"PNT {k} step {i}: item {its[0].get('id')} "
+                            f"excludes {h}, which is not an undesired contact of the step")
+        if "path-states" in covers:
+            for s, st in enumerate(states):
+                if not any(sp == f"{cp}/space" and len(bl) == len(st) and set(bl) == set(st)
+                           for sp, bl in lattice):
+                    return (f"{tag}.states[{s}]", f"PNT {k}: state {s} {st} has no lattice "
+                            f"validity item (lattice/{cp}/…: feasible over [{cp}/space, a "
+                            "cell, its contact blocks])")
+        if k > 0:
+            pk = pnts[k - 1]
+            last, first = pk["states"][-1], states[0]
+            same = (sorted(last) == sorted(first) if pk["critical_point"] == cp else
+                    _pairs(crecs, last) is not None and _pairs(crecs, last) == _pairs(crecs,
+                                                                                     first))
+            if not same:
+                return (f"{tag}.states[0]", f"PNT {k}: its first state {first} is not the last "
+                        f"state {last} of PNT {k - 1}")
+    for (F, h), its in excl.items():
+        if F not in stepped:
+            return (f"plan.{F}", f"item {its[0].get('id')} excludes {h} from {F}, a "
+                    "projection of no PNT step")
+    for F in projs:
+        if F not in stepped:
+            return (f"plan.{F}", f"projection record {F} belongs to no PNT step")
+    return None
+
+
+def plan_claim(items: Sequence[Any]) -> dict[str, Any] | None:
+    """The top-level claim a certificate's ``plan`` record supports (None without one):
+    ``{"verified": true, "plan": source, "covers": [...], "pnts": [{"index",
+    "critical_point", "steps"}]}``."""
+    geo = next((it for it in items if isinstance(it, Mapping)
+                and it.get("kind") == KIND_GEOMETRY), None)
+    rec = geo.get("plan") if isinstance(geo, Mapping) else None
+    if rec is None:
+        return None
+    _plan_shape(rec)
+    return {"verified": True, "plan": rec["source"], "covers": list(rec["covers"]),
+            "pnts": [{"index": e["index"], "critical_point": e["critical_point"],
+                      "steps": len(e["projections"])} for e in rec["pnts"]]}
 
 
 def _check_step_item(items: Sequence[Any], item: Mapping[str, Any], where: str

@@ -15,7 +15,11 @@ the record the checker re-derives it from (:mod:`fmkernel.certgeom`): a contact'
 model-error tables, a LEGAL cell's row origins, R_0's box and initial contacts, F_i's start,
 target and velocity cone.  A record is written only after the checker's own derivation has
 reproduced the block from it; otherwise the block goes without one and the checker reports it
-as taken as recorded.
+as taken as recorded.  When the plan verifies, the geometry item also carries the ``plan``
+record (:func:`plan_record`: all contact blocks, the states, the F_i of each step), from which
+the checker requires the exclusions to be complete and :func:`fmkernel.certificate.
+build_certificate` writes the top-level claim.  :func:`verification_certificate_items` is the
+verification part alone (``fmkernel verify --certify --certificate``).
 """
 
 from __future__ import annotations
@@ -41,13 +45,13 @@ from .lattice import Lattice
 from .numbers import Mode, fraction_to_str, parse_exact
 from .polytope import HPolytope
 from .uncertainty import pose_indices
-from .verify import StateWrench
+from .verify import StateWrench, VerifyReport
 
 if TYPE_CHECKING:
     from .pipeline import PipelineReport
 
 __all__ = ["KIND_WRENCH", "bound_proof", "certificate_items", "derive_wrench_halfspaces",
-           "step_claim_items", "wrench_item"]
+           "plan_record", "step_claim_items", "verification_certificate_items", "wrench_item"]
 
 KIND_WRENCH = "wrench-halfspaces"
 
@@ -334,6 +338,8 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
     for k, vcp in enumerate(report.verify.critical_points):
         for step in range(len(vcp.sound or ())):
             items += step_claim_items(geo, report, k, step)
+    if _verified(report.verify):
+        geo.plan = plan_record(geo, report.verify, ("exclusions", "step-claims", "path-states"))
     mu = report.plan.uncertainty.mu if report.plan.uncertainty is not None else None
     for c in report.critical_points:
         space = c.verify.R0.space
@@ -351,6 +357,78 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
                 items.append(it)
     if geo.blocks:
         items.insert(0, geo.item())
+    return items
+
+
+def _verified(vr: VerifyReport) -> bool:
+    """The plan verifies by the sound method at every PNT (so every step has its claims)."""
+    return vr.ok and all(cp.sound is not None for cp in vr.critical_points)
+
+
+def plan_record(geo: _Geometry, vr: VerifyReport, covers: Sequence[str]) -> dict[str, Any]:
+    """The ``plan`` record of the geometry item: per PNT k its critical point, the blocks of
+    *all* its primitive contacts (each added with its feature record), its contact states
+    C_0 … C_m as contact blocks and the F_i block of each step, from which the checker derives
+    the undesired contacts of step i (every contact block not in C_{i+1}) and requires one
+    exclusion item for each (``docs/certificates.md``, "The plan claim").
+
+    Parameters
+    ----------
+    geo : _Geometry
+    vr : VerifyReport
+        Verified by the sound method (:func:`_verified`).
+    covers : sequence of str
+        What the certificate proves besides the step claims and exclusions
+        (``"path-states"``: every state has a lattice validity item).
+    """
+    pnts = []
+    for k, cp in enumerate(vr.critical_points):
+        planar = len(pose_indices(cp.R0.space)) == 3
+        name = {lab: geo.add_contact(f"{cp.critical_point}/contact/{lab}", pc.polytope(), pc,
+                                     planar, cp.critical_point)
+                for lab, pc in cp.contacts.items()}
+        geo.use(list(name.values()))
+        pnts.append({"index": k, "critical_point": cp.critical_point,
+                     "contacts": list(name.values()),
+                     "states": [[name[lab] for lab in st] for st in cp.pnt.states],
+                     "projections": [_projection_block(geo, vr, k, i)
+                                     for i in range(len(cp.sound or ()))],
+                     "carried_from": cp.carried_from})
+    return {"source": str(vr.plan.source), "covers": list(covers), "pnts": pnts}
+
+
+def verification_certificate_items(report: VerifyReport) -> list[dict[str, Any]]:
+    """The certificate of ``fmkernel verify --certify --certificate``: the verification part of
+    :func:`certificate_items` (no lattice, no wrench halfspaces).
+
+    Every undesired contact's ``lp-feasibility`` item with its derivation from the geometry;
+    when the plan verifies, also every step claim (:func:`step_claim_items`) and the ``plan``
+    record (:func:`plan_record`, covering ``exclusions`` and ``step-claims``; the lattice
+    validity of the path's states is not covered).  A plan that fails gets its bare LP items
+    only (each verdict's witness or Farkas vector for its recorded problem: no geometry, no
+    step claims, no plan claim).
+
+    Raises
+    ------
+    InputError
+        If the report is not certified.
+    FmkernelError
+        If a step claim of a verified plan has no exact proof.
+    """
+    from .verify import certificate_items as verify_items
+
+    if not report.certify:
+        raise InputError("certificate items need certified mode", fix="run with --certify")
+    if not _verified(report):
+        return verify_items(report)
+    geo = _Geometry(report.plan)
+    items = [_with_derivation(it, geo, _projection_derivation(it, report, geo))
+             for it in verify_items(report)]
+    for k, vcp in enumerate(report.critical_points):
+        for step in range(len(vcp.sound or ())):
+            items += step_claim_items(geo, report, k, step)
+    geo.plan = plan_record(geo, report, ("exclusions", "step-claims"))
+    items.insert(0, geo.item())
     return items
 
 
@@ -473,7 +551,7 @@ def bound_proof(claim: Any, ident: str) -> dict[str, Any]:
                         "certified")
 
 
-def step_claim_items(geo: _Geometry, report: PipelineReport, k: int, step: int
+def step_claim_items(geo: _Geometry, report: PipelineReport | VerifyReport, k: int, step: int
                      ) -> list[dict[str, Any]]:
     """The ``"step-claim"`` items of step ``step`` of pnt k (``StepReport.ok`` besides the
     excluded contacts, :mod:`fmkernel.sound_proj`): every generator of K_i approaches the new
@@ -489,7 +567,7 @@ def step_claim_items(geo: _Geometry, report: PipelineReport, k: int, step: int
     """
     from .certgeom import BoundClaim, derive_step_claim
 
-    cp = report.verify.critical_points[k]
+    cp = _verify_of(report).critical_points[k]
     name = _projection_block(geo, report, k, step)
     base = f"pnt{k}/{cp.critical_point}/step{step}"
     rec = geo.records["projections"].get(name)
@@ -539,6 +617,7 @@ class _Geometry:
         self._plan = plan
         self._tables: dict[str, _Tables] = {}
         self._polys: dict[str, Any] = {}
+        self.plan: dict[str, Any] | None = None
 
     def add_contact(self, name: str, poly: HPolytope, pc: Any, planar: bool, cp: str) -> str:
         """A contact block, with the features it is re-derived from (when it is)."""
@@ -611,6 +690,8 @@ class _Geometry:
             kept = {k: v for k, v in recs.items() if k in used}
             if kept or sec == "contacts":
                 out[sec] = kept
+        if self.plan is not None:
+            out["plan"] = self.plan
         return out
 
 
@@ -663,10 +744,16 @@ def _cell_record(geo: _Geometry, name: str, cell: Any, contacts: Mapping[str, An
             "eq": [], "ub": origins}
 
 
-def _projection_block(geo: _Geometry, report: PipelineReport, k: int, step: int) -> str:
+def _verify_of(report: PipelineReport | VerifyReport) -> VerifyReport:
+    """The verification part of a pipeline report (or the verification report itself)."""
+    return report.verify if hasattr(report, "verify") else report
+
+
+def _projection_block(geo: _Geometry, report: PipelineReport | VerifyReport, k: int,
+                      step: int) -> str:
     """The block of F_step of pnt k, with its projection record (and, for step 0, the start
     region R_0's block and record)."""
-    cp = report.verify.critical_points[k]
+    cp = _verify_of(report).critical_points[k]
     assert cp.sound is not None
     st = cp.sound[step].step
     planar = len(pose_indices(cp.R0.space)) == 3
@@ -773,12 +860,12 @@ def _no_rows(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
             np.zeros((0, n), dtype=object), np.zeros(0, dtype=object))
 
 
-def _projection_derivation(item: Mapping[str, Any], report: PipelineReport, geo: _Geometry
-                           ) -> dict[str, Any] | None:
+def _projection_derivation(item: Mapping[str, Any], report: PipelineReport | VerifyReport,
+                           geo: _Geometry) -> dict[str, Any] | None:
     """``pnt{k}/{cp}/step{i}/{H}``: the lifted sound forward projection F_i, then H."""
     parts = item["id"].split("/")
     k, step, lab = int(parts[0][3:]), int(parts[2][4:]), parts[3]
-    cp = report.verify.critical_points[k]
+    cp = _verify_of(report).critical_points[k]
     if cp.sound is None:
         return None
     F = cp.sound[step].step.F

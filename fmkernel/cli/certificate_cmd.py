@@ -37,7 +37,11 @@ def register(group: click.Group) -> None:
             n = len(report.items)
             if report.valid:
                 click.echo(f"{file}: valid certificate ({n} item{'s' if n != 1 else ''})")
+                click.echo(f"certificate proves: {report.proves}")
         if not report.valid:
+            if report.claim_failure is not None:
+                click.echo(f"fmkernel: certificate {file}: claim fails: {report.claim_failure}",
+                           err=True)
             for it in report.failures:
                 click.echo(f"fmkernel: certificate {file}: item {it.index} ({it.id}) fails: "
                            f"{it.failed}: {it.reason}", err=True)
