@@ -95,8 +95,17 @@ def test_certify_writes_a_checkable_certificate(tmp_path: Path) -> None:
     assert c["verdict"] == "excluded" and "farkas" in c["proof"]
     chk = CliRunner().invoke(main, ["check-certificate", str(cert)])
     assert chk.exit_code == 0, chk.output
-    items = json.loads(cert.read_text())["items"]
-    assert [i["verdict"] for i in items] == ["infeasible"]
+    cert_js = json.loads(cert.read_text())
+    items = cert_js["items"]
+    # the verification part of `fmkernel certify`: the geometry, the one exclusion (P1 at PNT
+    # 0's step: the chain has contacts P1, P2; PNT 1 ends in {P2, P1}, so nothing is
+    # undesired there) and the 4 step claims of each of the 2 steps (approach, start, two
+    # extent rows); no lattice item, so the claim does not cover the path's states
+    assert [i["kind"] for i in items] == ["geometry", "lp-feasibility"] + ["step-claim"] * 8
+    assert items[1]["id"] == "pnt0/rim/step0/P1" and items[1]["verdict"] == "infeasible"
+    assert cert_js["claim"]["covers"] == ["exclusions", "step-claims"]
+    assert ("certificate proves: plan " in chk.output and "verified over 2 PNTs" in chk.output
+            and "the lattice validity of the path's states is not covered" in chk.output)
 
 
 def test_method_both_reports_paper_misses() -> None:
@@ -153,10 +162,14 @@ def test_certified_failure_certifies_the_witness_too(tmp_path: Path) -> None:
     cert = tmp_path / "c.json"
     r = run(plan, "--certify", "--certificate", cert)
     assert r.exit_code == 1, r.output
-    items = json.loads(cert.read_text())["items"]
+    cert_js = json.loads(cert.read_text())
+    items = [i for i in cert_js["items"] if i["kind"] == "lp-feasibility"]
     # PNT 0: P5 possible (its witness certified), P1, P3, P4 excluded; PNT 1 (sliding on
     # the rim with the wide hole): P5 possible again, P1, P4 excluded
     assert sorted(i["verdict"] for i in items) == ["feasible"] * 2 + ["infeasible"] * 5
     assert len({i["id"] for i in items}) == len(items)
+    # a failing plan: its bare LP verdicts only (no geometry, no step claims, no plan claim)
+    assert "claim" not in cert_js and len(items) == len(cert_js["items"])
     chk = CliRunner().invoke(main, ["check-certificate", str(cert)])
     assert chk.exit_code == 0, chk.output
+    assert "certificate proves: its items only (no plan claim)" in chk.output

@@ -182,7 +182,9 @@ def register(group: click.Group) -> None:
     @click.option("--legal", is_flag=True,
                   help="Also report the LEGAL cells each possible contact's hit poses meet.")
     @click.option("--certificate", "cert_path", type=click.Path(dir_okay=False), default=None,
-                  help="With --certify: write the LP certificates (fmkernel check-certificate).")
+                  help="With --certify: write the certificate of the verification "
+                       "(exclusions with their geometry, step claims; not the lattice or "
+                       "wrench items: use `fmkernel certify` for those).")
     def verify_cmd(plan: str, exact: bool, certify: bool, method: str, as_json: bool,
                    legal: bool, cert_path: str | None) -> None:
         """Verify the PNTs of PLAN: exit 0 verified, 1 fails, 2 bad input."""
@@ -203,10 +205,11 @@ def register(group: click.Group) -> None:
         if cert_path is not None:
             from ..certificate import build_certificate, dumps_certificate
             from ..errors import FmkernelError
-            from ..verify import certificate_items
+            from ..plan_certificate import verification_certificate_items
 
             try:
-                cert_text = dumps_certificate(build_certificate(certificate_items(rep)))
+                cert_text = dumps_certificate(build_certificate(
+                    verification_certificate_items(rep)))
             except InputError:
                 raise
             except FmkernelError as exc:
