@@ -260,3 +260,25 @@ def test_a_malformed_plan_record_is_a_format_error(box) -> None:
     c["items"][0]["plan"]["pnts"][0]["index"] = 3
     with pytest.raises(CertificateFormatError, match="pnts"):
         check_certificate(c)
+
+
+def test_a_chain_across_critical_points_is_matched_by_feature_pairs() -> None:
+    """planar_peg_rim_slide_chain: PNT 0 at ``rim`` ends in {peg.V2 ~ slot.E6} (rim's P1);
+    PNT 1 at ``rim_left`` starts from that region in {peg.V2 ~ slot.E6} (rim_left's P1).  The
+    blocks differ, the feature pairs of their records match; renaming the moving vertex of
+    rim_left's P1 (a name its block does not depend on: the peg has no tolerance) breaks only
+    the chain."""
+    cert = _cert("planar_peg_rim_slide_chain")
+    rep = check_certificate(cert)
+    assert rep.valid and rep.claim is not None
+    assert [p["critical_point"] for p in rep.claim["pnts"]] == ["rim", "rim_left"]
+    plan = cert["items"][0]["plan"]
+    assert plan["pnts"][1]["carried_from"] == 0
+    # by hand: rim has P1 (peg.V2 ~ slot.E6), P2 (peg.E1 ~ slot.V5); {} -> {P1} leaves P2
+    # undesired; rim_left {P1} -> {P1, P2} leaves nothing
+    assert {k: set(v) for k, v in undesired_contacts(plan).items()} == {
+        (0, 0): {"rim/contact/P2"}, (1, 0): set()}
+    c = copy.deepcopy(cert)
+    c["items"][0]["contacts"]["rim_left/contact/P1"]["moving"]["name"] = "peg.V3"
+    failed = _geometry_failure(c)
+    assert failed.startswith("plan.pnt1.states[0]: ") and "last state" in failed
