@@ -123,7 +123,7 @@ def test_certify_failing_plan_exit_1_writes_nothing(tmp_path: Path) -> None:
 
 def test_library_checker_knows_every_builtin_item_kind(tmp_path: Path) -> None:
     """A third party calling ``fmkernel.certificate.check_certificate`` in a fresh process,
-    without importing the pipeline, still checks the wrench items."""
+    without importing the pipeline, still checks the wrench items and the step claims."""
     import subprocess
     import sys
 
@@ -134,7 +134,7 @@ def test_library_checker_knows_every_builtin_item_kind(tmp_path: Path) -> None:
             "print(sorted({i.kind for i in r.items}), all(i.ok for i in r.items))")
     out = subprocess.run([sys.executable, "-c", code, str(cert)], capture_output=True,
                          text=True, check=True).stdout
-    assert out.strip() == "['geometry', 'lp-feasibility', 'wrench-halfspaces'] True"
+    assert out.strip() == "['geometry', 'lp-feasibility', 'step-claim', 'wrench-halfspaces'] True"
 
 
 def test_check_certificate_rejects_a_changed_geometry_number(tmp_path: Path) -> None:
