@@ -10,9 +10,10 @@ Enumerates the lattice of
   so that every candidate set is tested in many cells;
 * ``prism``: a regular-ish N-sided prism peg (octagon by default) inserted halfway into a
   matching hole of an N-sided prism block, wall clearance 0.02, two wall tolerance variables;
-  LEGAL is the all-separated cell of :func:`split_cells` (``legal_at`` on this plan takes
-  minutes: its neighbourhood box excludes the walls of the inserted peg, so it would give a
-  trivial lattice);
+  LEGAL is the all-separated cell of :func:`split_cells`.  ``legal_at`` on this plan takes
+  about 4 s and gives that same all-separated cell with a neighbourhood box added
+  (``|dx|, … <= 0.05``), whose lattice is smaller (20,898 valid sets against 36,543); the
+  stand-in cell is kept so that the prism's figures compare with the earlier rounds';
 
 side by side, in one process, with a naive baseline: one cold ``scipy.optimize.linprog``
 (HiGHS) per candidate ``(C, cell)``, built with :func:`fmkernel.lattice.max_slack_problem`,
