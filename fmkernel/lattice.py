@@ -817,7 +817,7 @@ def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
     space is larger), and :func:`fmkernel.fastcheck.farkas_from_rows` proves the vector
     (signs, bounds, ``y·b < 0``).  For a ray whose rounding does not check exactly.
     """
-    from .fastcheck import exact_rows, farkas_from_rows
+    from .fastcheck import exact_rows
 
     f = r.farkas
     if f is None or len(f.eq) != p.m_eq or len(f.ub) < p.m_ub:
@@ -843,12 +843,31 @@ def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
         basis = [[int(X[k, c]) for k in range(len(S))] for c in range(nullity)]
     else:
         basis = [[1 if k == t else 0 for k in range(len(S))] for t in range(len(S))]
-        nullity = len(S)
-    if nullity == 1:
-        vec = basis[0]
+    return _farkas_on_support(
+        p, basis, y, S, "invalid",
+        LPResult(LPStatus.INFEASIBLE, backend=f"certified({r.backend})", exact=True,
+                 certified=True, native_status=r.native_status,
+                 message="Farkas vector on the support of the dual ray, recomputed exactly"))
+
+
+def _farkas_on_support(p: LPProblem, basis: Sequence[Sequence[int]], y: np.ndarray,
+                       S: Sequence[int], claim: str, template: LPResult) -> Certificate | None:
+    """The exact Farkas vector of ``p`` in the span of ``basis`` nearest the float multipliers.
+
+    ``basis`` holds integer vectors over the row support ``S`` (equality rows, then ``A_ub``
+    rows of ``p``) whose combination of the variable columns vanishes; with one vector its sign
+    follows ``y``, with more the combination nearest ``y[S]`` (least squares, dyadic
+    coefficients).  :func:`fmkernel.fastcheck.farkas_from_rows` completes it with the bound
+    multipliers and proves it; the certificate is ``claim`` with ``template``'s result fields
+    and the proved vector, or None when the proof fails.
+    """
+    from .fastcheck import farkas_from_rows
+
+    if len(basis) == 1:
+        vec = list(basis[0])
         if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
             vec = [-c for c in vec]
-    else:
+    else:   # the exact null vector nearest the float multipliers (dyadic coefficients)
         Xf = np.array(basis, dtype=float).T
         coef = np.linalg.lstsq(Xf, y[S], rcond=None)[0]
         top_c = float(np.abs(coef).max(initial=0.0))
@@ -868,10 +887,7 @@ def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
     fk = Farkas(np.array(vals[:k_eq], dtype=object), np.array(vals[k_eq:k_eq + k_ub], dtype=object),
                 np.array(vals[k_eq + k_ub:k_eq + k_ub + p.n], dtype=object),
                 np.array(vals[k_eq + k_ub + p.n:], dtype=object), exact=True)
-    res = LPResult(LPStatus.INFEASIBLE, farkas=fk, backend=f"certified({r.backend})", exact=True,
-                   certified=True, native_status=r.native_status,
-                   message="Farkas vector on the support of the dual ray, recomputed exactly")
-    return Certificate("invalid", "farkas", p, res)
+    return Certificate(claim, "farkas", p, replace(template, farkas=fk))
 
 
 def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int], int] | None:
@@ -1480,7 +1496,6 @@ def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndar
     ``S``; :func:`fmkernel.fastcheck.farkas_from_rows` then proves it (signs, the ``λ`` and
     ``t`` columns, ``y·b < 0``).  None when any step fails.
     """
-    from .fastcheck import farkas_from_rows
 
     n = pool.space.dim
     q, m = model.q, model.m
@@ -1524,35 +1539,11 @@ def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndar
     if nullity == 0:
         return None
     basis = [[int(X[k, c]) for k in range(len(S))] for c in range(nullity)]
-    if nullity == 1:
-        vec = basis[0]
-        if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
-            vec = [-c for c in vec]
-    else:   # the exact null vector nearest the float multipliers (dyadic coefficients)
-        Xf = np.array(basis, dtype=float).T
-        coef = np.linalg.lstsq(Xf, y[S], rcond=None)[0]
-        top_c = float(np.abs(coef).max(initial=0.0))
-        if not (top_c > 0.0 and np.isfinite(top_c)):
-            return None
-        k2 = 40 - math.frexp(top_c)[1]
-        ci = [int(v) for v in np.rint(coef * 2.0**k2).tolist()]
-        vec = [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True))
-               for k in range(len(S))]
-    num = [0] * G.shape[0]
-    for c, i in zip(vec, S, strict=True):
-        num[i] = c
-    got, t, chk = farkas_from_rows(hom, num, 1)
-    if got is None or not chk.ok:
-        return None
-    k_eq, k_ub = hom.m_eq, hom.m_ub
-    vals = [Fraction(v, t) for v in got]
-    f = Farkas(np.array(vals[:k_eq], dtype=object), np.array(vals[k_eq:k_eq + k_ub], dtype=object),
-               np.array(vals[k_eq + k_ub:k_eq + k_ub + hom.n], dtype=object),
-               np.array(vals[k_eq + k_ub + hom.n:], dtype=object), exact=True)
-    res = LPResult(LPStatus.INFEASIBLE, farkas=f, backend="certified(highs-hot)", exact=True,
-                   certified=True, message="Motzkin vector on the support of the hot solve's "
-                   "optimal duals, recomputed and checked exactly")
-    return Certificate("not-exact", "farkas", hom, res)
+    return _farkas_on_support(
+        hom, basis, y, S, "not-exact",
+        LPResult(LPStatus.INFEASIBLE, backend="certified(highs-hot)", exact=True, certified=True,
+                 message="Motzkin vector on the support of the hot solve's optimal duals, "
+                 "recomputed and checked exactly"))
 
 
 def _motzkin_on_support(C: frozenset[int], y: np.ndarray, S: Sequence[int], rows: _HomRows
