@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from fmkernel_plugins import certifier_flint
 from fmkernel_plugins.certifier_flint import certify
+from lp_cases import farkas_defect, witness_violation
 
 from fmkernel.hookspecs import hookimpl
 from fmkernel.lp import Farkas, LPProblem, LPResult, LPStatus, solve
@@ -25,28 +26,12 @@ def _dot(r, x):
 
 
 def _feasible(p: LPProblem, x) -> bool:
-    e = p.exact_view
-    return (all(_dot(e.A_eq[i], x) == e.b_eq[i] for i in range(e.m_eq))
-            and all(_dot(e.A_ub[i], x) <= e.b_ub[i] for i in range(e.m_ub))
-            and all(lo is None or v >= lo for v, lo in zip(x, e.lower, strict=True))
-            and all(hi is None or v <= hi for v, hi in zip(x, e.upper, strict=True)))
+    return witness_violation(p, x) == 0
 
 
 def _farkas_ok(p: LPProblem, f) -> bool:
-    e = p.exact_view
-    if any(v < 0 for v in [*f.ub, *f.lower, *f.upper]):
-        return False
-    for j in range(e.n):
-        if (e.lower[j] is None and f.lower[j]) or (e.upper[j] is None and f.upper[j]):
-            return False
-        col = (_dot([e.A_eq[i][j] for i in range(e.m_eq)], f.eq)
-               + _dot([e.A_ub[i][j] for i in range(e.m_ub)], f.ub) - f.lower[j] + f.upper[j])
-        if col != 0:
-            return False
-    val = (_dot(e.b_eq, f.eq) + _dot(e.b_ub, f.ub)
-           - sum((f.lower[j] * e.lower[j] for j in range(e.n) if e.lower[j] is not None), Fr(0))
-           + sum((f.upper[j] * e.upper[j] for j in range(e.n) if e.upper[j] is not None), Fr(0)))
-    return val < 0
+    sign, identity, value = farkas_defect(p, f)
+    return sign == 0 and identity == 0 and value < 0
 
 
 def _assert_certified(p: LPProblem, r: LPResult, feasible: bool) -> None:

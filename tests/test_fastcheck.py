@@ -8,6 +8,7 @@ from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
+from lp_cases import witness_violation
 
 from fmkernel import fastcheck
 from fmkernel.exactcheck import check_integer_farkas, exact_system
@@ -27,12 +28,8 @@ def _dot(r, x):
 
 
 def oracle_feasible(p: LPProblem, x) -> bool:
-    """Every row and bound with Fractions (the definition)."""
-    e = p.exact_view
-    return (all(_dot(e.A_eq[i], x) == e.b_eq[i] for i in range(e.m_eq))
-            and all(_dot(e.A_ub[i], x) <= e.b_ub[i] for i in range(e.m_ub))
-            and all(lo is None or v >= lo for v, lo in zip(x, e.lower, strict=True))
-            and all(hi is None or v <= hi for v, hi in zip(x, e.upper, strict=True)))
+    """Every row and bound with Fractions (the definition; ``lp_cases.witness_violation``)."""
+    return witness_violation(p, x) == 0
 
 
 def _random_problem(rnd: random.Random, mode: Mode, n: int) -> tuple[LPProblem, list[Fr]]:

@@ -320,11 +320,7 @@ class BoxWalls(BoxRim):
                 out[pc.id] = np.minimum(w[:, 1 - k] - np.abs(u), np.minimum(t, 20 - t))
         return out
 
-    def bound(self, X: np.ndarray) -> np.ndarray:
-        th = np.linalg.norm(X[:, 3:6], axis=1)
-        dq = 0.05 + np.abs(X[:, 6:8]).max(axis=1)       # clearance + tolerance
-        lever = np.linalg.norm(X[:, 0:3], axis=1) + th * self.rho + dq
-        return self.rho * (np.expm1(th) - th) + lever * 2 * th / (1 - th)
+    # bound(): BoxRim's (same lever, clearance 0.05 and tolerance columns)
 
     def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
         return np.c_[rng.uniform(-0.09, 0.09, (n, 3)), rng.uniform(-0.004, 0.004, (n, 3)),
