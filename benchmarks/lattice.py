@@ -60,8 +60,8 @@ from fmkernel.polytope import HPolytope
 
 ROOT = Path(__file__).resolve().parent.parent
 
-__all__ = ["box_inputs", "naive_lattice", "prism_inputs", "prism_plan_text", "run",
-           "split_cells"]
+__all__ = ["box_inputs", "naive_lattice", "prism_inputs", "prism_plan_from_ring", "prism_plan_text",
+           "run", "split_cells"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -131,7 +131,12 @@ def prism_plan_text(sides: int = 8, depth: float = 0.5) -> str:
     """
     if sides not in _RINGS:
         raise ValueError(f"sides must be one of {sorted(_RINGS)}")
-    ring = _RINGS[sides]
+    return prism_plan_from_ring(_RINGS[sides], depth)
+
+
+def prism_plan_from_ring(ring: Sequence[Sequence[float]], depth: float = 0.5) -> str:
+    """:func:`prism_plan_text` for any convex polygon ``ring`` (the peg; the block is twice it)."""
+    sides = len(ring)
     outer = [[2 * a, 2 * b] for a, b in ring]
     tol = "\n".join(
         f'[[tolerances]]\nname = "tau_{k}"\nbound = 0.01\n'

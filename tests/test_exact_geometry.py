@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import sys
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+
+import lattice as bench  # benchmarks/lattice.py: the prism plan text
 
 from fmkernel.errors import InputError
 from fmkernel.exact_geometry import (
@@ -96,37 +102,8 @@ def ring(sides: int) -> list[list[float]]:
 
 
 def prism_plan(sides: int, depth: float = 0.5) -> str:
-    """The plan of ``benchmarks/lattice.py::prism_plan_text`` for any ring (written out here)."""
-    r = ring(sides)
-    outer = [[2 * a, 2 * b] for a, b in r]
-    tol = "\n".join(
-        f'[[tolerances]]\nname = "tau_{k}"\nbound = 0.01\n'
-        f'displaces = [{{feature = "block.wall_{k}", offset = 1}}]\n'
-        for k in (0, sides // 2))
-    return f'''title = "{sides}-gon prism peg in a matching hole"
-units = "mm"
-reference_point = [0, 0, 0]
-[parts.peg]
-role = "moving"
-generator = "prism"
-polygon = {r}
-height = 2
-[parts.block]
-role = "stationary"
-generator = "prism_with_hole"
-polygon = {outer}
-hole = {r}
-height = 1
-z0 = -1
-[trajectory]
-poses = [{{translation = [0, 0, 1]}}, {{translation = [0, 0, {-depth}]}}]
-[[critical_points]]
-id = "inserted"
-at = 1
-[[clearances]]
-features = "block.walls"
-dc = 0.02
-{tol}'''
+    """The plan of ``benchmarks/lattice.py::prism_plan_text`` for any ring."""
+    return bench.prism_plan_from_ring(ring(sides), depth)
 
 
 def _floats(v):
