@@ -1647,6 +1647,19 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
     others = [c for k, c in enumerate(cts_exact) if k not in C]
     v: Verdict | None = None
     pv: Verdict | None = None
+
+    def motzkin() -> tuple[Certificate | None, bool]:
+        """A "not exactly C" certificate: re-embedded from a proved subset (True), else from
+        the hot duals (False), else None."""
+        mz = None if reuse_mz is None else reuse_mz(C)
+        if mz is not None:
+            stats.reused += 1
+            return mz, True
+        if hot_duals is None:
+            return None, False
+        return _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks,
+                                   hom_rows), False
+
     if not fv.valid:
         if ray is not None:
             quick = _invalid_from_batch(ray, _region_from_blocks(
@@ -1693,26 +1706,16 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             v = replace(pv, exact=True)
         elif pv is not None:
             stats.point_certified += 1
-            mz = None if reuse_mz is None else reuse_mz(C)
-            if mz is not None:
-                stats.reused += 1
-            elif hot_duals is not None:
-                mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks,
-                                         hom_rows)
-                if mz is not None:
-                    stats.motzkin_certified += 1
+            mz, reused = motzkin()
+            if mz is not None and not reused:
+                stats.motzkin_certified += 1
             if mz is not None:
                 v = Verdict(fv.cell, True, False, None, pv.witness, (*pv.certificates, mz))
         if pv is None and not fv.exact and others and (hot_duals is not None
                                                        or reuse_mz is not None):
             # the point proof failed: a Motzkin vector (re-embedded from a proved subset, or
             # from the hot duals) still spares the homogenized solve
-            mz = None if reuse_mz is None else reuse_mz(C)
-            if mz is not None:
-                stats.reused += 1
-            elif hot_duals is not None:
-                mz = _motzkin_from_duals(C, j, *hot_duals, pool, exact_cells, exact_blocks,
-                                         hom_rows)
+            mz, _ = motzkin()
             if mz is not None:
                 preg = _region_from_blocks(exact_cells[j], [exact_blocks[i] for i in sorted(C)],
                                            space)
