@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
 from .lattice import ContactState, Lattice, contact_lattice
 from .legal import Legal, legal_at
 from .numbers import Mode
@@ -45,6 +44,7 @@ from .verify import (
     Method,
     StateWrench,
     VerifyReport,
+    require_uncertainty,
     step_failures,
     verify_critical_point,
     verify_plan,
@@ -311,10 +311,7 @@ def _run_searched(plan: Plan, *, mode: Mode, certify: bool, backend: str | None
     """:func:`run_pipeline` for a plan with goal-form ``[[pnt]]`` entries: PNT by PNT, each
     goal-form one replaced by the chosen path of its search (§8: each PNT starts where the
     previous one ended)."""
-    if plan.uncertainty is None:
-        raise InputError("the plan has no [uncertainty] table", source=plan.source,
-                         field="uncertainty",
-                         fix="add [uncertainty] with pose_error and velocity_error_deg")
+    require_uncertainty(plan)
     if certify:
         mode = Mode.EXACT
     asm = load_assembly(plan)

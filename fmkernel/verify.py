@@ -84,6 +84,7 @@ __all__ = [
     "inner_cone",
     "legal_cells_met",
     "num",
+    "require_uncertainty",
     "resolve_contact",
     "step_failures",
     "uncertainty_region",
@@ -673,6 +674,14 @@ def _zero_like(mode: Mode) -> Any:
     return Fraction(0) if mode is Mode.EXACT else 0.0
 
 
+def require_uncertainty(plan: Plan) -> None:
+    """Raise the plan's input error when it has no ``[uncertainty]`` table (R_0 and ε_v)."""
+    if plan.uncertainty is None:
+        raise InputError("the plan has no [uncertainty] table", source=plan.source,
+                         field="uncertainty",
+                         fix="add [uncertainty] with pose_error and velocity_error_deg")
+
+
 def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.SOUND,
                 certify: bool = False, backend: str | None = None,
                 legal: bool = False, error: VelocityError | None = None) -> VerifyReport:
@@ -689,10 +698,7 @@ def verify_plan(plan: Plan, *, mode: Mode = Mode.FLOAT, method: Method = Method.
     if not plan.pnt:
         raise InputError("the plan has no [[pnt]]", source=plan.source, field="pnt",
                          fix="add [[pnt]] tables (docs/plan-format.md)")
-    if plan.uncertainty is None:
-        raise InputError("the plan has no [uncertainty] table", source=plan.source,
-                         field="uncertainty",
-                         fix="add [uncertainty] with pose_error and velocity_error_deg")
+    require_uncertainty(plan)
     if certify:
         mode = Mode.EXACT
     asm = load_assembly(plan)
