@@ -55,7 +55,6 @@ from fmkernel.lattice import (
     contact_lattice,
     max_slack_problem,
 )
-from fmkernel.numbers import Mode
 from fmkernel.polytope import HPolytope
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -79,22 +78,24 @@ def split_cells(contacts: Sequence[Contact], extent_cells: bool = True) -> list[
     space = contacts[0].polytope.space
     for c in contacts:
         space = space.join(c.polytope.space).join(c.separated.space)
-    seps = [c.separated.lift(space).to_mode(Mode.FLOAT) for c in contacts]
-    A = np.concatenate([s.A_ub for s in seps]).astype(float)
-    b = np.concatenate([s.b_ub for s in seps]).astype(float)
+    mode = contacts[0].polytope.mode          # exact contacts (certified mode) keep exact cells
+    seps = [c.separated.lift(space).to_mode(mode) for c in contacts]
+    A = np.concatenate([s.A_ub for s in seps])
+    b = np.concatenate([s.b_ub for s in seps])
     labels = [f"{c.id} separated" for c in contacts]
     sep = {c.id: k for k, c in enumerate(contacts)}
-    cells = [Cell("L0", HPolytope.build(space, A_ub=A, b_ub=b, labels_ub=labels), sep)]
+    cells = [Cell("L0", HPolytope.build(space, A_ub=A, b_ub=b, labels_ub=labels, mode=mode),
+                  sep)]
     if not extent_cells:
         return cells
     for k, c in enumerate(contacts):
-        H = c.polytope.lift(space).to_mode(Mode.FLOAT)
+        H = c.polytope.lift(space).to_mode(mode)
         for e in range(H.A_ub.shape[0]):
             A2, b2, lab = A.copy(), b.copy(), list(labels)
-            A2[k], b2[k] = -np.asarray(H.A_ub[e], float), -float(H.b_ub[e])
+            A2[k], b2[k] = -H.A_ub[e], -H.b_ub[e]
             lab[k] = f"{c.id} past extent {e}"
             cells.append(Cell(f"L{c.id}.{e}", HPolytope.build(space, A_ub=A2, b_ub=b2,
-                                                              labels_ub=lab), sep))
+                                                              labels_ub=lab, mode=mode), sep))
     return cells
 
 

@@ -850,6 +850,43 @@ def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
                  message="Farkas vector on the support of the dual ray, recomputed exactly"))
 
 
+def _int_vector_floats(vec: Sequence[int]) -> tuple[np.ndarray, int]:
+    """``vec`` (Python integers of any size) as floats scaled by ``2^-shift``, and ``shift``.
+
+    Integer null vectors of rows with large rational entries overflow ``float``; the shift
+    keeps the largest entry below ``2^53`` so the float copy keeps the vector's direction.
+    """
+    top = max((abs(c) for c in vec), default=0)
+    sh = max(top.bit_length() - 53, 0)
+    return np.array([float(c >> sh) if c >= 0 else -float((-c) >> sh) for c in vec]), sh
+
+
+def _null_vector_near(basis: Sequence[Sequence[int]], y: np.ndarray) -> list[int] | None:
+    """The integer vector of ``span(basis)`` nearest the float multipliers ``y``.
+
+    ``basis`` holds integer null vectors over a row support, ``y`` the float multipliers on
+    that support, shape (len(support),).  With one vector its sign follows ``y``; with more the
+    combination nearest ``y`` (least squares on float copies, :func:`_int_vector_floats`; the
+    coefficients rounded to dyadics and applied to the exact integer vectors).  None when the
+    least-squares fit is degenerate.
+    """
+    scaled = [_int_vector_floats(b) for b in basis]
+    if len(basis) == 1:
+        vec = list(basis[0])
+        return [-c for c in vec] if float(scaled[0][0] @ y) < 0 else vec
+    Xf = np.array([f for f, _ in scaled]).T
+    coef = np.linalg.lstsq(Xf, y, rcond=None)[0]
+    top_c = float(np.abs(coef).max(initial=0.0))
+    if not (top_c > 0.0 and np.isfinite(top_c)):
+        return None
+    k2 = 40 - math.frexp(top_c)[1]
+    top_sh = max(sh for _, sh in scaled)
+    # coefficient c_k on b_k·2^-sh_k is, up to the positive factor 2^-top_sh, c_k·2^(top-sh_k)
+    ci = [int(v) << (top_sh - sh) for v, (_, sh) in zip(np.rint(coef * 2.0**k2).tolist(), scaled,
+                                                          strict=True)]
+    return [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True)) for k in range(len(y))]
+
+
 def _farkas_on_support(p: LPProblem, basis: Sequence[Sequence[int]], y: np.ndarray,
                        S: Sequence[int], claim: str, template: LPResult) -> Certificate | None:
     """The exact Farkas vector of ``p`` in the span of ``basis`` nearest the float multipliers.
@@ -863,19 +900,9 @@ def _farkas_on_support(p: LPProblem, basis: Sequence[Sequence[int]], y: np.ndarr
     """
     from .fastcheck import farkas_from_rows
 
-    if len(basis) == 1:
-        vec = list(basis[0])
-        if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
-            vec = [-c for c in vec]
-    else:   # the exact null vector nearest the float multipliers (dyadic coefficients)
-        Xf = np.array(basis, dtype=float).T
-        coef = np.linalg.lstsq(Xf, y[S], rcond=None)[0]
-        top_c = float(np.abs(coef).max(initial=0.0))
-        if not (top_c > 0.0 and np.isfinite(top_c)):
-            return None
-        k2 = 40 - math.frexp(top_c)[1]
-        ci = [int(v) for v in np.rint(coef * 2.0**k2).tolist()]
-        vec = [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True)) for k in range(len(S))]
+    vec = _null_vector_near(basis, y[list(S)])
+    if vec is None:
+        return None
     num = [0] * (p.m_eq + p.m_ub)
     for c, i in zip(vec, S, strict=True):
         num[i] = c
@@ -1562,19 +1589,9 @@ def _motzkin_on_support(C: frozenset[int], y: np.ndarray, S: Sequence[int], rows
     if nullity == 0:
         return None
     basis = [[int(X[k, c]) for k in range(len(S))] for c in range(nullity)]
-    if nullity == 1:
-        vec = basis[0]
-        if sum(c * float(y[i]) for c, i in zip(vec, S, strict=True)) < 0:
-            vec = [-c for c in vec]
-    else:   # the exact null vector nearest the float multipliers (dyadic coefficients)
-        Xf = np.array(basis, dtype=float).T
-        coef = np.linalg.lstsq(Xf, y[list(S)], rcond=None)[0]
-        top_c = float(np.abs(coef).max(initial=0.0))
-        if not (top_c > 0.0 and np.isfinite(top_c)):
-            return None
-        k2 = 40 - math.frexp(top_c)[1]
-        ci = [int(v) for v in np.rint(coef * 2.0**k2).tolist()]
-        vec = [sum(cc * bb[k] for cc, bb in zip(ci, basis, strict=True)) for k in range(len(S))]
+    vec = _null_vector_near(basis, y[list(S)])
+    if vec is None:
+        return None
     yy = [0] * len(G)
     w_lam = w_t = 0
     for c, i in zip(vec, S, strict=True):

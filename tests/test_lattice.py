@@ -1273,3 +1273,26 @@ def test_optional_proof_routes_are_dropped_only_when_they_do_not_pay() -> None:
         pool.note("b", k < 5)
     assert pool.worth("a") and not pool.worth("b")
     assert pool.tally == {"a": [20, 6], "b": [20, 5]}
+
+
+def test_null_vector_near_handles_integers_beyond_float_range() -> None:
+    """Exact-geometry rows (canonical rational normals, ~2^126 denominators) give integer null
+    vectors far beyond float range; the nearest vector must keep the sign of the float
+    multipliers and stay in the exact span.  By hand, with u = (2, -1, 0), w = (0, 1, 1) (the
+    directions of b1, b2) and y = (-2, 1, -1): the normal equations [5 -1; -1 2](a, b) = (-5, 0)
+    give a = -10/9, b = -5/9, both negative."""
+    from fmkernel.lattice import _null_vector_near
+
+    b = [2**1100 + 1, -(2**1099), 0]
+    got = _null_vector_near([b], np.array([-1.0, 0.5, 0.0]))
+    assert got == [-v for v in b]                          # sign follows y, exact integers kept
+    assert _null_vector_near([b], np.array([1.0, -0.5, 0.0])) == b
+    b1, b2 = [2**1100, -(2**1099), 0], [0, 3 * 2**1090, 3 * 2**1090]
+    y = np.array([-2.0, 1.0, -1.0]) * 1e-3
+    v = _null_vector_near([b1, b2], y)
+    assert v is not None
+    # v = c1·b1 + c2·b2 exactly, with c1, c2 < 0 (the hand least-squares signs)
+    c1 = F(v[0], b1[0])
+    c2 = F(v[2], b2[2])
+    assert c1 < 0 and c2 < 0
+    assert [c1 * x + c2 * z for x, z in zip(b1, b2, strict=True)] == v
