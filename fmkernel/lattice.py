@@ -917,6 +917,60 @@ def _farkas_on_support(p: LPProblem, basis: Sequence[Sequence[int]], y: np.ndarr
     return Certificate(claim, "farkas", p, replace(template, farkas=fk))
 
 
+def _pivoted_qr(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``|diag R|`` and the column order ``piv`` of a QR with column pivoting
+    ``A[:, piv] = Q R`` (``A`` of shape (k, n); shapes (min(k, n),) and (n,)).
+
+    LAPACK ``dgeqp3`` called directly, as ``scipy.linalg.qr(A, pivoting=True)`` calls it,
+    without that wrapper's per-call cost (tens of µs on the tiny matrices of the hot path).
+    Raises ValueError on a non-finite entry (as scipy does).
+    """
+    a = np.array(A, dtype=float, order="F")
+    if a.size == 0:
+        return np.zeros(0), np.arange(a.shape[1])
+    if not np.isfinite(a).all():
+        raise ValueError("array must not contain infs or NaNs")
+    qr, jpvt, _, _, info = _lapack("geqp3")(a, overwrite_a=1)
+    if info != 0:
+        raise ValueError(f"dgeqp3 failed (info {info})")
+    diag: np.ndarray = np.abs(np.diagonal(qr))
+    return diag, jpvt - 1
+
+
+def _orthonormal_columns(A: np.ndarray) -> np.ndarray:
+    """The ``Q`` of the reduced QR ``A = Q R`` (``A`` of shape (n, k), ``Q`` of shape
+    (n, min(n, k))), as ``numpy.linalg.qr(A)`` (LAPACK ``dgeqrf`` + ``dorgqr``, called
+    directly)."""
+    a = np.array(A, dtype=float, order="F")
+    n, k = a.shape
+    r = min(n, k)
+    if r == 0:
+        return np.zeros((n, 0))
+    if not np.isfinite(a).all():
+        raise ValueError("array must not contain infs or NaNs")
+    qr, tau, _, info = _lapack("geqrf")(a, overwrite_a=1)
+    if info != 0:
+        raise ValueError(f"dgeqrf failed (info {info})")
+    q, _, info = _lapack("orgqr")(qr[:, :r], tau[:r], overwrite_a=1)
+    if info != 0:
+        raise ValueError(f"dorgqr failed (info {info})")
+    out: np.ndarray = q
+    return out
+
+
+_LAPACK: dict[str, Any] = {}
+
+
+def _lapack(name: str) -> Any:
+    """The double-precision LAPACK routine ``d<name>`` of scipy (looked up once)."""
+    f = _LAPACK.get(name)
+    if f is None:
+        from scipy.linalg import lapack
+
+        f = _LAPACK[name] = getattr(lapack, "d" + name)
+    return f
+
+
 def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int], int] | None:
     """The float point ``x`` moved exactly onto ``A x = b`` (float rows taken at their exact
     binary values), as ``(num, den)``.
@@ -926,10 +980,6 @@ def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int],
     re-solved exactly (``flint.fmpq_mat``) with the others held.  None when ``A`` looks rank
     deficient.
     """
-    import math
-
-    from scipy.linalg import qr
-
     top = float(np.abs(x).max(initial=0.0))
     K = min(max(48 - math.frexp(top)[1], 0), 1000) if top > 0.0 else 0
     num = [int(v) for v in np.rint(x * 2.0**K).tolist()]
@@ -937,8 +987,7 @@ def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int],
     k = A.shape[0]
     if k == 0:
         return num, den
-    _, R, piv = qr(A, mode="economic", pivoting=True)
-    diag = np.abs(np.diagonal(R))
+    diag, piv = _pivoted_qr(A)
     if diag.size < k or not diag[k - 1] > 1e-10 * diag[0]:
         return None
     J = [int(j) for j in piv[:k]]
@@ -971,19 +1020,16 @@ def _snap_point(x: np.ndarray, A: np.ndarray, b: np.ndarray) -> tuple[list[int],
 def _active_rows(x: np.ndarray, E: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Indices of a maximal set of rows of ``A x <= b`` tight at ``x`` (float slack within
     ``1e-9`` relative) that are independent of each other and of the equality rows ``E``."""
-    from scipy.linalg import qr
-
     s = b - A @ x
     tight = np.flatnonzero(s <= 1e-9 * (1.0 + np.abs(b) + np.abs(A) @ np.abs(x)))
     if tight.size == 0:
         return tight
     T = A[tight]
+    scale = float(np.abs(T).max())
     if E.shape[0]:
-        Q, _ = np.linalg.qr(E.T)
+        Q = _orthonormal_columns(E.T)
         T = T - (T @ Q) @ Q.T
-    scale = float(np.abs(A[tight]).max())
-    _, R, piv = qr(T.T, mode="economic", pivoting=True)
-    diag = np.abs(np.diagonal(R))
+    diag, piv = _pivoted_qr(T.T)
     r = int(np.count_nonzero(diag > 1e-9 * scale))
     out: np.ndarray = tight[piv[:r]]
     return out
@@ -1182,10 +1228,7 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
         # an independent subset of the equalities (C-surfaces of parallel or dependent
         # contacts): met exactly, it meets the rest when they depend on it exactly; if they
         # do not, prove_point below says so
-        from scipy.linalg import qr
-
-        _, R, piv = qr(E.T, mode="economic", pivoting=True)
-        diag = np.abs(np.diagonal(R))
+        diag, piv = _pivoted_qr(E.T)
         keep = np.sort(piv[:int(np.count_nonzero(diag > 1e-9 * diag[0]))])
         E, e = E[keep], e[keep]
     delta: float | np.ndarray = 0.0
@@ -2418,7 +2461,7 @@ class _HomRows:
             if k in D and zk:
                 cell[sep_row[k]] += zk          # the separation row is a row of the cell
         rest = [z[k] for k in range(self.N) if k not in D]
-        zt = sum(rest, zero)
+        zt = sum((v for v in rest if v), zero)      # (adding the zeros costs Fraction gcds)
         if not zt > 0:
             return None
         new_ub: list[Any] = list(cell)
@@ -2445,7 +2488,8 @@ def _masks_where(values: list[int], c: int, superset: bool) -> list[int]:
     return out
 
 
-def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext
+def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
+                    reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None
                     ) -> Verdict | None:
     """A verdict proved from earlier proofs of the same cell by one of these lemmas (exact
     consequences of exact proofs; no new exact work beyond assembling the certificate), or
@@ -2467,6 +2511,8 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext
        ``l ∈ D ∖ C'`` moves onto the same row as a row of the cell (same ``x̃`` and ``λ``
        coefficients, so ``yA + zB`` and ``y·b + z·d`` do not change), and what is left on
        ``l ∉ D`` is still positive — the ``t`` column, ``Σ_{l∉D} z_l > 0``.
+
+    ``reuse_mz(C)``, when given, is lemma 4 (:func:`_reuse_motzkin`) memoized by the caller.
     """
     pr, pool = ctx.proofs, ctx.pool
     if not fv.valid or not pool.ok:
@@ -2522,7 +2568,7 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext
         return Verdict(fv.cell, True, True, None, w, (valid,))
     if fv.exact:
         return None
-    mz = _reuse_motzkin(C, j, ctx)
+    mz = _reuse_motzkin(C, j, ctx) if reuse_mz is None else reuse_mz(C)
     if mz is None:
         return None
     return Verdict(fv.cell, True, False, None, w, (valid, mz))
@@ -2630,7 +2676,16 @@ class _HotCell:
         solve's data (:func:`_certify_hot`; an inferred "not exact" whose Motzkin vector
         cannot be reused is solved once on the hot model for its duals).  ``vr``: the
         solve's :meth:`~fmkernel.lpbatch.HotCellModel.vertex_rows` (with ``hd``)."""
-        v = _certify_reused(fv, C, self.j, ctx)
+        # lemma 4 per set at most once per verdict (asked by the reuse lemmas, the inferred
+        # "not exact" check and the Motzkin step; the cell's proofs do not change meanwhile)
+        mz_memo: dict[frozenset[int], Certificate | None] = {}
+
+        def reuse(D: frozenset[int]) -> Certificate | None:
+            if D not in mz_memo:
+                mz_memo[D] = _reuse_motzkin(D, self.j, ctx)
+            return mz_memo[D]
+
+        v = _certify_reused(fv, C, self.j, ctx, reuse)
         if v is not None:
             self.stats.reused += 1
             _record_proofs(v, C, self.j, ctx, ())
@@ -2651,9 +2706,6 @@ class _HotCell:
             tm, _ = self.model.touching_mask(np.asarray(fv.witness, dtype=float))
             tm |= _mask(C)
             touch = frozenset(k for k in range(self.facts.N) if tm >> k & 1)
-
-        def reuse(D: frozenset[int]) -> Certificate | None:
-            return _reuse_motzkin(D, self.j, ctx)
 
         if fv.valid and not fv.exact and hd is None and fv.slack == 0.0:
             # inferred "not exact": its duals, unless a proved subset's Motzkin vector serves

@@ -1,0 +1,49 @@
+"""Helpers of the certified lattice's exact proofs, against independent computations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from fmkernel.lattice import _orthonormal_columns, _pivoted_qr
+
+
+def test_pivoted_qr_by_hand() -> None:
+    # columns of norm 0, 2, 1 (orthogonal): pivoting takes column 1, then 2, then 0
+    A = np.array([[0.0, 0.0, 1.0], [0.0, 2.0, 0.0]])
+    diag, piv = _pivoted_qr(A)
+    assert piv.tolist() == [1, 2, 0]
+    assert diag.tolist() == [2.0, 1.0]
+    # two equal columns: the second one has a zero residual
+    diag, piv = _pivoted_qr(np.array([[3.0, 3.0], [4.0, 4.0]]))
+    assert diag[0] == pytest.approx(5.0) and diag[1] == pytest.approx(0.0, abs=1e-15)
+    with pytest.raises(ValueError):
+        _pivoted_qr(np.array([[np.nan, 1.0]]))
+
+
+def test_pivoted_qr_matches_scipy_bit_for_bit() -> None:
+    rng = np.random.default_rng(7)
+    for t in range(300):
+        k, n = (int(v) for v in rng.integers(1, 8, 2))
+        A = rng.standard_normal((k, n))
+        if t % 3 == 0:
+            A[:, 0] = A[:, -1]                  # dependent columns
+        _, R, piv = scipy.linalg.qr(A, mode="economic", pivoting=True)
+        diag, p = _pivoted_qr(A)
+        assert np.array_equal(p, piv)
+        assert np.array_equal(diag, np.abs(np.diagonal(R)))
+
+
+def test_orthonormal_columns_matches_numpy_and_spans() -> None:
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        n, k = (int(v) for v in rng.integers(1, 8, 2))
+        B = rng.standard_normal((n, k))
+        Q = _orthonormal_columns(B)
+        assert np.array_equal(Q, np.linalg.qr(B)[0])
+        r = min(n, k)
+        assert Q.shape == (n, r)
+        assert np.allclose(Q.T @ Q, np.eye(r), atol=1e-12)
+        if k <= n:                              # B's columns lie in span(Q)
+            assert np.allclose(Q @ (Q.T @ B), B, atol=1e-10)
