@@ -29,8 +29,13 @@ Feasible (float), tried in order:
 4. **Farkas from basis**: when the exact basic solution violates a row ``r``, ``a_r`` written
    in the active rows (an exact transposed solve) gives row multipliers that are turned into a
    Farkas vector as below;
-5. **fallback cdd-gmp**: the exact cddlib solver, its answer checked by
-   :mod:`fmkernel.exactcheck`.
+5. **exact simplex from the float basis**: :func:`fmkernel.exact_simplex.decide_feasibility`,
+   a phase-1 simplex in exact integers on the problem's Farkas system, started from the
+   float basis's active rows (or the float ray's support); its witness or Farkas vector is
+   checked by :mod:`fmkernel.exactcheck`;
+6. **fallback cdd-gmp**: the exact cddlib solver, its answer checked by
+   :mod:`fmkernel.exactcheck` (when the simplex hits its pivot limit, or there is no float
+   answer to start from).
 
 Infeasible (float): **Farkas from dual ray**.  ``y_eq``, ``y_ub`` (negatives clipped to 0) of
 the float Farkas vector are rounded to a binary grid, ``r = y_eq A_eq + y_ub A_ub`` is
@@ -38,7 +43,7 @@ computed exactly over the support rows and absorbed into the bound multipliers
 (``y_lower = max(r, 0)``, ``y_upper = max(−r, 0)``, which needs a finite bound wherever
 ``r_j ≠ 0``), so the column identity holds by construction and only ``y·b < 0`` can fail; a
 second try snaps the scaled ray to simple fractions (float noise on columns without bounds);
-if both fail: fallback cdd-gmp.
+if both fail: the exact simplex started from the ray's support, then fallback cdd-gmp.
 
 Problems with an objective are solved by cdd-gmp directly (optimality is not certified from a
 float basis here) and its point is checked exactly.
@@ -77,6 +82,7 @@ __all__ = [
     "PATH_FARKAS_BASIS",
     "PATH_FLOAT",
     "PATH_INSIDE",
+    "PATH_SIMPLEX",
     "FlintCertifier",
     "certify",
     "certify_float_result",
@@ -95,6 +101,7 @@ PATH_INSIDE = "witness from float point (moved inside)"
 PATH_BASIS = "witness from basis"
 PATH_FARKAS = "Farkas from dual ray"
 PATH_FARKAS_BASIS = "Farkas from basis"
+PATH_SIMPLEX = "exact simplex from the float basis"
 PATH_CDD = "fallback cdd-gmp"
 
 
@@ -584,13 +591,29 @@ def _certified(status: LPStatus, name: str, native: str, path: str, *,
                     native_status=native, objective=objective, message=path)
 
 
-def _fallback(p: LPProblem, name: str, native: str, why: str) -> LPResult:
-    """Solve with cdd-gmp and check its answer exactly."""
+def _fallback(p: LPProblem, name: str, native: str, why: str,
+              float_result: LPResult | None = None) -> LPResult:
+    """Decide ``p`` exactly and check the answer: the exact simplex started from
+    ``float_result``'s basis or ray (feasibility problems with a float answer), else, or when
+    that gives no checked answer, cdd-gmp."""
     from fmkernel.registry import get_registry
 
     def error(msg: str) -> LPResult:
         return LPResult(LPStatus.ERROR, backend=f"certified({name})", exact=False,
                         certified=False, native_status=native, message=msg)
+
+    if p.c is None and float_result is not None:
+        from fmkernel.exact_simplex import decide_feasibility, hint_from_result
+
+        hint = hint_from_result(p, float_result)
+        out = decide_feasibility(p, hint) if hint else None
+        if out is not None:
+            spath = f"{PATH_SIMPLEX} ({why}; {out.pivots} pivots)"
+            if out.witness is not None and check_witness(p, out.witness).ok:
+                return _certified(LPStatus.FEASIBLE, name, native, spath, witness=out.witness,
+                                  p=p)
+            if out.farkas is not None and check_farkas(p, out.farkas).ok:
+                return _certified(LPStatus.INFEASIBLE, name, native, spath, farkas=out.farkas)
 
     try:
         be = get_registry().lp_backend(FALLBACK_BACKEND)
@@ -739,7 +762,7 @@ def certify_float_result(problem: LPProblem, r: LPResult, name: str, *,
                     if fc is not None:
                         return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS_BASIS,
                                           farkas=_farkas(problem, fc))
-        return _fallback(problem, name, native, "float point not certified")
+        return _fallback(problem, name, native, "float point not certified", r)
     if r.status is LPStatus.INFEASIBLE and r.farkas is not None:
         if r.farkas.exact:
             f = _exact_farkas(r.farkas)
@@ -752,7 +775,7 @@ def certify_float_result(problem: LPProblem, r: LPResult, name: str, *,
                 if fc is not None:
                     return _certified(LPStatus.INFEASIBLE, name, native, PATH_FARKAS,
                                       farkas=_farkas(problem, fc))
-        return _fallback(problem, name, native, "dual ray not certified")
+        return _fallback(problem, name, native, "dual ray not certified", r)
     return _fallback(problem, name, native, f"float verdict {r.status.value} without proof")
 
 

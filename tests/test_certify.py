@@ -6,6 +6,7 @@ Every certified answer is verified here with Fractions by hand (``_feasible`` /
 
 from __future__ import annotations
 
+import dataclasses
 import random
 from fractions import Fraction as Fr
 
@@ -179,6 +180,53 @@ def test_fallback_cdd_gmp_when_the_float_solve_fails(fresh_registry):
         assert r.backend == "certified(broken)"
         if feasible:
             assert list(r.witness) == x0
+
+
+class _Misled:
+    """HiGHS's answer with a wrong active set: one active row of the vertex swapped for a
+    bound the point is far from, so every proof from the float basis fails and the exact
+    simplex has to pivot from it."""
+
+    name = "misled"
+    exact = False
+
+    def available(self):
+        return True, ""
+
+    def solve(self, problem):
+        r = get_registry().lp_backend("highs").solve(problem)
+        if r.basis is None:
+            return r
+        rows = list(r.basis["row_status"])
+        cols = list(r.basis["col_status"])
+        k = next(i for i, st in enumerate(rows) if st != "basic")
+        rows[k] = "basic"
+        j = next(j for j, st in enumerate(cols) if st == "basic")
+        cols[j] = "lower"
+        return dataclasses.replace(r, basis={"row_status": rows, "col_status": cols})
+
+
+class _MisledPlugin:
+    @hookimpl
+    def fmkernel_register_lp_backends(self, register):
+        register(_Misled())
+
+
+def test_exact_simplex_pivots_from_a_wrong_float_basis(fresh_registry):
+    """The single point {x0} (thirds, not binary) with a wrong float basis: the fast paths
+    cannot prove it; the exact simplex started from that basis pivots to x0 itself (the only
+    feasible point, known by construction)."""
+    fresh_registry.reset_registry(plugins=[_MisledPlugin()], load_entry_points=True)
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        p, x0 = single_point(rng, 8)
+        r = certify(p, backend="misled")
+        _assert_certified(p, r, True)
+        assert r.message.startswith(certifier_flint.PATH_SIMPLEX), r.message
+        assert list(r.witness) == x0
+    p, _ = single_point(rng, 8, gap=Fr(1, 10**12))       # empty by 1e-12
+    r = certify(p, backend="misled")
+    _assert_certified(p, r, False)
 
 
 def _random_box_problem(rnd: random.Random, kind: str) -> LPProblem:
