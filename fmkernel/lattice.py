@@ -1137,7 +1137,7 @@ class _BinaryPool:
         separation rows tightened by ``delta`` are appended (the :func:`strict_problem` rows;
         the caller checks that the subtraction is exact).  The plain regions are built once
         per (C, j) (immutable problems, shared by the verdicts' certificates)."""
-        plain = not np.any(np.asarray(delta) > 0.0)
+        plain = delta == 0.0 if isinstance(delta, float) else not np.any(delta > 0.0)
         if plain:
             got = self._regions.get((C, j))
             if got is not None:
@@ -1147,7 +1147,7 @@ class _BinaryPool:
         A = [Au, *(self.blocks[i][0] for i in ins)]
         b = [bu, *(self.blocks[i][1] for i in ins)]
         labels = lu + [x for i in ins for x in self.blocks[i][2]]
-        if np.any(np.asarray(delta) > 0.0):
+        if not plain:
             others = [k for k in range(len(self.ids)) if k not in C]
             B, d = self.sep[j]
             dl = np.broadcast_to(np.asarray(delta, dtype=float), (len(others),))
@@ -1418,11 +1418,14 @@ def _exact_at(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int], rows: _
         g = G[i][0]
         return [*g[:n], 0], flint.fmpq(-g[n])
 
-    slack_min: Fraction | None = None
+    # every row's value at (x, λ, t) = (x, 1, 0) over den, u_i = den·g_i·(x, 1, 0) (integers);
+    # the separation rows' first: the slack of l is −u_l / (s_l·den), compared as integers
+    xv = [*x, den, 0]
+    u_sep: list[int] = []
+    best_n, best_d = 0, 0                                             # slack_min = n / d
     for kk, (g, s) in zip(out, G[m_reg:], strict=True):
-        val = sum(map(int.__mul__, g[:n], x)) + g[n] * den        # s·den·(a_l x − b_l)
-        sl = Fraction(-val, s * den)
-        if not sl > 0:
+        val = sum(map(int.__mul__, g, xv))                            # s·den·(a_l x − b_l)
+        if not val < 0:
             if model is None:
                 return None, None
             from .exactcheck import dyadic_integers
@@ -1430,13 +1433,19 @@ def _exact_at(C: frozenset[int], fv: Verdict, pt: tuple[list[int], int], rows: _
             ints, D = dyadic_integers(model.rows_A[model.i_slack + kk])
             f = Fraction(float(model.sep_b[kk]))
             return None, (ints, flint.fmpq(f.numerator * D, f.denominator))
-        slack_min = sl if slack_min is None or sl < slack_min else slack_min
-    if slack_min is None:
+        u_sep.append(val)
+        if not best_d or -val * best_d < best_n * (s * den):
+            best_n, best_d = -val, s * den
+    if not best_d:
         return None, None
+    slack_min = Fraction(best_n, best_d)
     P, Q = slack_min.denominator, slack_min.numerator                 # λ = 1/m = P/Q
     W = [P * v for v in x] + [P * den, Q * den]                       # over Q·den
-    for i, (g, _) in enumerate(G):                                    # the whole proof
-        val = sum(map(int.__mul__, g, W))
+    # the whole proof: g_i·W = P·u_i + g_i[t]·Q·den for every row (W = P·xv + Q·den·e_t)
+    QD = Q * den
+    for i, (g, _) in enumerate(G):
+        u = sum(map(int.__mul__, g, xv)) if i < m_reg else u_sep[i - m_reg]
+        val = P * u + g[n + 1] * QD
         if (val != 0) if i < q else (val > 0):
             return None, region_eq(i) if i < m_reg else None
     D = Q * den
