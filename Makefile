@@ -52,6 +52,7 @@ bench: install
 	$(BIN)/python benchmarks/lp_throughput.py
 	$(BIN)/python benchmarks/enumerate_mesh.py
 	$(BIN)/python benchmarks/lattice.py
+	$(BIN)/python benchmarks/exact_resolve.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info

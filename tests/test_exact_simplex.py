@@ -83,3 +83,20 @@ def test_objective_is_refused() -> None:
 def test_module_examples() -> None:
     res = doctest.testmod(xs)
     assert res.attempted > 0 and res.failed == 0
+
+
+def test_lattice_resolves_agree_with_cdd_gmp() -> None:
+    """The problems the certified split-box lattice re-solves exactly (boundary cases of its
+    float verdicts), captured by benchmarks/exact_resolve.py: the simplex from HiGHS's answer
+    and cold both give checked answers with cdd-gmp's verdicts."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import exact_resolve
+
+    pairs = exact_resolve.box_split_resolves()
+    assert len(pairs) >= 10
+    rows = exact_resolve.run(pairs)
+    for name, row in rows.items():
+        assert row["unchecked"] == 0 and row["disagree"] == 0, name
