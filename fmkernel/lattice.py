@@ -1109,8 +1109,10 @@ class _BinaryPool:
         self.bound_A = np.array(rows, dtype=float).reshape(-1, n)
         self.bound_b = rhs
         self.bound_bf = np.array([float(v) for v in rhs], dtype=float)
-        #: float point (by id, kept alive) -> its exactly moved versions that proved
-        self.snapped: dict[int, tuple[Any, list[tuple[list[int], int]]]] = {}
+        #: float point (by id, kept alive) -> its exactly moved versions that proved, each
+        #: with its :meth:`on_surfaces` mask
+        self.snapped: dict[int, tuple[Any, list[tuple[tuple[list[int], int], int]]]] = {}
+        self._surf_rows: list[list[int] | None] | None = None
         #: (float point id, set, cell) whose widened point proof failed -> the point (alive)
         self.failed: dict[tuple[int, frozenset[int], int], Any] = {}
         #: attempts and successes of the optional proof routes (:meth:`worth`)
@@ -1162,6 +1164,31 @@ class _BinaryPool:
                         None, tuple(le), tuple(labels))
         if plain:
             self._regions[C, j] = out
+        return out
+
+    def on_surfaces(self, pt: tuple[list[int], int]) -> int:
+        """The contacts (a mask) whose C-surface ``a x = b`` the exact point ``x = num / den``
+        lies on, exactly; a contact whose block does not start with the pair
+        ``a x <= b``, ``−a x <= −b`` is always in the mask (nothing is ruled out for it).
+
+        A point off the C-surface of some ``i ∈ C`` violates one of those two rows of
+        ``R(C)`` (every region of C holds contact i's block), so no proof in ``R(C)`` exists.
+        """
+        if self._surf_rows is None:
+            from .exactcheck import dyadic_integers
+
+            self._surf_rows = []
+            for A, b, _ in self.blocks:
+                pair = (A.shape[0] >= 2 and np.array_equal(A[1], -A[0])
+                        and float(b[1]) == -float(b[0]))
+                self._surf_rows.append(dyadic_integers(np.append(A[0], -b[0]))[0] if pair
+                                       else None)
+        num, den = pt
+        v = [*num, den]
+        out = 0
+        for i, g in enumerate(self._surf_rows):
+            if g is None or sum(map(int.__mul__, g, v)) == 0:
+                out |= 1 << i
         return out
 
     def surfaces(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
@@ -1223,14 +1250,6 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
             p = pool.region(C, j)
             return Verdict(fv.cell, True, False, None, v.witness,
                            (Certificate("valid", "witness", p, v.certificates[0].result),)), touch
-    E, e = pool.surfaces(C, j)
-    if E.shape[0] > 1:
-        # an independent subset of the equalities (C-surfaces of parallel or dependent
-        # contacts): met exactly, it meets the rest when they depend on it exactly; if they
-        # do not, prove_point below says so
-        diag, piv = _pivoted_qr(E.T)
-        keep = np.sort(piv[:int(np.count_nonzero(diag > 1e-9 * diag[0]))])
-        E, e = E[keep], e[keep]
     delta: float | np.ndarray = 0.0
     others = [k for k in range(len(pool.ids)) if k not in C]
     if fv.exact and others:
@@ -1249,21 +1268,33 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
             bad = (do - dl) + dl != do
         delta = dl
     p = pool.region(C, j, delta)
-    A_all = np.concatenate([p.A_ub, pool.bound_A])
-    b_all = np.concatenate([p.b_ub, pool.bound_bf])
-    m = p.m_ub
     msg0 = "the hot solve's point, moved exactly onto its active rows"
     if isinstance(delta, np.ndarray):
         msg0 += f": every other contact separated by >= {float(delta.min())!r}"
-    # the same float point moved exactly before (for another set or cell): try it as it is
+    # the same float point moved exactly before (for another set or cell): try it as it is,
+    # unless it is off a C-surface of C (then it violates a row of R(C): no proof)
     cached = pool.snapped.get(id(fv.witness))
     if cached is not None and cached[0] is fv.witness:
-        for pt0 in cached[1]:
+        c = _mask(C)
+        for pt0, on in cached[1]:
+            if c & ~on:
+                continue
             r0, _ = _proved_point(p, pt0, msg0)
             if r0 is not None:
                 claim0 = "exact" if isinstance(delta, np.ndarray) else "valid"
                 return Verdict(fv.cell, True, fv.exact, None, r0.witness,
                                (Certificate(claim0, "witness", p, r0),)), C
+    E, e = pool.surfaces(C, j)
+    if E.shape[0] > 1:
+        # an independent subset of the equalities (C-surfaces of parallel or dependent
+        # contacts): met exactly, it meets the rest when they depend on it exactly; if they
+        # do not, prove_point below says so
+        diag, piv = _pivoted_qr(E.T)
+        keep = np.sort(piv[:int(np.count_nonzero(diag > 1e-9 * diag[0]))])
+        E, e = E[keep], e[keep]
+    A_all = np.concatenate([p.A_ub, pool.bound_A])
+    b_all = np.concatenate([p.b_ub, pool.bound_bf])
+    m = p.m_ub
     Ex, ex = E, [Fraction(float(v)) for v in e]
     r = None
     for _ in range(3):
@@ -1281,7 +1312,7 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
             if fv.witness is not None:
                 seen = pool.snapped.setdefault(id(fv.witness), (fv.witness, []))
                 if seen[0] is fv.witness and len(seen[1]) < 4:
-                    seen[1].append(pt)
+                    seen[1].append((pt, pool.on_surfaces(pt)))
             break
         if failed is None or not failed.startswith("ub["):
             return None

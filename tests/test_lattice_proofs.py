@@ -47,3 +47,39 @@ def test_orthonormal_columns_matches_numpy_and_spans() -> None:
         assert np.allclose(Q.T @ Q, np.eye(r), atol=1e-12)
         if k <= n:                              # B's columns lie in span(Q)
             assert np.allclose(Q @ (Q.T @ B), B, atol=1e-10)
+
+
+def test_on_surfaces_against_the_hand_gaps() -> None:
+    """The slot example (test_lattice): C-surfaces g1 = dx + c + τ, g2 = c + τ − dx,
+    g3 = dx − h dθ + c + τ, g4 = c + τ − dx + h dθ (float mode: c is the binary float 0.01)."""
+    from fractions import Fraction as F
+    from math import lcm
+
+    from test_lattice import slot_example
+
+    from fmkernel.lattice import _BinaryPool
+    from fmkernel.numbers import Mode
+
+    cts, cells, space = slot_example(F(1, 200), Mode.FLOAT)
+    pool = _BinaryPool([c.to_mode(Mode.EXACT) for c in cts],
+                       [c.to_mode(Mode.EXACT) for c in cells], space)
+    assert pool.ok
+    c, h = F(0.01), F(1, 2)
+
+    def gaps(x: list[F]) -> list[F]:
+        dx, _dz, th, tau = x
+        return [dx + c + tau, c + tau - dx, dx - h * th + c + tau, c + tau - dx + h * th]
+
+    points = [
+        [-c, F(0), F(0), F(0)],                    # on g1 and g3
+        [c, F(1, 3), F(0), F(0)],                  # on g2 and g4
+        [-c, F(0), F(1, 64), F(0)],                # on g1 only
+        [F(1, 7) - c, F(0), F(2, 7), F(0)],        # on g3 only (dx − dθ/2 = −c)
+        [F(1, 1000), F(0), F(0), F(-1, 1000)],     # on g2 only
+        [F(1, 3), F(1, 5), F(1, 7), F(1, 11)],     # on none
+    ]
+    for x in points:
+        den = lcm(*(v.denominator for v in x))
+        num = [int(v * den) for v in x]
+        want = sum(1 << i for i, g in enumerate(gaps(x)) if g == 0)
+        assert pool.on_surfaces((num, den)) == want, x
