@@ -81,7 +81,7 @@ import math
 import shutil
 import subprocess
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
@@ -1523,11 +1523,48 @@ def _from_basis(eqs: Sequence[_Eq],
         return v, pt
     if tries <= 0 or row is None:
         return None
+    if tries == 1:
+        # the last round: the swapped vertices by rank-one updates of one exact inverse
+        for pt1 in _swapped_vertices(eqs, row):
+            if pt1 is not None:
+                v1, _ = check(pt1)
+                if v1 is not None:
+                    return v1, pt1
+        return None
     for i in range(len(eqs)):
         got = _from_basis([*eqs[:i], row, *eqs[i + 1:]], check, tries - 1)
         if got is not None:
             return got
     return None
+
+
+def _swapped_vertices(eqs: Sequence[_Eq], row: _Eq) -> Iterator[tuple[list[int], int] | None]:
+    """For ``i = 0, 1, …``: :func:`_solve_square` of ``eqs`` with equation ``i`` replaced by
+    ``row`` (None when singular), from one exact inverse of the nonsingular ``eqs``.
+
+    With ``B x = β`` (rows of ``eqs``), ``d_i = B⁻¹ e_i`` and the new row ``r x = β_r``: the
+    swapped matrix has ``det = det(B)·(r·d_i)`` (singular iff ``r·d_i = 0``), and its solution
+    is ``x + θ d_i`` with ``θ = (β_r − r·x) / (r·d_i)`` (the other rows keep ``b_t·d_i = 0``).
+    Exact ``flint.fmpq`` arithmetic; each solution normalized as :func:`_solve_square` does.
+    """
+    k = len(eqs)
+    try:
+        inv = flint.fmpq_mat(k, k, [v for r, _ in eqs for v in r]).inv()
+    except ZeroDivisionError:
+        return
+    x = inv * flint.fmpq_mat(k, 1, [b for _, b in eqs])
+    R = flint.fmpq_mat(1, k, row[0])
+    w = (R * inv).entries()                             # w_i = r·d_i
+    rho = row[1] - (R * x)[0, 0]                        # β_r − r·x
+    xs = x.entries()
+    for i in range(k):
+        if w[i] == 0:
+            yield None
+            continue
+        th = rho / w[i]
+        z = [xs[t] + th * inv[t, i] for t in range(k)]
+        den = math.lcm(*(int(v.q) for v in z))
+        yield [int(v.p) * (den // int(v.q)) for v in z], den
 
 
 def _valid_from_basis(C: frozenset[int], j: int, fv: Verdict, eqs: Sequence[_Eq],

@@ -83,3 +83,53 @@ def test_on_surfaces_against_the_hand_gaps() -> None:
         num = [int(v * den) for v in x]
         want = sum(1 << i for i, g in enumerate(gaps(x)) if g == 0)
         assert pool.on_surfaces((num, den)) == want, x
+
+
+def _cramer(rows: list[list[int]], rhs: list[object]) -> list[object] | None:
+    """Solve a 3×3 system by Cramer's rule in Fractions (None when singular)."""
+    from fractions import Fraction as F
+
+    def det(m: list[list[F]]) -> F:
+        return (m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]))
+
+    M = [[F(v) for v in r] for r in rows]
+    d = det(M)
+    if d == 0:
+        return None
+    out: list[object] = []
+    for c in range(3):
+        Mc = [[F(rhs[i]) if j == c else M[i][j] for j in range(3)]  # type: ignore[arg-type]
+              for i in range(3)]
+        out.append(det(Mc) / d)
+    return out
+
+
+def test_swapped_vertices_match_cramer() -> None:
+    from fractions import Fraction as F
+
+    import flint
+
+    from fmkernel.lattice import _swapped_vertices
+
+    eqs_f = [([2, 1, 0], F(3)), ([0, 1, -1], F(1, 2)), ([1, 0, 4], F(-5, 3))]
+    rows_f = [([1, 1, 1], F(7, 4)), ([2, 2, -2], F(1)), ([4, 2, 0], F(6))]
+    eqs = [(r, flint.fmpq(b.numerator, b.denominator)) for r, b in eqs_f]
+    for r, b in rows_f:
+        got = list(_swapped_vertices(eqs, (r, flint.fmpq(b.numerator, b.denominator))))
+        assert len(got) == 3
+        for i in range(3):
+            sys_rows = [e[0] for e in eqs_f]
+            sys_rhs: list[object] = [e[1] for e in eqs_f]
+            sys_rows[i], sys_rhs[i] = r, b
+            want = _cramer(sys_rows, sys_rhs)
+            if want is None:
+                assert got[i] is None, (r, i)
+            else:
+                pt = got[i]
+                assert pt is not None and pt[1] > 0
+                assert [F(v, pt[1]) for v in pt[0]] == want, (r, i)
+    # [4, 2, 0] is twice the first equation: swapping it for the second or third is singular
+    assert any(_cramer([r if t == i else e[0] for t, e in enumerate(eqs_f)], [0, 0, 0]) is None
+               for r, _ in rows_f for i in range(3))
