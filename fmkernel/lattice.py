@@ -204,8 +204,27 @@ class Contact:
         return self.features or (self.id,)
 
     def to_mode(self, mode: Mode) -> Contact:
-        return Contact(self.id, self.polytope.to_mode(mode), self.separated.to_mode(mode),
-                       self.features)
+        return Contact(self.id, _polytope_to_mode(self.polytope, mode),
+                       _polytope_to_mode(self.separated, mode), self.features)
+
+
+def _polytope_to_mode(P: HPolytope, mode: Mode) -> HPolytope:
+    """``P.to_mode(mode)``; float → exact takes each float's exact binary value with
+    ``Fraction(v)`` directly (the same Fractions, without the general parser's per-number
+    dispatch: the floats of a polytope are finite)."""
+    if mode is P.mode or mode is not Mode.EXACT:
+        return P.to_mode(mode)
+
+    def c(a: np.ndarray) -> np.ndarray:
+        out = np.empty(a.shape, dtype=object)
+        flat = out.reshape(-1)
+        for i, v in enumerate(a.reshape(-1).tolist()):
+            flat[i] = Fraction(v)
+        out.flags.writeable = False
+        return out
+
+    return HPolytope(P.space, c(P.A_eq), c(P.b_eq), c(P.A_ub), c(P.b_ub), Mode.EXACT,
+                     P.labels_eq, P.labels_ub)
 
 
 class PrimitiveContactLike(Protocol):
@@ -283,7 +302,7 @@ class Cell:
         return cls(id, polytope, out)
 
     def to_mode(self, mode: Mode) -> Cell:
-        return Cell(self.id, self.polytope.to_mode(mode), dict(self.separation))
+        return Cell(self.id, _polytope_to_mode(self.polytope, mode), dict(self.separation))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1071,19 +1090,25 @@ class _BinaryPool:
     binary float; the certified path then re-solves (:func:`_certify_verdict`).
     """
 
-    def __init__(self, contacts: Sequence[Contact], cells: Sequence[Cell], space: Space) -> None:
+    def __init__(self, contacts: Sequence[Contact], cells: Sequence[Cell], space: Space,
+                 binary: bool = False) -> None:
         self.space = space
         self.ids = [c.id for c in contacts]
         ex_cells = [_exact_cell(c, space) for c in cells]
         ex_blocks = [_exact_block(c, space) for c in contacts]
+        #: :func:`_exact_cell` of every cell, :func:`_exact_block` of every contact
+        self.exact_cells, self.exact_blocks = ex_cells, ex_blocks
         ex_sep = [_sep_rows(contacts, c.to_mode(Mode.EXACT), space) for c in cells]
         lo, hi = space.bounds(Mode.EXACT)
-        vals: list[Any] = []
-        for L in ex_cells:
-            vals += [*L.A_eq.ravel(), *L.b_eq, *L.A_ub.ravel(), *L.b_ub]
-        for bl in ex_blocks:
-            vals += [*bl[0].ravel(), *bl[1]]
-        self.ok = all(_is_binary(v) for v in vals)
+        if binary:
+            self.ok = True       # the caller's data are float-mode: binary by construction
+        else:
+            vals: list[Any] = []
+            for L in ex_cells:
+                vals += [*L.A_eq.ravel(), *L.b_eq, *L.A_ub.ravel(), *L.b_ub]
+            for bl in ex_blocks:
+                vals += [*bl[0].ravel(), *bl[1]]
+            self.ok = all(_is_binary(v) for v in vals)
 
         def f(a: np.ndarray) -> np.ndarray:
             return np.asarray(a, dtype=float)
@@ -2484,8 +2509,9 @@ class _HomRows:
         def ints(M: np.ndarray) -> list[tuple[list[int], int]]:
             out = []
             for row in M.tolist():              # exact entries: Fractions or ints
-                s = math.lcm(*(v.denominator for v in row)) if row else 1
-                out.append(([v.numerator * (s // v.denominator) for v in row], s))
+                r = [v.as_integer_ratio() for v in row]
+                s = math.lcm(*(q for _, q in r)) if row else 1
+                out.append(([p * (s // q) for p, q in r], s))
             return out
 
         #: every row as (integers, s): the row is ``integers / s`` (s > 0)
@@ -2611,15 +2637,31 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
         if inter != c:
             return None
         ws = [pr.exact_points[i] for i in use]
-        x = [sum(col, Fraction(0)) / len(ws) for col in zip(*ws, strict=True)]
+        # their average x = xn / xd in integers (each witness over its common denominator)
+        ratios = [[v.as_integer_ratio() for v in wk] for wk in ws]
+        dens = [math.lcm(*(q for _, q in r)) for r in ratios]
+        lc = math.lcm(*dens)
+        xn = [0] * len(ratios[0])
+        for r in ratios:
+            for t, (pn, qd) in enumerate(r):
+                xn[t] += pn * (lc // qd)
+        xd = lc * len(ws)
+        x = [Fraction(v, xd) for v in xn]
         others = [k for k in range(N) if k not in C]
-        # the smallest separation slack, exactly: x = xn / xd, rows D_k·[B_k | d_k] integer
-        xd = math.lcm(*(v.denominator for v in x))
-        xn = [v.numerator * (xd // v.denominator) for v in x]
+        # the smallest separation slack, exactly (rows s_k·[B_k | d_k] integer): per other
+        # contact −(g·xn + g_n·xd) / (s_k·xd), the least compared as integer pairs
         rows = pr.hom_rows(j, ctx)
-        delta = min(Fraction(-sum(g * v for g, v in zip(rows.i_sep[k][0], xn, strict=False))
-                             - rows.i_sep[k][0][len(xn)] * xd, rows.i_sep[k][1] * xd)
-                    for k in others)
+        nx = len(xn)
+        best_n, best_d = 0, 0
+        for k in others:
+            g, sk = rows.i_sep[k]
+            num_k = -sum(map(int.__mul__, g[:nx], xn)) - g[nx] * xd
+            den_k = sk * xd
+            if not best_d or num_k * best_d < best_n * den_k:
+                best_n, best_d = num_k, den_k
+        if not best_d:
+            return None
+        delta = Fraction(best_n, best_d)
         if not delta > 0:
             return None                    # cannot happen (lemma 2); decided elsewhere
         e = delta.numerator.bit_length() - delta.denominator.bit_length() - 1
@@ -2972,9 +3014,12 @@ def contact_lattice(
     bases: dict[str, LPProblem] = {}
     rows = _FloatRows(cts, cls_, space)
     if certify:
-        pool = _BinaryPool(cts_exact, cls_exact, space)
-        exact_cells = [_exact_cell(c, space) for c in cls_exact]
-        exact_blocks = [_exact_block(c, space) for c in cts_exact]
+        # float-mode inputs: their exact values are binary floats (no per-number test)
+        binary = (all(c.polytope.mode is Mode.FLOAT and c.separated.mode is Mode.FLOAT
+                      for c in contacts)
+                  and all(c.polytope.mode is Mode.FLOAT for c in cells))
+        pool = _BinaryPool(cts_exact, cls_exact, space, binary)
+        exact_cells, exact_blocks = pool.exact_cells, pool.exact_blocks
 
     hot: dict[int, _HotCell] = {}
     shared: _SharedPoints | None = None

@@ -63,7 +63,9 @@ def test_on_surfaces_against_the_hand_gaps() -> None:
     cts, cells, space = slot_example(F(1, 200), Mode.FLOAT)
     pool = _BinaryPool([c.to_mode(Mode.EXACT) for c in cts],
                        [c.to_mode(Mode.EXACT) for c in cells], space)
-    assert pool.ok
+    assert pool.ok     # float-mode data are binary floats (the premise of binary=True)
+    ex_cts, ex_cells, _ = slot_example(F(1, 200), Mode.EXACT)
+    assert not _BinaryPool(ex_cts, ex_cells, space).ok        # c = 1/100 is no binary float
     c, h = F(0.01), F(1, 2)
 
     def gaps(x: list[F]) -> list[F]:
@@ -133,3 +135,25 @@ def test_swapped_vertices_match_cramer() -> None:
     # [4, 2, 0] is twice the first equation: swapping it for the second or third is singular
     assert any(_cramer([r if t == i else e[0] for t, e in enumerate(eqs_f)], [0, 0, 0]) is None
                for r, _ in rows_f for i in range(3))
+
+
+def test_float_polytope_to_exact_keeps_binary_values() -> None:
+    from fractions import Fraction as F
+
+    from fmkernel.lattice import _polytope_to_mode
+    from fmkernel.numbers import Mode
+    from fmkernel.polytope import HPolytope
+    from fmkernel.space import Space
+
+    s = Space.from_names(["x", "y"])
+    P = HPolytope.from_rows(s, eq=[({"x": 0.1, "y": 1}, 0.5)], ub=[({"x": -2.5}, 3)],
+                            mode=Mode.FLOAT, labels_eq=["e"], labels_ub=["u"])
+    Q = _polytope_to_mode(P, Mode.EXACT)
+    assert Q.mode is Mode.EXACT and Q.labels_eq == ("e",) and Q.labels_ub == ("u",)
+    # 0.1 is the binary float 3602879701896397 / 2^55
+    assert Q.A_eq.tolist() == [[F(3602879701896397, 2**55), F(1)]]
+    assert Q.b_eq.tolist() == [F(1, 2)] and Q.A_ub.tolist() == [[F(-5, 2), F(0)]]
+    assert Q.b_ub.tolist() == [F(3)]
+    assert all(type(v) is F for v in [*Q.A_eq.ravel(), *Q.b_eq, *Q.A_ub.ravel(), *Q.b_ub])
+    assert not Q.A_ub.flags.writeable
+    assert _polytope_to_mode(Q, Mode.EXACT) is Q
