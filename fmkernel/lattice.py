@@ -760,7 +760,12 @@ def _exact_cell(cell: Cell, space: Space) -> HPolytope:
 
 
 def _exact_block(c: Contact, space: Space) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    H = c.polytope.lift(space).to_mode(Mode.EXACT)
+    return _block(c, space, Mode.EXACT)
+
+
+def _block(c: Contact, space: Space, mode: Mode) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Contact ``c``'s rows in a region, in ``mode``: C-surface ``<=``, ``>=``, extents."""
+    H = _polytope_to_mode(c.polytope.lift(space), mode)
     A = np.concatenate([H.A_eq, -H.A_eq, H.A_ub], axis=0)
     b = np.concatenate([H.b_eq, -H.b_eq, H.b_ub])
     labels = [f"{c.id} C-surface <=", f"{c.id} C-surface >="]
@@ -814,7 +819,8 @@ def _invalid_from_batch(r: LPResult, p: LPProblem) -> Certificate | None:
             if sysm.H[jj] is None:
                 return None
             y_hi[jj] = Fraction(-c, den)
-    ys = [Fraction(v, scale) for v in num]
+    zero = Fraction(0)
+    ys = [Fraction(v, scale) if v else zero for v in num]
     farkas = Farkas(np.array(ys[:p.m_eq], dtype=object), np.array(ys[p.m_eq:], dtype=object),
                     np.array(y_lo, dtype=object), np.array(y_hi, dtype=object), exact=True)
     if not check_farkas(sysm, farkas).ok:
@@ -929,7 +935,8 @@ def _farkas_on_support(p: LPProblem, basis: Sequence[Sequence[int]], y: np.ndarr
     if got is None or not chk.ok:
         return None
     k_eq, k_ub = p.m_eq, p.m_ub
-    vals = [Fraction(v, t) for v in got]
+    zero = Fraction(0)
+    vals = [Fraction(v, t) if v else zero for v in got]
     fk = Farkas(np.array(vals[:k_eq], dtype=object), np.array(vals[k_eq:k_eq + k_ub], dtype=object),
                 np.array(vals[k_eq + k_ub:k_eq + k_ub + p.n], dtype=object),
                 np.array(vals[k_eq + k_ub + p.n:], dtype=object), exact=True)
@@ -1091,7 +1098,8 @@ class _BinaryPool:
     """
 
     def __init__(self, contacts: Sequence[Contact], cells: Sequence[Cell], space: Space,
-                 binary: bool = False) -> None:
+                 binary: bool = False,
+                 floats: tuple[Sequence[Contact], Sequence[Cell]] | None = None) -> None:
         self.space = space
         self.ids = [c.id for c in contacts]
         ex_cells = [_exact_cell(c, space) for c in cells]
@@ -1114,11 +1122,25 @@ class _BinaryPool:
             return np.asarray(a, dtype=float)
 
         n = space.dim
+        # the float rows: rounded from the exact ones, or (``floats``: the same contacts and
+        # cells in float mode, rounded alike) read from those directly
+        fl_cells: Sequence[HPolytope] = ex_cells
+        fl_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]] = ex_blocks
+        fl_sep: Sequence[tuple[np.ndarray, np.ndarray]] = ex_sep
+        if floats is not None:
+            fc, fl = floats
+            fl_cells = [_polytope_to_mode(c.polytope.lift(space), Mode.FLOAT) for c in fl]
+            fl_blocks = [_block(c, space, Mode.FLOAT) for c in fc]
+            fl_sep = [_sep_rows(fc, c.to_mode(Mode.FLOAT), space) for c in fl]
+
+            def f(a: np.ndarray) -> np.ndarray:
+                return np.asarray(a, dtype=float) + 0.0      # −0.0 → 0.0, as float(Fraction)
+
         self.cells = [(f(L.A_eq).reshape(-1, n), f(L.b_eq), f(L.A_ub).reshape(-1, n), f(L.b_ub),
                        list(L.labels_eq), list(L.labels_ub) or [""] * L.A_ub.shape[0])
-                      for L in ex_cells]
-        self.blocks = [(f(A).reshape(-1, n), f(b), lab) for A, b, lab in ex_blocks]
-        self.sep = [(f(B).reshape(-1, n), f(d)) for B, d in ex_sep]
+                      for L in fl_cells]
+        self.blocks = [(f(A).reshape(-1, n), f(b), lab) for A, b, lab in fl_blocks]
+        self.sep = [(f(B).reshape(-1, n), f(d)) for B, d in fl_sep]
         self.sep_exact = ex_sep
         # bounds stay exact (Fractions: read exactly by prove_point and by exact_view)
         self.lo, self.hi = tuple(lo), tuple(hi)
@@ -1138,6 +1160,9 @@ class _BinaryPool:
         #: with its :meth:`on_surfaces` mask
         self.snapped: dict[int, tuple[Any, list[tuple[tuple[list[int], int], int]]]] = {}
         self._surf_rows: list[list[int] | None] | None = None
+        #: the cell-independent rows of :class:`_HomRows` (built by the first cell's)
+        self.hom_parts: Any = None
+        self.names = space.names
         #: (float point id, set, cell) whose widened point proof failed -> the point (alive)
         self.failed: dict[tuple[int, frozenset[int], int], Any] = {}
         #: attempts and successes of the optional proof routes (:meth:`worth`)
@@ -1185,7 +1210,7 @@ class _BinaryPool:
         Aub, bub = np.concatenate(A, axis=0), np.concatenate(b)
         for arr in (Ae, be, Aub, bub):
             arr.flags.writeable = False
-        out = LPProblem(self.space.names, Ae, be, Aub, bub, self.lo, self.hi, Mode.FLOAT,
+        out = LPProblem(self.names, Ae, be, Aub, bub, self.lo, self.hi, Mode.FLOAT,
                         None, tuple(le), tuple(labels))
         if plain:
             self._regions[C, j] = out
@@ -1375,16 +1400,16 @@ def _basis_system(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     if rows.size:
         ints, D = dyadic_integers(model.rows_A[rows])
         for i, v in enumerate(values.tolist()):
-            f = Fraction(v)
-            out.append((ints[i * k:(i + 1) * k], flint.fmpq(f.numerator * D, f.denominator)))
+            pn, qd = v.as_integer_ratio()
+            out.append((ints[i * k:(i + 1) * k], flint.fmpq(pn * D, qd)))
     for c, up in zip(cols.tolist(), upper.tolist(), strict=True):
         e = [0] * k
         e[c] = 1
         b: Any = (Fraction(1) if up else None) if c == n else (pool.hi[c] if up else pool.lo[c])
         if b is None:
             return None
-        fb = Fraction(b)
-        out.append((e, flint.fmpq(fb.numerator, fb.denominator)))
+        pn, qd = b.as_integer_ratio()
+        out.append((e, flint.fmpq(pn, qd)))
     return out
 
 
@@ -1751,7 +1776,8 @@ def _motzkin_on_support(C: frozenset[int], y: np.ndarray, S: Sequence[int], rows
     if w_lam < 0 or w_t <= 0:
         return None
     tot = w_t
-    vals = [Fraction(v, tot) for v in yy]
+    zero = Fraction(0)
+    vals = [Fraction(v, tot) if v else zero for v in yy]        # mostly zeros: one object
     lower = [Fraction(0)] * n + [Fraction(w_lam, tot), Fraction(1)]
     f = Farkas(np.array(vals[:q], dtype=object), np.array(vals[q:], dtype=object),
                np.array(lower, dtype=object), np.array([Fraction(0)] * (n + 2), dtype=object),
@@ -2461,6 +2487,12 @@ class _CertContext:
     sep_row: Sequence[int] = ()
 
 
+#: the cell-independent rows of :class:`_HomRows`: contact blocks, their labels, bound rows,
+#: their labels, and both as (integers, s) rows
+_HomParts = tuple[list[np.ndarray], list[list[str]], np.ndarray, list[str],
+                  list[list[tuple[list[int], int]]], list[tuple[list[int], int]]]
+
+
 class _HomRows:
     """The rows of :func:`_hom_from_blocks` of one cell, built once (exact, object arrays), so
     that the homogenized problem of any C is assembled by stacking (same rows, same order)."""
@@ -2478,22 +2510,41 @@ class _HomRows:
             out = np.array(rows, dtype=object).reshape(-1, n + 2)
             return out
 
+        def ints(M: np.ndarray) -> list[tuple[list[int], int]]:
+            out = []
+            for row in M.tolist():              # exact entries: Fractions or ints
+                r = [v.as_integer_ratio() for v in row]
+                s = math.lcm(*(q for _, q in r)) if row else 1
+                out.append(([p * (s // q) for p, q in r], s))
+            return out
+
         self.Ae = hom(np.asarray(L.A_eq).reshape(-1, n), L.b_eq, zero)
         self.labels_eq = tuple(L.labels_eq)
         self.cell = hom(np.asarray(L.A_ub).reshape(-1, n), L.b_ub, zero)
         self.cell_labels = list(L.labels_ub) or [""] * L.A_ub.shape[0]
-        self.blocks = [hom(np.asarray(A).reshape(-1, n), b, zero) for A, b, _ in exact_blocks]
-        self.block_labels = [lab for _, _, lab in exact_blocks]
-        brows: list[list[Any]] = []
-        self.bound_labels: list[str] = []
-        for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
-            for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
-                if v is not None:
-                    e = [zero] * n
-                    e[jj] = sign
-                    brows.append([*e, v if sign < 0 else -v, zero])
-                    self.bound_labels.append(f"{name}[{space.names[jj]}]")
-        self.bounds = np.array(brows, dtype=object).reshape(-1, n + 2)
+        # the contacts' blocks and the bound rows do not depend on the cell: built once per
+        # pool (read-only from here on)
+        own = exact_blocks is pool.exact_blocks
+        parts: _HomParts | None = pool.hom_parts if own else None
+        if parts is None:
+            blocks = [hom(np.asarray(A).reshape(-1, n), b, zero) for A, b, _ in exact_blocks]
+            block_labels = [lab for _, _, lab in exact_blocks]
+            brows: list[list[Any]] = []
+            bound_labels: list[str] = []
+            for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
+                for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
+                    if v is not None:
+                        e = [zero] * n
+                        e[jj] = sign
+                        brows.append([*e, v if sign < 0 else -v, zero])
+                        bound_labels.append(f"{name}[{space.names[jj]}]")
+            bounds = np.array(brows, dtype=object).reshape(-1, n + 2)
+            parts = (blocks, block_labels, bounds, bound_labels, [ints(b) for b in blocks],
+                     ints(bounds))
+            if own:
+                pool.hom_parts = parts
+        (self.blocks, self.block_labels, self.bounds, self.bound_labels, self.i_blocks,
+         self.i_bounds) = parts
         B, d = pool.sep_exact[j]
         self.sep = hom(np.asarray(B).reshape(-1, n), d, one)
         self.sep_labels = [f"sep[{i}]" for i in pool.ids]
@@ -2505,20 +2556,9 @@ class _HomRows:
         for arr in (self.Ae, self.be):
             arr.flags.writeable = False
         self.N = len(pool.ids)
-
-        def ints(M: np.ndarray) -> list[tuple[list[int], int]]:
-            out = []
-            for row in M.tolist():              # exact entries: Fractions or ints
-                r = [v.as_integer_ratio() for v in row]
-                s = math.lcm(*(q for _, q in r)) if row else 1
-                out.append(([p * (s // q) for p, q in r], s))
-            return out
-
         #: every row as (integers, s): the row is ``integers / s`` (s > 0)
         self.i_eq = ints(self.Ae)
         self.i_cell = ints(self.cell)
-        self.i_blocks = [ints(b) for b in self.blocks]
-        self.i_bounds = ints(self.bounds)
         self.i_sep = ints(self.sep)
 
     def int_rows(self, C: frozenset[int]) -> list[tuple[list[int], int]]:
@@ -3018,7 +3058,7 @@ def contact_lattice(
         binary = (all(c.polytope.mode is Mode.FLOAT and c.separated.mode is Mode.FLOAT
                       for c in contacts)
                   and all(c.polytope.mode is Mode.FLOAT for c in cells))
-        pool = _BinaryPool(cts_exact, cls_exact, space, binary)
+        pool = _BinaryPool(cts_exact, cls_exact, space, binary, (cts, cls_))
         exact_cells, exact_blocks = pool.exact_cells, pool.exact_blocks
 
     hot: dict[int, _HotCell] = {}

@@ -157,3 +157,39 @@ def test_float_polytope_to_exact_keeps_binary_values() -> None:
     assert all(type(v) is F for v in [*Q.A_eq.ravel(), *Q.b_eq, *Q.A_ub.ravel(), *Q.b_ub])
     assert not Q.A_ub.flags.writeable
     assert _polytope_to_mode(Q, Mode.EXACT) is Q
+
+
+def test_pool_float_rows_from_float_inputs_equal_the_rounded_exact_rows() -> None:
+    """The pool's float rows read from the float-mode contacts/cells equal the exact rows
+    rounded to nearest (float(Fraction)), entry by entry and bit by bit (no −0.0: the C-surface
+    ``>=`` rows negate zeros)."""
+    from fractions import Fraction as F
+
+    from test_lattice import slot_example
+
+    from fmkernel.lattice import _BinaryPool
+    from fmkernel.numbers import Mode
+
+    for mode in (Mode.FLOAT, Mode.EXACT):
+        cts, cells, space = slot_example(F(1, 200), mode)
+        ce = [c.to_mode(Mode.EXACT) for c in cts]
+        le = [c.to_mode(Mode.EXACT) for c in cells]
+        pool = _BinaryPool(ce, le, space, False, ([c.to_mode(Mode.FLOAT) for c in cts],
+                                                  [c.to_mode(Mode.FLOAT) for c in cells]))
+        for (A, b, _), c in zip(pool.blocks, ce, strict=True):
+            H = c.polytope.lift(space)
+            want_A = [[float(v) for v in r] for r in [*H.A_eq, *(-H.A_eq), *H.A_ub]]
+            want_b = [float(v) for v in [*H.b_eq, *(-H.b_eq), *H.b_ub]]
+            assert _reprs(A.tolist()) == _reprs(want_A) and _reprs(b.tolist()) == _reprs(want_b)
+        Lc = le[0].polytope.lift(space)
+        assert _reprs(pool.cells[0][2].tolist()) == _reprs([[float(v) for v in r] for r in Lc.A_ub])
+        assert _reprs(pool.cells[0][3].tolist()) == _reprs([float(v) for v in Lc.b_ub])
+        B, d = pool.sep[0]
+        idx = [le[0].separation[c.id] for c in ce]
+        assert _reprs(B.tolist()) == _reprs([[float(v) for v in Lc.A_ub[i]] for i in idx])
+        assert _reprs(d.tolist()) == _reprs([float(Lc.b_ub[i]) for i in idx])
+
+
+def _reprs(x: object) -> str:
+    """Bit-level comparison key of nested float lists (repr tells −0.0 from 0.0)."""
+    return repr(x)
