@@ -3207,9 +3207,9 @@ def _ranks(normals: np.ndarray, keys: Sequence[frozenset[int]]) -> list[int]:
         # each row scaled to integers once; the rank of integer rows is the rational rank
         ints = []
         for row in normals:
-            fr = [Fraction(v) for v in row]
-            den = math.lcm(*(v.denominator for v in fr))
-            ints.append([int(v * den) for v in fr])
+            fr = [(v if isinstance(v, Fraction) else Fraction(v)).as_integer_ratio() for v in row]
+            den = math.lcm(*(q for _, q in fr))
+            ints.append([p * (den // q) for p, q in fr])
         ncol = normals.shape[1]
         return [int(flint.fmpz_mat(len(C), ncol, [v for i in sorted(C) for v in ints[i]]).rank())
                 if C else 0 for C in keys]
