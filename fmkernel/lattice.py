@@ -1931,7 +1931,10 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             if v is not None:
                 stats.point_certified += 1
         if v is None and pv is not None and not pv.exact and others:
-            hom = homogenized_problem(in_q, others, cell_exact, space)
+            # the homogenized system: stacked from the cell's stored rows when there are
+            # (the same system as homogenized_problem, C-surfaces as row pairs), else built
+            hom = (hom_rows.problem(C) if hom_rows is not None
+                   else homogenized_problem(in_q, others, cell_exact, space))
             r = run.certified(hom)
             _check(r, what)
             if r.status is LPStatus.INFEASIBLE:

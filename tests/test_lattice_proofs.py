@@ -193,3 +193,44 @@ def test_pool_float_rows_from_float_inputs_equal_the_rounded_exact_rows() -> Non
 def _reprs(x: object) -> str:
     """Bit-level comparison key of nested float lists (repr tells −0.0 from 0.0)."""
     return repr(x)
+
+
+def test_stacked_homogenized_rows_are_homogenized_problem() -> None:
+    """_HomRows.problem(C) (used for the certified homogenized re-solve) is the system of
+    homogenized_problem: the same variables and bounds, and the same half-spaces (an equality
+    counted as its two inequalities; rows compared up to a positive factor)."""
+    from fractions import Fraction as F
+    from itertools import combinations
+
+    from test_lattice import slot_example
+
+    from fmkernel.lattice import _BinaryPool, _HomRows, homogenized_problem
+    from fmkernel.numbers import Mode
+
+    cts, cells, space = slot_example(F(1, 200), Mode.EXACT)
+    pool = _BinaryPool(cts, cells, space)
+    rows = _HomRows(0, pool, pool.exact_cells, pool.exact_blocks)
+
+    def halfspaces(p: object) -> set[tuple[F, ...]]:
+        out = set()
+        A_eq, b_eq, A_ub, b_ub = (getattr(p, k) for k in ("A_eq", "b_eq", "A_ub", "b_ub"))
+        signed = [(list(r), b) for r, b in zip(A_ub, b_ub, strict=True)]
+        for r, b in zip(A_eq, b_eq, strict=True):
+            signed += [(list(r), b), ([-v for v in r], -b)]
+        for r, b in signed:
+            full = [F(v) for v in [*r, b]]
+            top = max(abs(v) for v in full)
+            if top:
+                out.add(tuple(v / top for v in full))
+        return out
+
+    for k in range(len(cts) + 1):
+        for Cs in combinations(range(len(cts)), k):
+            C = frozenset(Cs)
+            mine = rows.problem(C)
+            ref = homogenized_problem([cts[i] for i in Cs],
+                                      [c for i, c in enumerate(cts) if i not in C],
+                                      cells[0], space)
+            assert mine.variables == ref.variables
+            assert list(mine.lower) == list(ref.lower) and list(mine.upper) == list(ref.upper)
+            assert halfspaces(mine) == halfspaces(ref), C
