@@ -241,7 +241,12 @@ _BOUNDS: weakref.WeakKeyDictionary[
 
 def bound_integers(problem: LPProblem) -> tuple[list[int | None], list[int | None], int]:
     """``(L, H, D)``: the finite bounds as integers over one denominator ``D > 0``
-    (``lo_j = L_j / D``, ``hi_j = H_j / D``; None where absent).  Cached per problem."""
+    (``lo_j = L_j / D``, ``hi_j = H_j / D``; None where absent).  Cached per problem.
+
+    Each bound is read at its exact value, as :func:`prove_point` reads it: a float-mode
+    problem's bounds may be Fractions (the lattice keeps exact bounds on float rows), which
+    are not rounded here.
+    """
     got = _BOUNDS.get(problem)
     if got is not None:
         return got
@@ -249,13 +254,9 @@ def bound_integers(problem: LPProblem) -> tuple[list[int | None], list[int | Non
         s = exact_system(problem)
         got = (list(s.L), list(s.H), s.D)
     else:
-        vals = [v for v in (*problem.lower, *problem.upper) if v is not None]
-        F = np.array(vals, dtype=float)
-        S, D = scaled_integers(F)
-        if S is not None:
-            ints = S.tolist()
-        else:
-            ints, D = dyadic_integers(F)
+        ratios = [_ratio(v) for v in (*problem.lower, *problem.upper) if v is not None]
+        D = math.lcm(*(q for _, q in ratios)) if ratios else 1
+        ints = [p * (D // q) for p, q in ratios]
         it = iter(ints)
         L = [None if v is None else next(it) for v in problem.lower]
         H = [None if v is None else next(it) for v in problem.upper]

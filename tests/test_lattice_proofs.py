@@ -234,3 +234,32 @@ def test_stacked_homogenized_rows_are_homogenized_problem() -> None:
             assert mine.variables == ref.variables
             assert list(mine.lower) == list(ref.lower) and list(mine.upper) == list(ref.upper)
             assert halfspaces(mine) == halfspaces(ref), C
+
+
+def test_farkas_on_float_rows_reads_exact_bounds_exactly() -> None:
+    """A float-mode problem with an exact (non-binary) bound, as the lattice builds them:
+    x <= 2/3 and −3x <= −2 is feasible (x = 2/3).  The row multiplier 1 with upper multiplier
+    3 cancels the column, and y·b + 3·hi = −2 + 3·(2/3) = 0 is no proof of infeasibility; with
+    hi rounded to the float 0.666…63 it would read −2 + 3·fl(2/3) < 0."""
+    from fractions import Fraction as F
+
+    from fmkernel.fastcheck import bound_integers, farkas_from_rows
+    from fmkernel.lp import LPProblem
+    from fmkernel.numbers import Mode
+
+    A_eq = np.zeros((0, 1))
+    A_ub = np.array([[-3.0]])
+    for arr in (A_eq, A_ub):
+        arr.flags.writeable = False
+    p = LPProblem(("x",), A_eq, np.zeros(0), A_ub, np.array([-2.0]), (None,), (F(2, 3),),
+                  Mode.FLOAT, None, (), ("r",))
+    L, H, D = bound_integers(p)
+    assert L == [None] and H[0] is not None and F(H[0], D) == F(2, 3)
+    assert 3 * F(float(F(2, 3))) - 2 < 0                   # the rounded reading would prove
+    got, _, chk = farkas_from_rows(p, [1], 1)
+    assert got is None and not chk.ok and chk.failed == "y·b"
+    # a truly infeasible neighbour (−3x <= −2.5) is still proved
+    q = LPProblem(("x",), A_eq, np.zeros(0), A_ub, np.array([-2.5]), (None,), (F(2, 3),),
+                  Mode.FLOAT, None, (), ("r",))
+    got, t, chk = farkas_from_rows(q, [1], 1)
+    assert chk.ok and got is not None and [F(v, t) for v in got] == [1, 0, 3]
