@@ -1,0 +1,341 @@
+"""Certified lattices of decimal geometry: integer row scaling (certified mode's fast path).
+
+The certified lattice (:func:`fmkernel.lattice.contact_lattice` with ``certify=True``) proves
+its verdicts from the float solver's own data only when the exact contact and cell rows are
+binary floats: then the float problems it solves *are* the exact problems.  A plan with
+decimal dimensions (a wall receding by 0.05, a clearance of 0.02) has exact rows such as
+``x <= 1/20``, which no binary float equals, and every verdict would be re-solved exactly.
+
+A positive multiple of a row is the same constraint.  :func:`integer_scaled` multiplies every
+row (equality or inequality, with its right-hand side) of every contact and cell by the least
+common multiple ``f`` of its denominators: the scaled rows are integers, binary floats while
+they stay below ``2^53``.  The lattice is built on the scaled inputs — the same polytopes, so
+the same states, cells, witnesses and verdicts — and given back its original contacts and
+cells; its certificates are proofs over the scaled rows.  :class:`RowScales` remembers every
+scaled row's factor, and :func:`original_certificate` re-expresses a certificate over the
+original rows when it is exported (:func:`fmkernel.lattice.lattice_certificate`,
+:func:`fmkernel.lattice.lattice_to_json`):
+
+* the problem: every row divided by its factor, except the strictness column ``_t`` of the
+  homogenized problems (coefficient 1 on separation rows, not scaled) — so the problem equals
+  the one built from the original rows (:func:`~fmkernel.lattice.region`,
+  :func:`~fmkernel.lattice.homogenized_problem`, ...) number by number;
+* a witness of a region or max-slack problem: unchanged; of a homogenized problem
+  ``(x̃, λ, t)``: ``(F x̃, F λ, t)`` with ``F`` the largest factor of its separation rows (the
+  rows ``f(B x̃ − d λ) + t <= 0`` give ``F(B x̃ − d λ) + t <= 0``);
+* a Farkas vector: the multiplier ``y_i`` of a scaled row becomes ``f_i y_i`` (the same
+  combination of the same constraints); the bound multipliers are unchanged except that of
+  ``_t >= 1`` in a homogenized problem, which absorbs the changed ``_t`` column sum.
+
+A row whose factor is not known (no scaled row has its coefficients, or two scaled rows with
+the same coefficients have different factors) makes :func:`original_certificate` decide the
+claim again on the original problem with the certifier.  Every exported vector is checked
+exactly against its exported problem by the checkers (``fmkernel check-certificate``), and
+the tests check every certificate of a scaled lattice that way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+from .lp import Farkas, LPProblem, LPResult
+from .numbers import Mode
+from .polytope import HPolytope
+
+__all__ = ["RowScales", "integer_scaled", "needs_scaling", "original_certificate"]
+
+_BINARY = 2**53
+_LAMBDA = "_lambda"
+_T = "_t"
+
+RowKey = tuple[Any, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class RowScales:
+    """The factor of every scaled row, by the row's coefficients and right-hand side.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The lattice space's variables (the key's coefficient order).
+    factor : dict
+        ``(a_1, …, a_n, b)`` of a scaled row ``a·x <= b`` (or ``=``), over ``names``, and of
+        its negation → the factor ``f`` (original row = scaled row / f).  The space bounds
+        ``±x_j <= ±v`` are keys with factor 1.  Keys are unique: a row whose scaled form
+        would repeat a key of another factor (the same constraint given at another scale,
+        as a separation row is a multiple of its C-surface) is scaled by ``2f``, ``4f``, …
+    rows : dict
+        Cache of rows converted back (:func:`original_certificate`).
+    """
+
+    names: tuple[str, ...]
+    factor: dict[RowKey, Fraction]
+    rows: dict[tuple[Any, ...], tuple[Fraction, ...]] = field(default_factory=dict)
+
+    def of(self, key: RowKey) -> Fraction | None:
+        return self.factor.get(key)
+
+
+def _key(values: Sequence[Any]) -> RowKey:
+    """A row as a dict key: integral Fractions as ints (ints and floats hash and compare
+    fast with each other; equal numbers of any type hash equal), other numbers as they are."""
+    return tuple(v.numerator if isinstance(v, Fraction) and v.denominator == 1 else v
+                 for v in values)
+
+
+def _binary(v: Fraction) -> bool:
+    d = v.denominator
+    return d & (d - 1) == 0 and abs(v.numerator) < _BINARY
+
+
+def needs_scaling(contacts: Sequence[Any], cells: Sequence[Any]) -> bool:
+    """True when the inputs are exact and some contact or cell number is not a binary float."""
+    polys = [*(c.polytope for c in contacts), *(c.separated for c in contacts),
+             *(c.polytope for c in cells)]
+    if any(P.mode is not Mode.EXACT for P in polys):
+        return False
+    return not all(_binary(Fraction(v)) for P in polys
+                   for arr in (P.A_eq, P.b_eq, P.A_ub, P.b_ub) for v in arr.ravel())
+
+
+def _scale_poly(P: HPolytope, names: Sequence[str], table: dict[RowKey, Fraction]
+                ) -> HPolytope | None:
+    pos = {v: k for k, v in enumerate(P.space.names)}
+    out = []
+    for A, b in ((P.A_eq, P.b_eq), (P.A_ub, P.b_ub)):
+        A2, b2 = A.copy(), b.copy()
+        for i in range(A.shape[0]):
+            row = [Fraction(v) for v in (*A[i], b[i])]
+            f = Fraction(math.lcm(*(v.denominator for v in row)))
+            while True:
+                vals = [v * f for v in row]
+                if any(abs(v) >= _BINARY for v in vals):
+                    return None
+                key = _key((*(vals[pos[v]] if v in pos else Fraction(0) for v in names),
+                            vals[-1]))
+                neg = tuple(-v for v in key)
+                # the same constraint may come scaled differently (a separation row is a
+                # multiple of its C-surface): double f until the scaled row names its factor
+                if table.get(key, f) == f and table.get(neg, f) == f:
+                    break
+                f *= 2
+            A2[i], b2[i] = vals[:-1], vals[-1]
+            table[key] = table[neg] = f
+        for arr in (A2, b2):
+            arr.flags.writeable = False
+        out += [A2, b2]
+    return HPolytope(P.space, out[0], out[1], out[2], out[3], P.mode, P.labels_eq, P.labels_ub)
+
+
+def integer_scaled(contacts: Sequence[Any], cells: Sequence[Any], space: Any
+                   ) -> tuple[list[Any], list[Any], RowScales] | None:
+    """Every row of every contact and cell times the lcm of its denominators (exact inputs).
+
+    Parameters
+    ----------
+    contacts, cells : sequences of :class:`fmkernel.lattice.Contact` / ``Cell`` (exact)
+    space : Space
+        The lattice space (the keys of :class:`RowScales`).
+
+    Returns
+    -------
+    (contacts, cells, RowScales) or None
+        The scaled copies (same ids, labels, features and separation rows), or None when
+        some scaled entry is ``2^53`` or more (no binary float either).
+    """
+    from .lattice import Cell, Contact
+
+    names = tuple(space.names)
+    table: dict[RowKey, Fraction] = {}
+    lo, hi = space.bounds(Mode.EXACT)
+    for j in range(len(names)):             # the bound rows of the homogenized problems
+        for sign, v in ((-1, lo[j]), (1, hi[j])):
+            if v is not None:
+                e = [Fraction(0)] * len(names)
+                e[j] = Fraction(sign)
+                table[_key((*e, Fraction(sign) * Fraction(v)))] = Fraction(1)
+    out_c: list[Any] = []
+    for c in contacts:
+        P = _scale_poly(c.polytope, names, table)
+        S = _scale_poly(c.separated, names, table)
+        if P is None or S is None:
+            return None
+        out_c.append(Contact(c.id, P, S, c.features))
+    out_l: list[Any] = []
+    for cell in cells:
+        P = _scale_poly(cell.polytope, names, table)
+        if P is None:
+            return None
+        out_l.append(Cell(cell.id, P, dict(cell.separation)))
+    return out_c, out_l, RowScales(names, table)
+
+
+# ---------------------------------------------------------------------------------------------
+# certificates over the original rows
+# ---------------------------------------------------------------------------------------------
+
+def _row_factors(p: LPProblem, scales: RowScales, rows: Sequence[int] | None = None
+                 ) -> dict[int, Fraction | None]:
+    """The factor of stacked rows (equalities, then ``A_ub``) of ``p`` (None: unknown).
+
+    Keys are looked up with the problem's own numbers (binary floats or Fractions: equal
+    numbers hash equal in Python), so no row is converted."""
+    col = {v: k for k, v in enumerate(p.variables)}
+    m = p.m_eq + p.m_ub
+    idx = range(m) if rows is None else rows
+    if any(v not in col for v in scales.names):
+        return {i: None for i in idx}
+    sp = [col[v] for v in scales.names]
+    lam = col.get(_LAMBDA)
+    out: dict[int, Fraction | None] = {}
+    for i in idx:
+        row = p.A_eq[i] if i < p.m_eq else p.A_ub[i - p.m_eq]
+        beta = -row[lam] if lam is not None else (p.b_eq[i] if i < p.m_eq
+                                                  else p.b_ub[i - p.m_eq])
+        out[i] = scales.of(_key((*(row[k] for k in sp), beta)))
+    return out
+
+
+def _objects(values: Sequence[Any]) -> np.ndarray:
+    out = np.empty(len(values), dtype=object)
+    out[:] = list(values)
+    return out
+
+
+def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales) -> LPProblem:
+    """``p`` (exact) with stacked row ``i`` divided by ``f[i]`` (``_t`` kept in homogenized
+    rows).  Rows are converted once per lattice (``scales.rows`` caches them by value)."""
+    keep = p.variables.index(_T) if (_T in p.variables and _LAMBDA in p.variables) else -1
+    cache = scales.rows
+
+    def div(A: np.ndarray, b: np.ndarray, fs: Sequence[Fraction]) -> tuple[Any, Any]:
+        A2 = np.empty(A.shape, dtype=object)
+        b2 = np.empty(b.shape, dtype=object)
+        for i, (raw, rhs, fi) in enumerate(zip(A.tolist(), b.tolist(), fs, strict=True)):
+            key = (*_key((*raw, rhs)), fi, keep)
+            got = cache.get(key)
+            if got is None:
+                got = cache[key] = tuple(
+                    Fraction(v) if (k == keep or fi == 1) else Fraction(v) / fi
+                    for k, v in enumerate((*raw, rhs)))
+            A2[i] = got[:-1]
+            b2[i] = got[-1]
+        for arr in (A2, b2):
+            arr.flags.writeable = False
+        return A2, b2
+
+    n = len(p.variables)
+    Ae, be = div(np.asarray(p.A_eq).reshape(-1, n), np.asarray(p.b_eq), f[:p.m_eq])
+    Au, bu = div(np.asarray(p.A_ub).reshape(-1, n), np.asarray(p.b_ub), f[p.m_eq:])
+
+    def exact(bounds: Sequence[Any]) -> tuple[Fraction | None, ...]:
+        return tuple(None if v is None else Fraction(v) for v in bounds)
+
+    c = None if p.c is None else _objects([Fraction(v) for v in p.c])
+    return LPProblem(p.variables, Ae, be, Au, bu, exact(p.lower), exact(p.upper), Mode.EXACT,
+                     c, p.labels_eq, p.labels_ub)
+
+
+def _witness(p: LPProblem, x: Any, f: dict[int, Fraction | None]) -> np.ndarray:
+    xs = [Fraction(v) for v in x]
+    if _LAMBDA not in p.variables or _T not in p.variables:
+        return _objects(xs)
+    t = p.variables.index(_T)
+    F = max((v for v in f.values() if v is not None), default=Fraction(1))
+    return _objects([v if k == t else F * v for k, v in enumerate(xs)])
+
+
+def _strict_rows(p: LPProblem) -> list[int]:
+    """Stacked indices of the rows with a ``_t`` coefficient (homogenized problems)."""
+    if _LAMBDA not in p.variables or _T not in p.variables:
+        return []
+    t = p.variables.index(_T)
+    return [p.m_eq + i for i in range(p.m_ub) if p.A_ub[i, t] != 0]
+
+
+def _farkas(p: LPProblem, fk: Farkas, f: dict[int, Fraction | None]) -> Farkas:
+    y = [Fraction(v) for v in (*fk.eq, *fk.ub)]
+    yo = [y[i] * f[i] if y[i] else y[i] for i in range(len(y))]   # type: ignore[operator]
+    lower = [Fraction(v) for v in fk.lower]
+    if _LAMBDA in p.variables and _T in p.variables:
+        t = p.variables.index(_T)
+        # the _t column sum changes by Σ (f_i − 1) y_i c_i; y_lower[_t] absorbs it
+        lower[t] += sum((Fraction(p.A_ub[i - p.m_eq, t]) * (yo[i] - y[i])
+                         for i in range(p.m_eq, p.m_eq + p.m_ub) if y[i]), Fraction(0))
+    return Farkas(_objects(yo[:p.m_eq]), _objects(yo[p.m_eq:]), _objects(lower),
+                  _objects([Fraction(v) for v in fk.upper]), exact=True)
+
+
+def original_certificate(c: Any, scales: RowScales, problem: bool = True) -> Any:
+    """A certificate of a row-scaled lattice over the original rows (module docstring).
+
+    Parameters
+    ----------
+    c : fmkernel.lattice.Certificate
+        Proved over the scaled rows.
+    scales : RowScales
+    problem : bool
+        Also rebuild the problem (``lattice_certificate``); False maps only the vectors (the
+        JSON output prints no problem rows) — the returned certificate's ``problem`` is then
+        still the scaled one.
+
+    Returns
+    -------
+    fmkernel.lattice.Certificate
+        The same claim and kind; when some row's factor is unknown, the claim decided again
+        by the certifier on the original problem.
+    """
+    from .lattice import Certificate
+
+    r: LPResult = c.result
+    P = c.problem
+    if problem:
+        need: Sequence[int] | None = None
+    elif c.kind == "farkas" and r.farkas is not None:
+        need = [i for i, v in enumerate((*r.farkas.eq, *r.farkas.ub)) if v != 0]
+    elif c.kind == "witness":
+        need = _strict_rows(P)
+    else:
+        need = []
+    f = _row_factors(P, scales, need)
+    if any(v is None for v in f.values()):
+        if c.kind != "witness" or any(f.get(i) is None for i in _strict_rows(P)):
+            return _resolved(c, scales)
+        # a witness's tightened rows (a·x <= b − δ, no input row) stay as they are: the
+        # point satisfies them; lattice_certificate rebuilds the exact claim from the point
+        f = {i: (Fraction(1) if v is None else v) for i, v in f.items()}
+    if c.kind == "witness" and r.witness is not None:
+        res = replace(r, witness=_witness(P, r.witness,
+                                          {i: f[i] for i in _strict_rows(P)}))
+    elif c.kind == "farkas" and r.farkas is not None:
+        res = replace(r, farkas=_farkas(P, r.farkas, f))
+    else:                                    # exact-lp: the optimum x, t is scale-free
+        res = r
+    if not problem:
+        return Certificate(c.claim, c.kind, P, res)
+    fs = [f[i] or Fraction(1) for i in range(P.m_eq + P.m_ub)]
+    return Certificate(c.claim, c.kind, _problem(P, fs, scales), res)
+
+
+def _resolved(c: Any, scales: RowScales) -> Any:
+    """Decide ``c``'s claim again on the original problem (rows whose factor is unknown
+    are kept as they are: they came from no scaled input row, so they are original)."""
+    from .lattice import Certificate
+    from .lp import LPStatus, solve
+
+    got = _row_factors(c.problem, scales)
+    po = _problem(c.problem, [got[i] or Fraction(1) for i in range(len(got))], scales)
+    res = solve(po, backend="cdd-gmp") if po.c is not None else solve(po, certify=True)
+    kind = c.kind if po.c is not None else ("witness" if res.status is LPStatus.FEASIBLE
+                                            else "farkas")
+    if po.c is None and (kind == "witness") != (c.claim in ("valid", "exact")):
+        raise RuntimeError(f"the {c.claim!r} certificate does not hold for the original rows "
+                           f"(the certifier says {res.status.value})")
+    return Certificate(c.claim, kind, po, res)
