@@ -99,19 +99,24 @@ def split_cells(contacts: Sequence[Contact], extent_cells: bool = True) -> list[
     return cells
 
 
-def box_inputs(split: bool = False) -> tuple[list[Contact], list[Cell]]:
-    """The box peg at the rim: contacts and LEGAL cells (legal.py, or :func:`split_cells`)."""
+def box_inputs(split: bool = False, exact: bool = False) -> tuple[list[Contact], list[Cell]]:
+    """The box peg at the rim: contacts and LEGAL cells (legal.py, or :func:`split_cells`).
+
+    ``exact``: the plan's exact geometry (what ``fmkernel states --certify`` uses: decimal
+    numbers such as the 0.01 tolerances as Fractions, not their binary floats)."""
+    from fmkernel.numbers import Mode
     from fmkernel.plan import load_plan
 
     plan = load_plan(ROOT / "examples" / "box_peg_rim.toml")
     if not split:
         from fmkernel.legal import legal_at
 
-        leg = legal_at(plan, "rim")
+        leg = legal_at(plan, "rim", certify=exact)
         return list(leg.contacts), list(leg.cells)
     from fmkernel.plan import contacts_at
 
-    cts = [contact_from_primitive(p) for p in contacts_at(plan, "rim")]
+    cts = [contact_from_primitive(p)
+           for p in contacts_at(plan, "rim", Mode.EXACT if exact else Mode.FLOAT)]
     return cts, split_cells(cts)
 
 
@@ -264,10 +269,15 @@ def _best(fn: Any, repeat: int) -> tuple[float, Any]:
 
 
 def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat: int = 1,
-        certified: bool = True, naive_repeat: int = 1, cert_repeat: int = 1) -> dict[str, Any]:
+        certified: bool = True, naive_repeat: int = 1, cert_repeat: int = 1,
+        exact_inputs: tuple[Sequence[Contact], Sequence[Cell]] | None = None
+        ) -> dict[str, Any]:
     """Time naive, float and certified enumeration of one example; check they agree.
 
-    Each is the best of its repeat count (``naive_repeat``, ``repeat``, ``cert_repeat``)."""
+    Each is the best of its repeat count (``naive_repeat``, ``repeat``, ``cert_repeat``).
+    ``exact_inputs``: the same contacts and cells in the plan's exact geometry, certified
+    as ``fmkernel states --certify`` does (decimal rows scaled to integers,
+    :mod:`fmkernel.lattice_scaling`), timed and compared with the float lattice too."""
     contact_lattice(contacts, cells, dimensions=False)       # warm-up (imports, HiGHS banner)
     t_naive, (nv, ne, n_lps) = _best(lambda: naive_lattice(contacts, cells), naive_repeat)
     t_float, lat = _best(lambda: contact_lattice(contacts, cells, dimensions=False), repeat)
@@ -290,23 +300,34 @@ def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat
                    + lc.stats.exact_lps, agree_cert=(cv, ce) == (fv, fe),
                    cert_batch=lc.stats.batch_certified, cert_point=lc.stats.point_certified,
                    cert_resolved=lc.stats.certify_lps, disagreements=list(lc.stats.disagreements))
+    if exact_inputs is not None:
+        ce, le = exact_inputs
+        t_ex, lx = _best(lambda: contact_lattice(ce, le, dimensions=False, certify=True),
+                         cert_repeat)
+        row.update(exact_s=t_ex, exact_scaled=lx.row_scales is not None,
+                   exact_resolved=lx.stats.certify_lps, agree_exact=_index_sets(lx) == (fv, fe))
     return row
 
 
 def _print(rows: Sequence[dict[str, Any]]) -> None:
     print("| example | contacts | cells | valid sets (exact) | verdicts (C, cell) | naive: LPs, "
           "µs/verdict, total | float: LPs (+inferred), µs/verdict, total | speed-up | "
-          "certified: total, × float | float = naive | certified = float |")
-    print("| --- " * 11 + "|")
+          "certified: total, × float | certified, plan's exact geometry: total, × float "
+          "| float = naive | certified = float |")
+    print("| --- " * 12 + "|")
     for r in rows:
         v = r["verdicts"]
         cert = (f"{r['cert_s']:.3f} s, {r['cert_s'] / r['float_s']:.1f}×"
                 if "cert_s" in r else "—")
+        ex = (f"{r['exact_s']:.3f} s, {r['exact_s'] / r['float_s']:.1f}× "
+              f"({'scaled rows' if r['exact_scaled'] else 'not scaled'}, "
+              f"{r['exact_resolved']} re-solves{'' if r['agree_exact'] else ', DIFFERS'})"
+              if "exact_s" in r else "—")
         print(f"| {r['example']} | {r['contacts']} | {r['cells']} | {r['states']} ({r['exact']}) "
               f"| {v} | {r['naive_lps']}, {r['naive_s'] / v * 1e6:.0f}, {r['naive_s']:.3f} s "
               f"| {r['float_lps']} (+{r['float_inferred']}), {r['float_s'] / v * 1e6:.0f}, "
               f"{r['float_s']:.3f} s | **{r['naive_s'] / r['float_s']:.1f}×** | {cert} "
-              f"| {r['agree_float']} | {_agree_cert(r)} |")
+              f"| {ex} | {r['agree_float']} | {_agree_cert(r)} |")
     for r in rows:
         ds = r.get("disagreements", ())
         for d in ds[:5]:
@@ -343,10 +364,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     # --repeat, naive (~1 min) and certified once
     cts, cells = box_inputs()
     rows.append(run("box (legal.py)", cts, cells, repeat=args.repeat, naive_repeat=args.repeat,
-                    cert_repeat=args.repeat))
+                    cert_repeat=args.repeat, exact_inputs=box_inputs(exact=True)))
     cts, cells = box_inputs(split=True)
     rows.append(run("box (split cells)", cts, cells, repeat=args.repeat,
-                    naive_repeat=args.repeat, cert_repeat=args.repeat))
+                    naive_repeat=args.repeat, cert_repeat=args.repeat,
+                    exact_inputs=box_inputs(split=True, exact=True)))
     if not args.quick:
         cts, cells = prism_inputs(args.sides)
         rows.append(run(f"prism {args.sides}-gon", cts, cells, repeat=args.repeat,
@@ -355,7 +377,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"# load average at the end {os.getloadavg()[0]:.2f}")
     # certified may differ from float only where the stats name the overturned verdicts
     ok = all(r["agree_float"] and (r.get("agree_cert", True) or r["disagreements"])
-             for r in rows)
+             and r.get("agree_exact", True) for r in rows)
     return 0 if ok else 1
 
 

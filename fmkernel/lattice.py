@@ -503,6 +503,11 @@ class Lattice:
         The candidate sets that were tested and found invalid in every candidate cell (each
         a minimal invalid set among the candidates), with their verdicts — in certified mode
         each verdict carries its Farkas certificate.
+    row_scales : fmkernel.lattice_scaling.RowScales or None
+        Set when the certified lattice was built on integer-scaled rows (``scale_rows``): the
+        verdicts' certificates are then proofs over the scaled rows, and
+        :func:`lattice_certificate` / :func:`lattice_to_json` export them over the original
+        rows (:func:`fmkernel.lattice_scaling.original_certificate`).
     """
 
     space: Space
@@ -515,6 +520,7 @@ class Lattice:
     stats: LPStats
     critical_point: str | None = None
     invalid: tuple[ContactState, ...] = ()
+    row_scales: Any = None
 
     def state(self, contacts: Iterable[str]) -> ContactState | None:
         """The node with exactly these contact ids, or None if it is not a node."""
@@ -3019,6 +3025,7 @@ def contact_lattice(
     backend: str | None = None,
     dimensions: bool = True,
     critical_point: str | None = None,
+    scale_rows: bool = True,
 ) -> Lattice:
     """Enumerate the contact-state lattice of one critical point (§5).
 
@@ -3038,11 +3045,29 @@ def contact_lattice(
         Compute true affine dimensions (:func:`fmkernel.dimension.affine_hull`).
     critical_point : str, optional
         Name stored in the lattice.
+    scale_rows : bool
+        Certified mode on exact inputs with numbers that are not binary floats (decimal
+        geometry): build the lattice on the rows scaled to integers
+        (:func:`fmkernel.lattice_scaling.integer_scaled`; the same polytopes, so the same
+        lattice, proved from the float data) and export its certificates over the original
+        rows (``Lattice.row_scales``).  False decides every verdict on the original rows (the
+        slow re-solving path; a reference for the tests).
 
     Returns
     -------
     Lattice
     """
+    if certify and mode is not Mode.EXACT and scale_rows:
+        from .lattice_scaling import integer_scaled, needs_scaling
+
+        if needs_scaling(contacts, cells):
+            scaled = integer_scaled(contacts, cells, _check_inputs(contacts, cells))
+            if scaled is not None:
+                lat = contact_lattice(scaled[0], scaled[1], mode=mode, certify=True,
+                                      backend=backend, dimensions=dimensions,
+                                      critical_point=critical_point, scale_rows=False)
+                return replace(lat, contacts=tuple(contacts), cells=tuple(cells),
+                               row_scales=scaled[2])
     t0 = time.perf_counter()
     space = _check_inputs(contacts, cells)
     work = Mode.EXACT if mode is Mode.EXACT and not certify else Mode.FLOAT
@@ -3357,7 +3382,7 @@ def lattice_certificate(lattice: Lattice) -> dict[str, Any]:
         in_c = [cts[i] for i in st.contacts]
         others = [c for i, c in cts.items() if i not in st.contacts]
         for v in st.verdicts:
-            for c in v.certificates:
+            for c in _exported_certificates(lattice, v, problem=True):
                 ident = f"{{{','.join(st.contacts)}}} in {v.cell}: {c.claim}"
                 if c.claim == "exact":
                     if not others:
@@ -3385,6 +3410,18 @@ def lattice_certificate(lattice: Lattice) -> dict[str, Any]:
 # ---------------------------------------------------------------------------------------------
 # global transit (§8)
 # ---------------------------------------------------------------------------------------------
+
+def _exported_certificates(lattice: Lattice, v: Verdict, problem: bool
+                           ) -> tuple[Certificate, ...]:
+    """``v``'s certificates over the lattice's own (original) rows (``Lattice.row_scales``);
+    ``problem=False`` maps only the vectors (the JSON output prints no problem rows)."""
+    if lattice.row_scales is None:
+        return v.certificates
+    from .lattice_scaling import original_certificate
+
+    return tuple(original_certificate(c, lattice.row_scales, problem=problem)
+                 for c in v.certificates)
+
 
 def _state_keys(lat: Lattice, s: ContactState) -> frozenset[tuple[str, ...]]:
     by_id = {c.id: c for c in lat.contacts}
@@ -3482,7 +3519,8 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
             "verdicts": [{
                 "cell": v.cell, "valid": v.valid, "exact": v.exact,
                 "slack": None if v.slack is None else format_number(v.slack),
-                "certificates": [_cert_json(c) for c in v.certificates],
+                "certificates": [_cert_json(c) for c in
+                                 _exported_certificates(lattice, v, problem=False)],
             } for v in s.verdicts],
         })
     st = lattice.stats
@@ -3499,7 +3537,8 @@ def lattice_to_json(lattice: Lattice) -> dict[str, Any]:
         "states": states,
         "invalid_sets": [{
             "contacts": list(s.contacts),
-            "verdicts": [{"cell": v.cell, "certificates": [_cert_json(c) for c in v.certificates]}
+            "verdicts": [{"cell": v.cell, "certificates": [
+                _cert_json(c) for c in _exported_certificates(lattice, v, problem=False)]}
                          for v in s.verdicts],
         } for s in lattice.invalid],
         "edges": [[_state_id(i), _state_id(j)] for i, j in lattice.edges],
