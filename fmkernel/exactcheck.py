@@ -199,18 +199,26 @@ def exact_system(problem: LPProblem) -> ExactSystem:
         flat.extend(parse_exact(problem.upper[j]) for j in hi_idx)
         ints, D = _fraction_integers(flat)
     else:
-        F = np.zeros(k * (n + 1) + len(lo_idx) + len(hi_idx))
+        F = np.zeros(k * (n + 1))
         top = F[:k * (n + 1)].reshape(k, n + 1)
         top[:problem.m_eq, :n] = problem.A_eq
         top[:problem.m_eq, n] = -problem.b_eq
         top[problem.m_eq:, :n] = problem.A_ub
         top[problem.m_eq:, n] = -problem.b_ub
-        F[k * (n + 1):] = ([float(problem.lower[j]) for j in lo_idx]
-                           + [float(problem.upper[j]) for j in hi_idx])
-        if not np.all(np.isfinite(F)):
+        if not np.all(np.isfinite(F[:k * (n + 1)])):
             raise InputError("NaN or infinite value in the problem data",
                              fix="give finite numbers")
-        ints, D = dyadic_integers(F)
+        # the bounds at their exact values: a float-mode problem may carry exact (Fraction)
+        # bounds, e.g. -1/100, which rounding would move (and so accept a false certificate)
+        bnds = ([parse_exact(problem.lower[j]) for j in lo_idx]
+                + [parse_exact(problem.upper[j]) for j in hi_idx])
+        ints, D = dyadic_integers(F[:k * (n + 1)])
+        Db = math.lcm(*(v.denominator for v in bnds)) if bnds else 1
+        D2 = math.lcm(D, Db)
+        if D2 != D:
+            ints = [v * (D2 // D) for v in ints]
+        ints = ints + [v.numerator * (D2 // v.denominator) for v in bnds]
+        D = D2
     cut = k * (n + 1)
     L: list[int | None] = [None] * n
     H: list[int | None] = [None] * n

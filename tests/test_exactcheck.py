@@ -246,3 +246,27 @@ def test_random_farkas_agree_with_oracle():
         assert c.ok == oracle_farkas(p, f), (c, f)
         valid += c.ok
     assert 60 < valid < 300
+
+
+def test_float_problem_with_exact_bounds_is_read_exactly():
+    """A float-mode problem may carry exact bounds (the certified lattice's regions do).
+    ``−3x <= −2`` with ``x <= 2/3`` is feasible (x = 2/3 only), so no Farkas vector exists.
+    The candidate y_ub = 1, y_upper = 3 has column sum −3 + 3 = 0 and value
+    −2 + 3·(2/3) = 0 (not < 0) exactly; with the bound rounded to fl(2/3) < 2/3 the value
+    would be about −1e-16 and the false certificate accepted.  x = 2/3 is a witness; the
+    float x = fl(2/3) is below the row's bound 2/3 (−3·fl(2/3) > −2) and must fail."""
+    A = np.array([[-3.0]])
+    b = np.array([-2.0])
+    for arr in (A, b):
+        arr.flags.writeable = False
+    e0 = np.zeros((0, 1))
+    e0.flags.writeable = False
+    z = np.zeros(0)
+    z.flags.writeable = False
+    p = LPProblem(("x",), e0, z, A, b, (None,), (Fr(2, 3),), Mode.FLOAT, None, (), ("",))
+    obj = np.array([Fr(0)], dtype=object)
+    f = Farkas(np.array([], dtype=object), np.array([Fr(1)], dtype=object), obj,
+               np.array([Fr(3)], dtype=object), exact=True)
+    assert not check_farkas(p, f).ok
+    assert check_witness(p, [Fr(2, 3)]).ok
+    assert not check_witness(p, [Fr(2.0 / 3.0)]).ok
