@@ -21,7 +21,8 @@ The average of the optimal points of all rounds has positive slack on every non-
 is a relative-interior point (returned as :attr:`AffineHull.point`).
 
 In exact mode the LPs are solved in rational arithmetic (``cdd-gmp`` by default) and every
-comparison is exact; in float mode ``s_i > SLACK_TOL`` decides.
+comparison is exact; in float mode ``s_i > SLACK_TOL`` decides.  Certified mode
+(:func:`certified_affine_hulls`) runs the rounds in float and proves their answer exactly.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ __all__ = [
     "AffineHull",
     "affine_hull",
     "affine_hulls",
+    "certified_affine_hulls",
     "inequality_rows",
     "matrix_rank",
     "rank_dimension",
@@ -315,3 +317,171 @@ def _default_batch(polys: Sequence[HPolytope], backend: str | None
     if many is not None:
         return lambda ps: list(many(ps))
     return lambda ps: [be.solve(p) for p in ps]
+
+
+# ---------------------------------------------------------------------------------------------
+# certified mode: float rounds, the answer proved exactly
+# ---------------------------------------------------------------------------------------------
+
+def certified_affine_hulls(
+    polys: Sequence[HPolytope],
+    *,
+    backend: str | None = None,
+) -> list[AffineHull]:
+    """:func:`affine_hulls` of exact polytopes, decided in float and proved exactly.
+
+    The rounds run in float (``backend``, default HiGHS) and give the implicit rows ``I`` and a
+    relative-interior point.  Both halves of the answer are then proved exactly:
+
+    * **the other rows are not implicit**: the float point is moved exactly onto
+      ``[A_eq; A_I] x = [b_eq; b_I]`` (``k`` pivot coordinates re-solved with ``fmpq_mat``, the
+      others kept at their binary values) and every other row is checked strict,
+      ``a_i x < b_i``, in rationals;
+    * **the rows of I are implicit**: a certified witness (``fmkernel.lp.solve(...,
+      certify=True)``) of ``y_I >= 1``, ``A_Iᵀ y + A_eqᵀ u = 0``, ``b_I·y + b_eq·u = 0``: for
+      every ``x`` of the polytope ``Σ y_i (b_i − a_i x) = 0`` with every term ``>= 0``, so every
+      ``a_i x = b_i``.
+
+    Then ``dimension = n − rank([A_eq; A_I])`` exactly.  A polytope for which either proof
+    fails (a float rank or slack decision within rounding of a boundary) is decided by
+    :func:`affine_hulls` in exact arithmetic (``cdd-gmp``).
+
+    Parameters
+    ----------
+    polys : sequence of HPolytope
+        Exact polytopes (their rows are read at their exact values).
+    backend : str, optional
+        The float backend of the rounds.
+
+    Returns
+    -------
+    list of AffineHull
+        Exact mode: the same dimensions and implicit rows as :func:`affine_hulls` with an
+        exact backend; ``lp_count`` counts the float rounds and the certified solve.
+    """
+    floats = [p.to_mode(Mode.FLOAT) for p in polys]
+    hulls = [_Hull(p) for p in floats]
+    batch = _default_batch(floats, backend)
+    while True:
+        todo = [h for h in hulls if h.undecided is not None]
+        if not todo:
+            break
+        for h, r in zip(todo, batch([h.lp() for h in todo]), strict=True):
+            try:
+                h.update(r)
+            except FmkernelError:
+                h.undecided, h.empty = None, True      # decided exactly below
+    out: list[AffineHull | None] = []
+    for P, h in zip(polys, hulls, strict=True):
+        out.append(None if h.empty or not h.points else _prove_hull(P, h))
+    redo = [k for k, v in enumerate(out) if v is None]
+    if redo:
+        exact = affine_hulls([polys[k] for k in redo])
+        for k, v in zip(redo, exact, strict=True):
+            out[k] = v
+    return [v for v in out if v is not None]
+
+
+def _prove_hull(P: HPolytope, h: _Hull) -> AffineHull | None:
+    """The float hull ``h`` of ``P`` proved exactly (see :func:`certified_affine_hulls`)."""
+    from .lp import solve as lp_solve
+
+    A, b, labels = inequality_rows(P.to_mode(Mode.EXACT))
+    n = P.space.dim
+    implicit = list(h.final)
+    Aeq = np.asarray(P.A_eq, dtype=object).reshape(-1, n)
+    beq = np.asarray(P.b_eq, dtype=object).reshape(-1)
+    E = np.concatenate([Aeq, A[implicit]], axis=0) if implicit else Aeq
+    e = np.concatenate([beq, b[implicit]]) if implicit else beq
+    x = _snapped(np.mean(np.stack([np.asarray(p, dtype=float) for p in h.points]), axis=0),
+                 E, e)
+    if x is None:
+        return None
+    rest = sorted(set(range(A.shape[0])) - set(implicit))
+    vals = _row_values(A[rest], b[rest], x)    # sign of a_i x − b_i, exactly
+    if any(v >= 0 for v in vals):              # strict slack on every other row
+        return None
+    lps = h.lps
+    if implicit:
+        k, q = len(implicit), Aeq.shape[0]
+        # variables (y_I, u): A_I^T y + A_eq^T u = 0, b_I·y + b_eq·u = 0, y >= 1
+        rows = [[*(A[i][j] for i in implicit), *(Aeq[t][j] for t in range(q))]
+                for j in range(n)]
+        rows.append([*(b[i] for i in implicit), *(beq[t] for t in range(q))])
+        p = LPProblem.build([f"y{i}" for i in range(k)] + [f"u{t}" for t in range(q)],
+                            A_eq=rows, b_eq=[Fraction(0)] * (n + 1),
+                            bounds=[(Fraction(1), None)] * k + [None] * q, mode=Mode.EXACT)
+        r = lp_solve(p, certify=True)
+        lps += 1
+        if r.status is not LPStatus.FEASIBLE or not r.certified:
+            return None
+    dim = n - matrix_rank(E, Mode.EXACT)
+    return AffineHull(dim, tuple(labels[i] for i in implicit), E, e,
+                      np.array(x, dtype=object), lps, Mode.EXACT)
+
+
+def _snapped(x: np.ndarray, E: np.ndarray, e: np.ndarray) -> list[Fraction] | None:
+    """``x`` moved exactly onto ``E x = e`` (exact rows, shape (k, n)), or None.
+
+    The coordinates of ``x`` are read at their binary values; a maximal independent set of
+    rows and as many pivot columns are picked by float QR with column pivoting, those
+    coordinates re-solved exactly (``flint.fmpq_mat``) with the others held, and every row of
+    ``E`` (dependent ones too) is then checked to hold exactly."""
+    import flint
+    from scipy.linalg import qr
+
+    n = x.shape[0]
+    xs = [Fraction(float(v)) for v in x]
+    if E.shape[0] == 0:
+        return xs
+    Ef = np.asarray(E, dtype=float)
+    _, R, prow = qr(Ef.T, mode="economic", pivoting=True)     # independent rows
+    d = np.abs(np.diagonal(R))
+    k = int(np.count_nonzero(d > 1e-9 * (d[0] if d.size else 1.0)))
+    if k == 0:
+        return xs if all(v == 0 for v in e) else None
+    rows = [int(i) for i in prow[:k]]
+    _, _, pcol = qr(Ef[rows], mode="economic", pivoting=True)   # as many pivot columns
+    J = [int(j) for j in pcol[:k]]
+    hold = [j for j in range(n) if j not in J]
+    M = flint.fmpq_mat(k, k, [_q(E[i][j]) for i in rows for j in J])
+    rhs = flint.fmpq_mat(k, 1, [_q(Fraction(e[i]) - sum((Fraction(E[i][j]) * xs[j]
+                                                         for j in hold), Fraction(0)))
+                                for i in rows])
+    try:
+        z = M.solve(rhs)
+    except ZeroDivisionError:
+        return None
+    for t, j in enumerate(J):
+        xs[j] = Fraction(int(z[t, 0].p), int(z[t, 0].q))
+    if any(v != 0 for v in _row_values(E, e, xs)):
+        return None
+    return xs
+
+
+def _row_values(A: np.ndarray, b: np.ndarray, x: Sequence[Fraction]) -> list[int]:
+    """Integers with the signs of ``a_i·x − b_i`` (exact rows scaled to integers, ``x`` over
+    one denominator, one ``fmpz_mat`` product)."""
+    import math
+
+    import flint
+
+    if A.shape[0] == 0:
+        return []
+    Dx = math.lcm(*(v.denominator for v in x))
+    X = [v.numerator * (Dx // v.denominator) for v in x]
+    ints: list[int] = []
+    for row, rhs in zip(A.tolist(), b.tolist(), strict=True):
+        fr = [Fraction(v) for v in (*row, rhs)]
+        L = math.lcm(*(v.denominator for v in fr))
+        ints += [v.numerator * (L // v.denominator) for v in fr[:-1]]
+        ints.append(-fr[-1].numerator * (L // fr[-1].denominator))
+    G = flint.fmpz_mat(A.shape[0], len(x) + 1, ints)
+    return [int(v) for v in (G * flint.fmpz_mat(len(x) + 1, 1, [*X, Dx])).entries()]
+
+
+def _q(v: Any) -> Any:
+    import flint
+
+    f = Fraction(v)
+    return flint.fmpq(f.numerator, f.denominator)

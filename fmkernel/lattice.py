@@ -3286,7 +3286,13 @@ def _with_dimensions(states: Sequence[ContactState], keys: Sequence[frozenset[in
         for cid in (s.exact_cells or s.cells):
             P = region([dim_cts[i] for i in sorted(C)], cells[cid], space)
             jobs.append((k, P.to_mode(Mode.EXACT) if out_mode is Mode.EXACT else P))
-    hulls = affine_hulls([P for _, P in jobs], solve_many_fn=run.dimension_batch)
+    if run.certify and out_mode is Mode.EXACT:      # float rounds, each answer proved exactly
+        from .dimension import certified_affine_hulls
+
+        hulls = certified_affine_hulls([P for _, P in jobs], backend=run.float_name)
+        run.stats.dimension_lps += sum(h.lp_count for h in hulls)
+    else:
+        hulls = affine_hulls([P for _, P in jobs], solve_many_fn=run.dimension_batch)
     best: dict[int, tuple[int, tuple[str, ...]]] = {}
     for (k, _), h in zip(jobs, hulls, strict=True):
         if k not in best or h.dimension > best[k][0]:

@@ -190,3 +190,52 @@ def test_lockstep_batches(mode: Mode) -> None:
     # is needed to see that row's slack.
     assert calls == [3, 2]
     assert [h.lp_count for h in got] == [2, 2, 1]
+
+
+def test_certified_hulls_by_hand_and_against_vertex_enumeration() -> None:
+    """certified_affine_hulls (float rounds, both halves proved exactly): the hand cases above
+    (segment: dim 1 with the x+y and z rows implicit; the combination x, y >= 0, x + y <= 0:
+    dim 1; the pinned tolerance: dim 1 with 'pin' and its lower bound; the empty polytope:
+    -1), with exact relative-interior points, and the random degenerate polytopes against
+    cdd's vertex enumeration."""
+    from fmkernel.dimension import certified_affine_hulls
+
+    s3 = Space((Variable("x"), Variable("y"), Variable("z", 0, 1)))
+    comb = HPolytope.from_rows(s3, ub=[({"x": -1}, 0), ({"y": -1}, 0), ({"x": 1, "y": 1}, 0)],
+                               labels_ub=["x>=0", "y>=0", "x+y<=0"], mode=Mode.EXACT)
+    st = Space((Variable("dx", -1, 1, kind="pose"),
+                Variable("tau", F(-1, 100), F(1, 100), kind="tolerance")))
+    pin = HPolytope.from_rows(st, ub=[({"tau": 1}, F(-1, 100))], labels_ub=["pin"],
+                              mode=Mode.EXACT)
+    sb = Space((Variable("x", 0, 1), Variable("y", 0, 1), Variable("z", 0, 1)))
+    empty = HPolytope.from_rows(sb, ub=[({"x": 1, "y": 1}, F(-1, 2))], mode=Mode.EXACT)
+    seg = _line_segment(Mode.EXACT)
+    got = certified_affine_hulls([seg, comb, pin, empty])
+    assert [h.dimension for h in got] == [1, 1, 1, -1]
+    assert set(got[0].implicit) == {"xy+", "xy-", "z+", "z-"}
+    assert set(got[1].implicit) == {"x>=0", "y>=0", "x+y<=0"}
+    assert set(got[2].implicit) == {"pin", "lower[tau]"}
+    px, py, pz = got[0].point
+    assert px + py == 1 and pz == 0 and px < 2 and -5 < py < 5     # exact, relative interior
+    assert all(isinstance(v, F) for v in got[0].point)
+    rng = np.random.default_rng(7)
+    s = Space(tuple(Variable(n, -2, 2) for n in ("x", "y", "z")))
+    polys, want = [], []
+    for _ in range(40):
+        k = int(rng.integers(1, 5))
+        rows = [(dict(zip("xyz", (int(v) for v in rng.integers(-3, 4, 3)), strict=True)),
+                 int(rng.integers(-2, 3))) for _ in range(k)]
+        rows = [(c, b) for c, b in rows if any(c.values())]
+        if not rows:
+            continue
+        if rng.random() < 0.5:
+            c, b = rows[0]
+            rows.append(({kk: -v for kk, v in c.items()}, -b))
+        if rng.random() < 0.3:
+            rows.append(({"x": -1, "y": -1, "z": -1}, -6))
+        P = HPolytope.from_rows(s, ub=rows, mode=Mode.EXACT)
+        polys.append(P)
+        want.append(_cdd_dimension(P))
+    got = certified_affine_hulls(polys)
+    assert [h.dimension for h in got] == want
+    assert [h.implicit for h in got] == [affine_hull(P).implicit for P in polys]

@@ -338,6 +338,15 @@ def test_slot_closing_tolerance_dimension_differs() -> None:
     assert (top.rank_dimension, top.dimension) == (1, 1)  # normals of rank 3; dz free
     differs = {s.key for s in lat.states if s.dimension_differs}
     assert differs == {frozenset(("c1", "c2")), frozenset(("c3", "c4"))}
+    # certified mode: decimal rows (c = 1/100) are scaled, the dimensions come from float
+    # rounds proved exactly (dimension.certified_affine_hulls) — the same hand answers
+    ects, ecells, _ = slot_example(C_, Mode.EXACT)
+    lc = contact_lattice(ects, ecells, certify=True)
+    assert lc.row_scales is not None
+    c12 = lc.state(("c1", "c2"))
+    assert c12 is not None and (c12.rank_dimension, c12.dimension) == (2, 1)
+    assert "lower[tau]" in c12.implicit
+    assert {s.key for s in lc.states if s.dimension_differs} == differs
 
 
 @pytest.mark.parametrize("eps", [F(1, 200), C_])
