@@ -1638,6 +1638,23 @@ def _exact_from_basis(C: frozenset[int], fv: Verdict, eqs: Sequence[_Eq], rows: 
     return None if got is None else got[0]
 
 
+def _hom_bound_rows(pool: _BinaryPool) -> tuple[list[list[Any]], list[str]]:
+    """The finite space bounds as homogenized rows ``(∓e_j, ±v, 0)·(x̃, λ, t) <= 0``
+    (``−x̃_j + lo_j λ <= 0``, ``x̃_j − hi_j λ <= 0``) and their labels."""
+    n = pool.space.dim
+    zero, one = Fraction(0), Fraction(1)
+    rows: list[list[Any]] = []
+    labels: list[str] = []
+    for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
+        for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
+            if v is not None:
+                e = [zero] * n
+                e[jj] = sign
+                rows.append([*e, v if sign < 0 else -v, zero])
+                labels.append(f"{name}[{pool.space.names[jj]}]")
+    return rows, labels
+
+
 def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
                      exact_cells: Sequence[HPolytope],
                      exact_blocks: Sequence[tuple[np.ndarray, np.ndarray, list[str]]]
@@ -1659,13 +1676,9 @@ def _hom_from_blocks(C: frozenset[int], j: int, pool: _BinaryPool,
     labels = (list(L.labels_ub) or [""] * L.A_ub.shape[0]) + [
         x for i in ins for x in exact_blocks[i][2]]
     rows: list[list[Any]] = [[*A[i], -b[i], zero] for i in range(A.shape[0])]
-    for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
-        for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
-            if v is not None:
-                e = [zero] * n
-                e[jj] = sign
-                rows.append([*e, v if sign < 0 else -v, zero])
-                labels.append(f"{name}[{space.names[jj]}]")
+    brows, blabels = _hom_bound_rows(pool)
+    rows += brows
+    labels += blabels
     B, d = pool.sep_exact[j]
     for k in range(len(pool.ids)):
         if k not in C:
@@ -2538,15 +2551,7 @@ class _HomRows:
         if parts is None:
             blocks = [hom(np.asarray(A).reshape(-1, n), b, zero) for A, b, _ in exact_blocks]
             block_labels = [lab for _, _, lab in exact_blocks]
-            brows: list[list[Any]] = []
-            bound_labels: list[str] = []
-            for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
-                for sign, v, name in ((-one, lo, "lower"), (one, hi, "upper")):
-                    if v is not None:
-                        e = [zero] * n
-                        e[jj] = sign
-                        brows.append([*e, v if sign < 0 else -v, zero])
-                        bound_labels.append(f"{name}[{space.names[jj]}]")
+            brows, bound_labels = _hom_bound_rows(pool)
             bounds = np.array(brows, dtype=object).reshape(-1, n + 2)
             parts = (blocks, block_labels, bounds, bound_labels, [ints(b) for b in blocks],
                      ints(bounds))
