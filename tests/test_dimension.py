@@ -7,6 +7,7 @@ with cddlib in rational arithmetic (dimension = rank of the vertex differences).
 from __future__ import annotations
 
 from fractions import Fraction as F
+from typing import Any
 
 import cdd
 import cdd.gmp
@@ -140,12 +141,12 @@ def _cdd_dimension(P: HPolytope) -> int:
                        Mode.EXACT) if diffs else 0
 
 
-def test_random_polytopes_agree_with_vertex_enumeration() -> None:
-    """Random boxed polytopes in R^3, many made degenerate on purpose (a row and its negation,
-    or a row pushed to touch the box corner), against cdd's vertex enumeration."""
+def _random_polytopes() -> list[tuple[list[Any], HPolytope]]:
+    """Random boxed polytopes in R^3 (seed 7), many made degenerate on purpose: a row and its
+    negation (an implicit equality), or a row that leaves only the box corner (2, 2, 2)."""
     rng = np.random.default_rng(7)
     s = Space(tuple(Variable(n, -2, 2) for n in ("x", "y", "z")))
-    degenerate = 0
+    out = []
     for _ in range(40):
         k = int(rng.integers(1, 5))
         rows = [(dict(zip("xyz", (int(v) for v in rng.integers(-3, 4, 3)), strict=True)),
@@ -158,7 +159,15 @@ def test_random_polytopes_agree_with_vertex_enumeration() -> None:
             rows.append(({kk: -v for kk, v in c.items()}, -b))
         if rng.random() < 0.3:  # the corner x = y = z = 2 only: x + y + z >= 6
             rows.append(({"x": -1, "y": -1, "z": -1}, -6))
-        P = HPolytope.from_rows(s, ub=rows, mode=Mode.EXACT)
+        out.append((rows, HPolytope.from_rows(s, ub=rows, mode=Mode.EXACT)))
+    return out
+
+
+def test_random_polytopes_agree_with_vertex_enumeration() -> None:
+    """Random boxed polytopes in R^3, many made degenerate on purpose (a row and its negation,
+    or a row pushed to touch the box corner), against cdd's vertex enumeration."""
+    degenerate = 0
+    for rows, P in _random_polytopes():
         want = _cdd_dimension(P)
         got = affine_hull(P)
         assert got.dimension == want, rows
@@ -218,24 +227,8 @@ def test_certified_hulls_by_hand_and_against_vertex_enumeration() -> None:
     px, py, pz = got[0].point
     assert px + py == 1 and pz == 0 and px < 2 and -5 < py < 5     # exact, relative interior
     assert all(isinstance(v, F) for v in got[0].point)
-    rng = np.random.default_rng(7)
-    s = Space(tuple(Variable(n, -2, 2) for n in ("x", "y", "z")))
-    polys, want = [], []
-    for _ in range(40):
-        k = int(rng.integers(1, 5))
-        rows = [(dict(zip("xyz", (int(v) for v in rng.integers(-3, 4, 3)), strict=True)),
-                 int(rng.integers(-2, 3))) for _ in range(k)]
-        rows = [(c, b) for c, b in rows if any(c.values())]
-        if not rows:
-            continue
-        if rng.random() < 0.5:
-            c, b = rows[0]
-            rows.append(({kk: -v for kk, v in c.items()}, -b))
-        if rng.random() < 0.3:
-            rows.append(({"x": -1, "y": -1, "z": -1}, -6))
-        P = HPolytope.from_rows(s, ub=rows, mode=Mode.EXACT)
-        polys.append(P)
-        want.append(_cdd_dimension(P))
+    polys = [P for _, P in _random_polytopes()]
+    want = [_cdd_dimension(P) for P in polys]
     got = certified_affine_hulls(polys)
     assert [h.dimension for h in got] == want
     assert [h.implicit for h in got] == [affine_hull(P).implicit for P in polys]
