@@ -81,7 +81,7 @@ import math
 import shutil
 import subprocess
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
@@ -3359,8 +3359,12 @@ def strict_problem(in_c: Sequence[Contact], others: Sequence[Contact], cell: Cel
                            labels_eq=P.labels_eq, labels_ub=labels)
 
 
-def lattice_certificate(lattice: Lattice) -> dict[str, Any]:
+def lattice_certificate(lattice: Lattice, states: Collection[frozenset[str]] | None = None
+                        ) -> dict[str, Any]:
     """A ``fmkernel-certificate`` object with one exact item per verdict claim.
+
+    ``states`` (contact-id sets) limits the items to those states' verdicts (the plan
+    certificate needs only the states of its paths).
 
     Items (kind ``"lp-feasibility"``, checked by ``fmkernel check-certificate``), with ids
     ``"{c1,c3} in L: exact"`` and so on:
@@ -3390,6 +3394,8 @@ def lattice_certificate(lattice: Lattice) -> dict[str, Any]:
     items: list[dict[str, Any]] = []
     unsupported: list[str] = []
     for st in (*lattice.states, *lattice.invalid):
+        if states is not None and st.key not in states:
+            continue
         in_c = [cts[i] for i in st.contacts]
         others = [c for i, c in cts.items() if i not in st.contacts]
         for v in st.verdicts:

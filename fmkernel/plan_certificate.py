@@ -327,7 +327,7 @@ def certificate_items(report: PipelineReport) -> list[dict[str, Any]]:
                 if other.critical_point == c.critical_point for n in other.path.nodes
                 if n is not None}
         prefixes = [f"{{{','.join(n.contacts)}}} in " for n in c.lattice.states if n.key in keys]
-        for it in lattice_certificate(c.lattice)["items"]:
+        for it in lattice_certificate(c.lattice, keys)["items"]:
             if any(it["id"].startswith(pf) for pf in prefixes):
                 it = {**it, "id": f"lattice/{c.critical_point}/{it['id']}"}
                 items.append(_with_derivation(it, geo, _lattice_derivation(

@@ -173,3 +173,10 @@ def test_contact_lattice_scales_exact_decimal_inputs_and_exports_original_rows()
         n += 1
     assert n > 0                              # (an exact item proves validity as well)
     assert proved == {s.key for s in lat.states if s.valid}
+    # the plan certificate asks only for its paths' states
+    two = {frozenset(), frozenset(("P1", "P2"))}
+    some = lattice_certificate(lat, two)
+    assert {frozenset(i for i in it["id"].split("}")[0].lstrip("{").split(",") if i)
+            for it in some["items"]} == two
+    assert some["items"] == [it for it in cert["items"]
+                             if it["id"].startswith(("{} in ", "{P1,P2} in "))]
