@@ -1041,11 +1041,20 @@ def test_reused_certificates_check_and_match_brute_force() -> None:
     assert kinds.get("valid", 0) > 0 and kinds.get("not-exact", 0) > 0
 
 
+def _cell0_hom_rows(cts: Sequence[Contact], cells: Sequence[Cell], space: Space,
+                    pool: Any) -> Any:
+    """The homogenized rows (``_HomRows``) of cell 0 from the exact cells and contact blocks."""
+    from fmkernel.lattice import _exact_block, _exact_cell, _HomRows
+
+    return _HomRows(0, pool, [_exact_cell(c, space) for c in cells],
+                    [_exact_block(c, space) for c in cts])
+
+
 def test_motzkin_vector_re_embedded_in_supersets() -> None:
     """Lemma 4: a proved Motzkin vector of "C not exact" re-embedded in the rows of every
     D ⊇ C is a checkable certificate exactly when its support is not inside D (then D is
     not exact by brute force); when the support is inside D no vector is produced."""
-    from fmkernel.lattice import Certificate, _BinaryPool, _check_inputs, _HomRows
+    from fmkernel.lattice import Certificate, _BinaryPool, _check_inputs
 
     checked = refused = 0
     for seed in range(12):
@@ -1054,14 +1063,7 @@ def test_motzkin_vector_re_embedded_in_supersets() -> None:
         truth = brute_force(cts, cells)
         ids = [c.id for c in cts]
         space = _check_inputs(cts, cells)
-        ex_cells = [c.polytope.lift(space).to_mode(Mode.EXACT) for c in cells]
-        ex_blocks = []
-        for c in cts:
-            H = c.polytope.lift(space).to_mode(Mode.EXACT)
-            ex_blocks.append((np.concatenate([H.A_eq, -H.A_eq, H.A_ub]),
-                              np.concatenate([H.b_eq, -H.b_eq, H.b_ub]),
-                              ["<=", ">=", *(H.labels_ub or [""] * H.A_ub.shape[0])]))
-        rows = _HomRows(0, _BinaryPool(cts, cells, space), ex_cells, ex_blocks)
+        rows = _cell0_hom_rows(cts, cells, space, _BinaryPool(cts, cells, space))
         sep_row = [cells[0].separation[i] for i in ids]
         for s in lat.states:
             for v in s.verdicts:
@@ -1192,7 +1194,6 @@ def test_basis_vertex_exact_witness_and_its_rejections() -> None:
         _check_inputs,
         _exact_from_vertex,
         _FloatRows,
-        _HomRows,
         _valid_from_vertex,
     )
 
@@ -1201,14 +1202,7 @@ def test_basis_vertex_exact_witness_and_its_rejections() -> None:
     assert space.names[:2] == ("dx", "dz")
     pool = _BinaryPool(cts, cells, space)
     assert pool.ok
-    ex_cells = [c.polytope.lift(space).to_mode(Mode.EXACT) for c in cells]
-    ex_blocks = []
-    for c in cts:
-        H = c.polytope.lift(space).to_mode(Mode.EXACT)
-        ex_blocks.append((np.concatenate([H.A_eq, -H.A_eq, H.A_ub]),
-                          np.concatenate([H.b_eq, -H.b_eq, H.b_ub]),
-                          ["<=", ">=", *(H.labels_ub or [""] * H.A_ub.shape[0])]))
-    rows = _HomRows(0, pool, ex_cells, ex_blocks)
+    rows = _cell0_hom_rows(cts, cells, space, pool)
     model = _FloatRows(cts, cells, space).hot_model(cts, cells[0], 0, space)
     C = frozenset({0})
     r = model.solve(C)
