@@ -855,12 +855,9 @@ def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
         return None
     y = np.concatenate([np.asarray(f.eq, dtype=float).reshape(p.m_eq),
                         np.maximum(np.asarray(f.ub, dtype=float)[:p.m_ub], 0.0)])
-    if not np.all(np.isfinite(y)):
+    S = _float_support(y)
+    if S is None:
         return None
-    top = float(np.abs(y).max(initial=0.0))
-    if not top > 0.0:
-        return None
-    S = np.flatnonzero(np.abs(y) > 1e-9 * top).tolist()
     A = np.concatenate([p.A_eq, p.A_ub], axis=0)
     col = y[S] @ A[S]
     scale = float((np.abs(y[S]) @ np.abs(A[S])).max(initial=0.0))
@@ -879,6 +876,18 @@ def _invalid_on_support(r: LPResult, p: LPProblem) -> Certificate | None:
         LPResult(LPStatus.INFEASIBLE, backend=f"certified({r.backend})", exact=True,
                  certified=True, native_status=r.native_status,
                  message="Farkas vector on the support of the dual ray, recomputed exactly"))
+
+
+def _float_support(y: np.ndarray) -> list[int] | None:
+    """Indices of the float multipliers ``y`` above ``1e-9`` of the largest, or None when
+    ``y`` is not finite or all zero."""
+    if not np.all(np.isfinite(y)):
+        return None
+    top = float(np.abs(y).max(initial=0.0))
+    if not top > 0.0:
+        return None
+    out: list[int] = np.flatnonzero(np.abs(y) > 1e-9 * top).tolist()
+    return out
 
 
 def _int_vector_floats(vec: Sequence[int]) -> tuple[np.ndarray, int]:
@@ -1733,12 +1742,9 @@ def _motzkin_from_duals(C: frozenset[int], j: int, model: Any, row_dual: np.ndar
     parts.append(np.array([u[model.i_slack + k] for k in range(len(pool.ids)) if k not in C],
                           dtype=float))
     y = np.concatenate([u[:q], *parts])
-    if not np.all(np.isfinite(y)):
+    S = _float_support(y)
+    if S is None:
         return None
-    top = float(np.abs(y).max(initial=0.0))
-    if not top > 0.0:
-        return None
-    S = np.flatnonzero(np.abs(y) > 1e-9 * top).tolist()
     if rows is not None:
         return _motzkin_on_support(C, y, S, rows)
     hom = _hom_from_blocks(C, j, pool, exact_cells, exact_blocks)
