@@ -191,6 +191,18 @@ def _cone_on_free_side(part: Any, vertex: str, normal: np.ndarray, tol: float) -
     return True
 
 
+def _contacts_by_vertex(primitive: Sequence[Any]) -> dict[tuple[str, str], list[int]]:
+    """Indices of the vertex contacts, by the vertex that makes them: ``("moving", vertex)``
+    for vertex–face contacts, ``("stationary", vertex)`` for face–vertex ones."""
+    by_vertex: dict[tuple[str, str], list[int]] = {}
+    for i, pc in enumerate(primitive):
+        if pc.type in _VERTEX_MOVING:
+            by_vertex.setdefault(("moving", pc.moving), []).append(i)
+        elif pc.type in _VERTEX_STATIONARY:
+            by_vertex.setdefault(("stationary", pc.stationary), []).append(i)
+    return by_vertex
+
+
 def contact_groups(primitive: Sequence[Any], tol: float = 1e-9,
                    parts: tuple[Any, Any] | None = None) -> list[AxisGroup]:
     """Group the primitive contacts by pair of locally convex pieces (module docstring).
@@ -211,12 +223,7 @@ def contact_groups(primitive: Sequence[Any], tol: float = 1e-9,
     list of AxisGroup
         Every contact in exactly one group.
     """
-    by_vertex: dict[tuple[str, str], list[int]] = {}
-    for i, pc in enumerate(primitive):
-        if pc.type in _VERTEX_MOVING:
-            by_vertex.setdefault(("moving", pc.moving), []).append(i)
-        elif pc.type in _VERTEX_STATIONARY:
-            by_vertex.setdefault(("stationary", pc.stationary), []).append(i)
+    by_vertex = _contacts_by_vertex(primitive)
     groups: list[AxisGroup] = []
     grouped: set[int] = set()
     for (side, vertex), members in by_vertex.items():
@@ -292,12 +299,7 @@ def unbuilt_unions(primitive: Sequence[Any], parts: tuple[Any, Any] | None = Non
         One reason per configuration found (empty: LEGAL is built).
     """
     out: list[str] = []
-    by_vertex: dict[tuple[str, str], list[int]] = {}
-    for i, pc in enumerate(primitive):
-        if pc.type in _VERTEX_MOVING:
-            by_vertex.setdefault(("moving", pc.moving), []).append(i)
-        elif pc.type in _VERTEX_STATIONARY:
-            by_vertex.setdefault(("stationary", pc.stationary), []).append(i)
+    by_vertex = _contacts_by_vertex(primitive)
     for (_, vertex), members in by_vertex.items():
         feats: list[Mapping[str, Any]] = []
         for i in members:
