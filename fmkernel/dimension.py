@@ -36,7 +36,7 @@ import numpy as np
 
 from .errors import FmkernelError
 from .lp import LPProblem, LPResult, LPStatus, solve
-from .numbers import Mode, as_exact_array, to_fmpq_mat
+from .numbers import Mode, as_exact_array, fmpq_to_fraction, to_fmpq, to_fmpq_mat
 from .polytope import HPolytope
 
 __all__ = [
@@ -444,8 +444,8 @@ def _snapped(x: np.ndarray, E: np.ndarray, e: np.ndarray) -> list[Fraction] | No
     _, _, pcol = qr(Ef[rows], mode="economic", pivoting=True)   # as many pivot columns
     J = [int(j) for j in pcol[:k]]
     hold = [j for j in range(n) if j not in J]
-    M = flint.fmpq_mat(k, k, [_q(E[i][j]) for i in rows for j in J])
-    rhs = flint.fmpq_mat(k, 1, [_q(Fraction(e[i]) - sum((Fraction(E[i][j]) * xs[j]
+    M = flint.fmpq_mat(k, k, [to_fmpq(E[i][j]) for i in rows for j in J])
+    rhs = flint.fmpq_mat(k, 1, [to_fmpq(Fraction(e[i]) - sum((Fraction(E[i][j]) * xs[j]
                                                          for j in hold), Fraction(0)))
                                 for i in rows])
     try:
@@ -453,7 +453,7 @@ def _snapped(x: np.ndarray, E: np.ndarray, e: np.ndarray) -> list[Fraction] | No
     except ZeroDivisionError:
         return None
     for t, j in enumerate(J):
-        xs[j] = Fraction(int(z[t, 0].p), int(z[t, 0].q))
+        xs[j] = fmpq_to_fraction(z[t, 0])
     if any(v != 0 for v in _row_values(E, e, xs)):
         return None
     return xs
@@ -478,10 +478,3 @@ def _row_values(A: np.ndarray, b: np.ndarray, x: Sequence[Fraction]) -> list[int
         ints.append(-fr[-1].numerator * (L // fr[-1].denominator))
     G = flint.fmpz_mat(A.shape[0], len(x) + 1, ints)
     return [int(v) for v in (G * flint.fmpz_mat(len(x) + 1, 1, [*X, Dx])).entries()]
-
-
-def _q(v: Any) -> Any:
-    import flint
-
-    f = Fraction(v)
-    return flint.fmpq(f.numerator, f.denominator)

@@ -164,10 +164,6 @@ def hint_from_result(problem: LPProblem, r: LPResult) -> list[ColumnKey]:
     return keys
 
 
-def _q(v: Any) -> Fraction:
-    return Fraction(int(v.p), int(v.q))
-
-
 def decide_feasibility(problem: LPProblem, hint: Sequence[ColumnKey] = (),
                        max_pivots: int = MAX_PIVOTS) -> SimplexOutcome | None:
     """Decide exactly whether ``problem`` (no objective) is feasible (see the module doc).

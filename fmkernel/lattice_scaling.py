@@ -90,18 +90,15 @@ def _key(values: Sequence[Any]) -> RowKey:
                  for v in values)
 
 
-def _binary(v: Fraction) -> bool:
-    d = v.denominator
-    return d & (d - 1) == 0 and abs(v.numerator) < _BINARY
-
-
 def needs_scaling(contacts: Sequence[Any], cells: Sequence[Any]) -> bool:
     """True when the inputs are exact and some contact or cell number is not a binary float."""
+    from .lattice import _is_binary
+
     polys = [*(c.polytope for c in contacts), *(c.separated for c in contacts),
              *(c.polytope for c in cells)]
     if any(P.mode is not Mode.EXACT for P in polys):
         return False
-    return not all(_binary(Fraction(v)) for P in polys
+    return not all(_is_binary(Fraction(v)) for P in polys
                    for arr in (P.A_eq, P.b_eq, P.A_ub, P.b_ub) for v in arr.ravel())
 
 
