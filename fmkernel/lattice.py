@@ -77,11 +77,13 @@ formal element when it is not valid).  Adjacency joins valid sets that differ by
 
 from __future__ import annotations
 
+import gc
 import math
 import shutil
 import subprocess
 import time
 from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
@@ -333,6 +335,42 @@ class Certificate:
     kind: str
     problem: LPProblem
     result: LPResult
+
+
+class _DeferredCertificate(Certificate):
+    """A :class:`Certificate` of a lemma of :func:`_certify_reused`, assembled when first read.
+
+    A lemma decides its verdict from proofs already made, by exact arithmetic on masks and
+    supports; writing the certificate out (the problem's rows and the re-embedded vector,
+    object arrays of Fractions) is left to whoever reads ``problem`` or ``result`` (export,
+    JSON, checks).  ``build`` runs once, on the first read; its answer is then kept."""
+
+    _build: Callable[[], tuple[LPProblem, LPResult]] | None
+    _built: tuple[LPProblem, LPResult] | None
+
+    def __init__(self, claim: str, kind: str,
+                 build: Callable[[], tuple[LPProblem, LPResult]]) -> None:
+        object.__setattr__(self, "claim", claim)
+        object.__setattr__(self, "kind", kind)
+        object.__setattr__(self, "_build", build)
+        object.__setattr__(self, "_built", None)
+
+    def _get(self) -> tuple[LPProblem, LPResult]:
+        got = self._built
+        if got is None:
+            assert self._build is not None
+            got = self._build()
+            object.__setattr__(self, "_built", got)
+            object.__setattr__(self, "_build", None)
+        return got
+
+    @property
+    def problem(self) -> LPProblem:
+        return self._get()[0]
+
+    @property
+    def result(self) -> LPResult:
+        return self._get()[1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -2740,9 +2778,13 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
     if not hit:
         return None
     w = pr.points[hit[0]]
-    res = LPResult(LPStatus.FEASIBLE, witness=w, exact=True, certified=True,
-                   backend="certified(lemma)", message="a proved point of a superset's region")
-    valid = Certificate("valid", "witness", pool.region(C, j), res)
+
+    def valid_cert() -> tuple[LPProblem, LPResult]:
+        return pool.region(C, j), LPResult(
+            LPStatus.FEASIBLE, witness=w, exact=True, certified=True,
+            backend="certified(lemma)", message="a proved point of a superset's region")
+
+    valid = _DeferredCertificate("valid", "witness", valid_cert)
     if c == full:
         return Verdict(fv.cell, True, True, None, w, (valid,))
     if fv.exact:
@@ -2759,19 +2801,27 @@ def _reuse_motzkin(C: frozenset[int], j: int, ctx: _CertContext) -> Certificate 
     if not pr.mz_masks:
         return None
     c = _mask(C)
+    sep_row, ids = ctx.sep_row, ctx.pool.ids
     for i in _masks_where(pr.mz_masks, c, False):
+        # mz_support: the contacts with POSITIVE weight z_l, so some l ∉ C keeps z_l > 0 and
+        # the re-embedded vector's t-column weight Σ_{l∉C} z_l is positive (lemma 4)
         if not pr.mz_support[i] & ~c:
             continue
         src, f = pr.motzkin[i]
         rows = pr.hom_rows(j, ctx)
-        g = rows.embed(src, f, C, ctx.sep_row)
-        if g is None:
-            continue
-        res = LPResult(LPStatus.INFEASIBLE, farkas=g, backend="certified(lemma)", exact=True,
-                       certified=True, message="Motzkin vector of the proved subset {"
-                       + ", ".join(ctx.pool.ids[k] for k in sorted(src))
-                       + "} re-embedded (weight on contacts of C moved onto the cell rows)")
-        return Certificate("not-exact", "farkas", rows.problem(C), res)
+
+        def build(src: frozenset[int] = src, f: Farkas = f, rows: _HomRows = rows
+                  ) -> tuple[LPProblem, LPResult]:
+            g = rows.embed(src, f, C, sep_row)
+            if g is None:       # excluded by the support test above
+                raise RuntimeError("lemma 4: no positive weight left outside the contact set")
+            return rows.problem(C), LPResult(
+                LPStatus.INFEASIBLE, farkas=g, backend="certified(lemma)", exact=True,
+                certified=True, message="Motzkin vector of the proved subset {"
+                + ", ".join(ids[k] for k in sorted(src))
+                + "} re-embedded (weight on contacts of C moved onto the cell rows)")
+
+        return _DeferredCertificate("not-exact", "farkas", build)
     return None
 
 
@@ -2793,12 +2843,16 @@ def _record_proofs(v: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
         pr.exact_masks.append(c)
         pr.exact_points.append(list(v.witness))
     for cert in v.certificates:
-        if (cert.claim == "not-exact" and cert.kind == "farkas" and cert.result.farkas is not None
+        # a re-embedded vector (lemma 4) is not kept: every D it would serve, its source
+        # (a subset of C with the same positive weights outside D) serves too
+        if (cert.claim == "not-exact" and cert.kind == "farkas"
+                and not isinstance(cert, _DeferredCertificate)
+                and cert.result.farkas is not None
                 and cert.result.backend in ("certified(highs-hot)", "certified(lemma)")):
             f = cert.result.farkas
             out = [k for k in range(N) if k not in C]
             zs = f.ub[len(f.ub) - len(out):]
-            sup = _mask(k for k, zk in zip(out, zs, strict=True) if zk)
+            sup = _mask(k for k, zk in zip(out, zs, strict=True) if zk > 0)
             pr.mz_masks.append(c)
             pr.mz_support.append(sup)
             pr.motzkin.append((C, f))
@@ -3027,6 +3081,24 @@ def _cell_base(cell: Cell, space: Space) -> LPProblem:
     return max_slack_problem([], [], cell, space)
 
 
+@contextmanager
+def _cyclic_gc_paused() -> Iterator[None]:
+    """Hold the cyclic garbage collector while a lattice is built (restored on exit).
+
+    Enumeration allocates tens of thousands of long-lived objects (verdicts, witnesses,
+    certificates) and no garbage cycles of note; each time the heap grows by a quarter the
+    collector would traverse the WHOLE process heap (every module's objects: about 60 ms for
+    a certified 16-contact lattice, 10-20% of its time).  Reference counting still frees
+    everything; cycles, if any, wait for the next collection after the lattice is built."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def contact_lattice(
     contacts: Sequence[Contact],
     cells: Sequence[Cell],
@@ -3068,15 +3140,23 @@ def contact_lattice(
     -------
     Lattice
     """
+    with _cyclic_gc_paused():
+        return _contact_lattice(contacts, cells, mode, certify, backend, dimensions,
+                                critical_point, scale_rows)
+
+
+def _contact_lattice(contacts: Sequence[Contact], cells: Sequence[Cell], mode: Mode,
+                     certify: bool, backend: str | None, dimensions: bool,
+                     critical_point: str | None, scale_rows: bool) -> Lattice:
+    """:func:`contact_lattice` (its body, run with the cyclic collector held)."""
     if certify and mode is not Mode.EXACT and scale_rows:
         from .lattice_scaling import integer_scaled, needs_scaling
 
         if needs_scaling(contacts, cells):
             scaled = integer_scaled(contacts, cells, _check_inputs(contacts, cells))
             if scaled is not None:
-                lat = contact_lattice(scaled[0], scaled[1], mode=mode, certify=True,
-                                      backend=backend, dimensions=dimensions,
-                                      critical_point=critical_point, scale_rows=False)
+                lat = _contact_lattice(scaled[0], scaled[1], mode, True, backend,
+                                       dimensions, critical_point, False)
                 return replace(lat, contacts=tuple(contacts), cells=tuple(cells),
                                row_scales=scaled[2])
     t0 = time.perf_counter()
