@@ -172,6 +172,13 @@ def fraction_vector_to_integers(values: Sequence[Any]) -> tuple[list[int], int]:
     return _fraction_integers([parse_exact(v) for v in values])
 
 
+def _exact_list(values: list[Any]) -> list[Fraction]:
+    """``values`` read with :func:`parse_exact` (a list of Fractions is returned as it is)."""
+    if all(type(v) is Fraction for v in values):
+        return values
+    return [parse_exact(v) for v in values]
+
+
 def exact_system(problem: LPProblem) -> ExactSystem:
     """The :class:`ExactSystem` of a problem (cached per problem object).
 
@@ -192,9 +199,12 @@ def exact_system(problem: LPProblem) -> ExactSystem:
     if problem.is_exact:
         flat: list[Fraction] = []
         for A, b in ((problem.A_eq, problem.b_eq), (problem.A_ub, problem.b_ub)):
-            for i in range(A.shape[0]):
-                flat.extend(parse_exact(v) for v in A[i])
-                flat.append(-parse_exact(b[i]))
+            # [A | −b] row by row, read exactly (Fractions as they are)
+            av = _exact_list(np.asarray(A, dtype=object).reshape(-1).tolist())
+            bv = _exact_list(np.asarray(b, dtype=object).reshape(-1).tolist())
+            for i, bi in enumerate(bv):
+                flat.extend(av[i * n:(i + 1) * n])
+                flat.append(-bi)
         flat.extend(parse_exact(problem.lower[j]) for j in lo_idx)
         flat.extend(parse_exact(problem.upper[j]) for j in hi_idx)
         ints, D = _fraction_integers(flat)

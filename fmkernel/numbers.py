@@ -229,8 +229,12 @@ def as_exact_array(data: Any, *, source: str | None = None, field: str | None = 
         src = np.asarray(data, dtype=object)
         out = np.empty(src.shape, dtype=object)
         flat = out.reshape(-1)
-        for i, v in enumerate(src.reshape(-1)):
-            flat[i] = parse_exact(v, source=source, field=field)
+        vals = src.reshape(-1).tolist()
+        if all(type(v) is Fraction for v in vals):     # already exact: kept as they are
+            flat[:] = vals
+        else:
+            for i, v in enumerate(vals):
+                flat[i] = parse_exact(v, source=source, field=field)
     out.flags.writeable = False
     return out
 
@@ -243,8 +247,17 @@ def as_float_array(data: Any, *, source: str | None = None, field: str | None = 
         src = np.asarray(data, dtype=object)
         arr = np.empty(src.shape, dtype=float)
         flat = arr.reshape(-1)
-        for i, v in enumerate(src.reshape(-1)):
-            flat[i] = parse_float(v, source=source, field=field)
+        vals = src.reshape(-1).tolist()
+        fast = all(type(v) is Fraction for v in vals)
+        if fast:
+            # float(q) is q.numerator / q.denominator (correctly rounded true division)
+            try:
+                flat[:] = [v.numerator / v.denominator for v in vals]
+            except OverflowError:
+                fast = False                # the loop below names the value
+        if not fast:
+            for i, v in enumerate(vals):
+                flat[i] = parse_float(v, source=source, field=field)
     if not np.all(np.isfinite(arr)):
         raise InputError("NaN or infinite value", source=source, field=field,
                          fix="give finite numbers")

@@ -143,7 +143,7 @@ class HPolytope:
 
     def lift(self, space: Space) -> HPolytope:
         """Embed into a larger space (which must contain every variable of this one)."""
-        if space == self.space:
+        if space is self.space or space == self.space:
             return self
         cols = space.embed_columns(self.space)
         dt = float if self.mode is Mode.FLOAT else object

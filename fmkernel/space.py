@@ -112,17 +112,19 @@ class Space:
 
     def join(self, other: Space) -> Space:
         """This space plus the variables of ``other`` it lacks (same-named variables must agree)."""
+        if other is self or other.variables is self.variables:
+            return self
         extra = []
         for v in other.variables:
             if v.name in self._index:
                 mine = self.variables[self._index[v.name]]
-                if mine != v:
+                if mine is not v and mine != v:
                     raise InputError(
                         f"variable {v.name!r} is defined differently in the two spaces "
                         f"({mine} vs {v})", fix="use one definition of each variable")
             else:
                 extra.append(v)
-        return self.extend(extra)
+        return self.extend(extra) if extra else self
 
     def with_bounds(self, bounds: Mapping[str, tuple[Any, Any]]) -> Space:
         """A copy with the bounds of the named variables replaced."""

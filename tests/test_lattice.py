@@ -1023,8 +1023,10 @@ def test_reused_certificates_check_and_match_brute_force() -> None:
     every such certificate re-checks with Fractions and with ``check-certificate``, and the
     certified lattice equals the brute force."""
     from fmkernel.certificate import check_certificate, dumps_certificate, load_certificate
+    from fmkernel.lattice import _DeferredCertificate
 
     kinds: dict[str, int] = {}
+    deferred = 0
     for seed in range(12):
         cts, cells = random_example(seed)
         lat = contact_lattice(cts, cells, certify=True, dimensions=False)
@@ -1033,12 +1035,54 @@ def test_reused_certificates_check_and_match_brute_force() -> None:
             for v in s.verdicts:
                 assert v.certificates, (seed, s.contacts)
                 for c in v.certificates:
+                    if isinstance(c, _DeferredCertificate):
+                        # assembled on the first read, then kept
+                        deferred += 1
+                        assert c._built is None
+                        first = c.problem
+                        assert c.problem is first and c._build is None
                     _check_certificate(c)
                     if c.result.backend == "certified(lemma)":
                         kinds[c.claim] = kinds.get(c.claim, 0) + 1
         cert = lattice_certificate(lat)
         assert check_certificate(load_certificate(dumps_certificate(cert))).valid, seed
     assert kinds.get("valid", 0) > 0 and kinds.get("not-exact", 0) > 0
+    assert deferred > 0
+
+
+def test_cyclic_collector_held_while_a_lattice_is_built_and_restored() -> None:
+    """contact_lattice holds the cyclic garbage collector while it runs and leaves it as it
+    found it: enabled after a normal return and after an input error, still disabled when it
+    was disabled before."""
+    import gc
+
+    import fmkernel.lattice as lattice_mod
+
+    seen: list[bool] = []
+    real = lattice_mod._check_inputs
+
+    def spy(contacts: Any, cells: Any) -> Space:
+        seen.append(gc.isenabled())
+        return real(contacts, cells)
+
+    cts, cells, _ = slot_example(F(1, 10))
+    assert gc.isenabled()
+    lattice_mod._check_inputs = spy
+    try:
+        contact_lattice(cts, cells, dimensions=False)
+        assert seen and not any(seen)          # held inside
+        assert gc.isenabled()                  # restored
+        with pytest.raises(InputError):
+            contact_lattice(cts, [], dimensions=False)
+        assert gc.isenabled()
+        gc.disable()
+        try:
+            contact_lattice(cts, cells, dimensions=False)
+            assert not gc.isenabled()          # a caller's choice is kept
+        finally:
+            gc.enable()
+    finally:
+        lattice_mod._check_inputs = real
 
 
 def _cell0_hom_rows(cts: Sequence[Contact], cells: Sequence[Cell], space: Space,
