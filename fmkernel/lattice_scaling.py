@@ -86,45 +86,124 @@ class RowScales:
 def _key(values: Sequence[Any]) -> RowKey:
     """A row as a dict key: integral Fractions as ints (ints and floats hash and compare
     fast with each other; equal numbers of any type hash equal), other numbers as they are."""
-    return tuple(v.numerator if isinstance(v, Fraction) and v.denominator == 1 else v
-                 for v in values)
+    return tuple([v.numerator if isinstance(v, Fraction) and v.denominator == 1 else v
+                  for v in values])
 
 
 def needs_scaling(contacts: Sequence[Any], cells: Sequence[Any]) -> bool:
-    """True when the inputs are exact and some contact or cell number is not a binary float."""
+    """True when the inputs are exact and some contact or cell number is not a binary float.
+
+    A number is binary as :func:`fmkernel.lattice._is_binary` decides; its first test (a
+    53-bit numerator over a power-of-two denominator) is made here on the Fraction itself,
+    so that the common case calls nothing."""
     from .lattice import _is_binary
 
     polys = [*(c.polytope for c in contacts), *(c.separated for c in contacts),
              *(c.polytope for c in cells)]
     if any(P.mode is not Mode.EXACT for P in polys):
         return False
-    return not all(_is_binary(Fraction(v)) for P in polys
-                   for arr in (P.A_eq, P.b_eq, P.A_ub, P.b_ub) for v in arr.ravel())
+    for P in polys:
+        for arr in (P.A_eq, P.b_eq, P.A_ub, P.b_ub):
+            for v in arr.ravel().tolist():
+                if type(v) is not Fraction:
+                    if not _is_binary(Fraction(v)):
+                        return True
+                    continue
+                d = v.denominator
+                if d & (d - 1) == 0 and -_BINARY < v.numerator < _BINARY and d <= 2**1022:
+                    continue
+                if not _is_binary(v):
+                    return True
+    return False
 
 
-def _scale_poly(P: HPolytope, names: Sequence[str], table: dict[RowKey, Fraction]
+class _Fractions(dict[int, Fraction]):
+    """The one integral Fraction of each int (made when first asked for)."""
+
+    def __missing__(self, v: int) -> Fraction:
+        q = self[v] = Fraction(v)
+        return q
+
+
+def _scale_row(row: list[Fraction], cols: Sequence[int] | None, table: dict[RowKey, int],
+               fractions: _Fractions) -> list[Fraction] | None:
+    """``row`` (coefficients, then right-hand side) times its factor (:func:`integer_scaled`),
+    or None when a scaled number is ``2^53`` or more; ``row`` itself when its factor is 1.
+
+    Works in Python ints: ``n_k / d_k`` times ``f = lcm(d)`` is the int ``n_k (f // d_k)``.
+    ``table`` (the factors as ints) gets the scaled row's key and its negation; ``cols``
+    places the row's numbers at the lattice variables (None: the row is over them)."""
+    nd = [q.as_integer_ratio() for q in row]
+    f = math.lcm(*[d for _, d in nd])
+    vals = [n for n, _ in nd] if f == 1 else [n * (f // d) for n, d in nd]
+    scaled = f != 1
+    while True:
+        if max(vals) >= _BINARY or min(vals) <= -_BINARY:
+            return None
+        key = (tuple(vals) if cols is None else
+               (*[vals[c] if c >= 0 else 0 for c in cols], vals[-1]))
+        neg = tuple([-v for v in key])
+        # the same constraint may come scaled differently (a separation row is a multiple of
+        # its C-surface): double f until the scaled row names its factor
+        if table.get(key, f) == f and table.get(neg, f) == f:
+            break
+        f *= 2
+        vals = [2 * v for v in vals]
+        scaled = True
+    table[key] = table[neg] = f
+    return [fractions[v] for v in vals] if scaled else row
+
+
+def _scale_poly(P: HPolytope, names: Sequence[str], table: dict[RowKey, int],
+                fractions: _Fractions,
+                memo: dict[tuple[str, ...], dict[Any, tuple[list[Fraction], bool]]]
                 ) -> HPolytope | None:
-    pos = {v: k for k, v in enumerate(P.space.names)}
+    """``P`` with every row times its factor (:func:`_scale_row`), or None (``2^53``).
+
+    The arrays hold Fractions, as exact polytopes do (a row of factor 1 keeps its own; an
+    array none of whose rows changes is kept).  ``memo`` keeps each scaled row by the
+    identities of its numbers: a row given again (a cell repeats its contacts' separated
+    rows, the same objects) scales as the first time did, since ``table`` only gains keys."""
+    own_names = P.space.names
+    cols = None
+    if own_names != tuple(names):
+        pos = {v: k for k, v in enumerate(own_names)}
+        cols = [pos.get(v, -1) for v in names]   # -1: a lattice variable P does not have
+    seen = memo.setdefault(own_names, {})
     out = []
     for A, b in ((P.A_eq, P.b_eq), (P.A_ub, P.b_ub)):
-        A2, b2 = A.copy(), b.copy()
-        for i in range(A.shape[0]):
-            row = [Fraction(v) for v in (*A[i], b[i])]
-            f = Fraction(math.lcm(*(v.denominator for v in row)))
-            while True:
-                vals = [v * f for v in row]
-                if any(abs(v) >= _BINARY for v in vals):
+        rows = A.tolist()
+        for row, rhs in zip(rows, b.tolist(), strict=True):
+            row.append(rhs)
+        own = {type(v) for row in rows for v in row} <= {Fraction}
+        if not own:                 # numbers made here: no identity to remember them by
+            rows = [[Fraction(v) for v in row] for row in rows]
+        new = []
+        changed = not own
+        for row in rows:
+            ident = tuple(map(id, row)) if own else None
+            hit = seen.get(ident) if own else None
+            if hit is None:
+                got = _scale_row(row, cols, table, fractions)
+                if got is None:
                     return None
-                key = _key((*(vals[pos[v]] if v in pos else Fraction(0) for v in names),
-                            vals[-1]))
-                neg = tuple(-v for v in key)
-                # the same constraint may come scaled differently (a separation row is a
-                # multiple of its C-surface): double f until the scaled row names its factor
-                if table.get(key, f) == f and table.get(neg, f) == f:
-                    break
-                f *= 2
-            A2[i], b2[i] = vals[:-1], vals[-1]
-            table[key] = table[neg] = f
+                hit = (got, got is not row)
+                if own:
+                    seen[ident] = hit
+            new.append(hit[0])
+            changed = changed or hit[1]
+        if not (changed or A.flags.writeable or b.flags.writeable):
+            out += [A, b]                              # nothing scaled: the same arrays
+            continue
+        m, n = A.shape
+        if A.dtype == object and b.dtype == object:
+            A2 = np.fromiter([v for row in new for v in row[:-1]], dtype=object,
+                             count=m * n).reshape(m, n)
+            b2 = np.fromiter([row[-1] for row in new], dtype=object, count=m)
+        else:
+            A2, b2 = A.copy(), b.copy()
+            for i, row in enumerate(new):
+                A2[i], b2[i] = row[:-1], row[-1]
         for arr in (A2, b2):
             arr.flags.writeable = False
         out += [A2, b2]
@@ -150,28 +229,32 @@ def integer_scaled(contacts: Sequence[Any], cells: Sequence[Any], space: Any
     from .lattice import Cell, Contact
 
     names = tuple(space.names)
-    table: dict[RowKey, Fraction] = {}
+    table: dict[RowKey, int] = {}              # the factors as ints (Fractions at the end)
+    fractions = _Fractions()
+    memo: dict[tuple[str, ...], dict[Any, tuple[list[Fraction], bool]]] = {}
     lo, hi = space.bounds(Mode.EXACT)
-    for j in range(len(names)):             # the bound rows of the homogenized problems
+    n = len(names)
+    for j in range(n):                      # the bound rows of the homogenized problems
         for sign, v in ((-1, lo[j]), (1, hi[j])):
             if v is not None:
-                e = [Fraction(0)] * len(names)
-                e[j] = Fraction(sign)
-                table[_key((*e, Fraction(sign) * Fraction(v)))] = Fraction(1)
+                q = v if type(v) is Fraction else Fraction(v)
+                table[_key((*[sign if k == j else 0 for k in range(n)],
+                            q if sign > 0 else -q))] = 1
     out_c: list[Any] = []
     for c in contacts:
-        P = _scale_poly(c.polytope, names, table)
-        S = _scale_poly(c.separated, names, table)
+        P = _scale_poly(c.polytope, names, table, fractions, memo)
+        S = _scale_poly(c.separated, names, table, fractions, memo)
         if P is None or S is None:
             return None
         out_c.append(Contact(c.id, P, S, c.features))
     out_l: list[Any] = []
     for cell in cells:
-        P = _scale_poly(cell.polytope, names, table)
+        P = _scale_poly(cell.polytope, names, table, fractions, memo)
         if P is None:
             return None
         out_l.append(Cell(cell.id, P, dict(cell.separation)))
-    return out_c, out_l, RowScales(names, table)
+    factor = {k: fractions[f] for k, f in table.items()}
+    return out_c, out_l, RowScales(names, factor)
 
 
 # ---------------------------------------------------------------------------------------------

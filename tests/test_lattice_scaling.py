@@ -8,6 +8,7 @@ test_lattice (``_check_certificate``) on every exported certificate; and the pro
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction as F
 from pathlib import Path
 from typing import Any
@@ -180,3 +181,190 @@ def test_contact_lattice_scales_exact_decimal_inputs_and_exports_original_rows()
             for it in some["items"]} == two
     assert some["items"] == [it for it in cert["items"]
                              if it["id"].startswith(("{} in ", "{P1,P2} in "))]
+
+
+# ---------------------------------------------------------------------------------------------
+# integer_scaled / needs_scaling against a straightforward reference (Fraction arithmetic)
+# ---------------------------------------------------------------------------------------------
+
+def _bench_box_inputs(split: bool) -> tuple[list[Contact], list[Cell]]:
+    """``benchmarks/lattice.py:box_inputs(split, exact=True)`` (the module loaded by path)."""
+    import importlib.util
+
+    path = EXAMPLES.parent / "benchmarks" / "lattice.py"
+    spec = importlib.util.spec_from_file_location("_bench_lattice_scaling", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    cts, cells = mod.box_inputs(split=split, exact=True)
+    return list(cts), list(cells)
+
+
+def _ref_scale(P: HPolytope, names: tuple[str, ...], table: dict[tuple[F, ...], F]
+               ) -> list[tuple[list[list[F]], list[F]]] | None:
+    """The docstring's rule written out: row (a, b) as Fractions times f = lcm of the
+    denominators; its key the scaled (a over ``names``, 0 where P lacks a variable; b) and
+    the key's negation; f doubled while the key or its negation has another factor; None
+    when a scaled number reaches 2^53."""
+    out = []
+    for A, b in ((P.A_eq, P.b_eq), (P.A_ub, P.b_ub)):
+        rows_a, rows_b = [], []
+        for i in range(A.shape[0]):
+            row = [F(v) for v in A[i]] + [F(b[i])]
+            f = F(1)
+            for v in row:
+                f = f * v.denominator // math.gcd(int(f), v.denominator)
+            while True:
+                s = [v * f for v in row]
+                if any(abs(v) >= 2**53 for v in s):
+                    return None
+                by_name = dict(zip(P.space.names, s[:-1], strict=True))
+                key = (*[by_name.get(nm, F(0)) for nm in names], s[-1])
+                neg = tuple(-v for v in key)
+                if all(table.get(k, f) == f for k in (key, neg)):
+                    break
+                f = 2 * f
+            table[key] = f
+            table[neg] = f
+            rows_a.append(s[:-1])
+            rows_b.append(s[-1])
+        out.append((rows_a, rows_b))
+    return out
+
+
+def _ref_integer_scaled(cts: list[Contact], cells: list[Cell], space: Space) -> Any:
+    names = tuple(space.names)
+    table: dict[tuple[F, ...], F] = {}
+    for j, var in enumerate(space.variables):
+        for sign, v in ((-1, var.lower), (1, var.upper)):
+            if v is not None:
+                e = [F(0)] * len(names)
+                e[j] = F(sign)
+                table[(*e, sign * F(v))] = F(1)
+    polys = []
+    for P in [x for c in cts for x in (c.polytope, c.separated)] + [c.polytope for c in cells]:
+        got = _ref_scale(P, names, table)
+        if got is None:
+            return None
+        polys.append(got)
+    return polys, table
+
+
+def _assert_scaled_like_reference(cts: list[Contact], cells: list[Cell]) -> int:
+    """Every scaled entry (value, Fraction type, read-only object array), the kept ids,
+    labels, features and separations, and every factor-table item (in order) equal the
+    reference's.  Returns the number of rows that were scaled by a factor other than 1."""
+    space = _check_inputs(cts, cells)
+    ref = _ref_integer_scaled(cts, cells, space)
+    got = integer_scaled(cts, cells, space)
+    assert (ref is None) == (got is None)
+    if ref is None or got is None:
+        return 0
+    ref_polys, ref_table = ref
+    sc, sl, scales = got
+    assert [c.id for c in sc] == [c.id for c in cts] and [c.id for c in sl] == [c.id for c in cells]
+    assert [c.features for c in sc] == [c.features for c in cts]
+    assert [c.separation for c in sl] == [c.separation for c in cells]
+    orig = [x for c in cts for x in (c.polytope, c.separated)] + [c.polytope for c in cells]
+    new = [x for c in sc for x in (c.polytope, c.separated)] + [c.polytope for c in sl]
+    assert len(new) == len(ref_polys) == len(orig)
+    for P0, P1, blocks in zip(orig, new, ref_polys, strict=True):
+        assert P1.space is P0.space and P1.mode is Mode.EXACT
+        assert (P1.labels_eq, P1.labels_ub) == (P0.labels_eq, P0.labels_ub)
+        for (A, b), (ra, rb) in zip(((P1.A_eq, P1.b_eq), (P1.A_ub, P1.b_ub)), blocks,
+                                    strict=True):
+            assert A.dtype == object and b.dtype == object
+            assert not A.flags.writeable and not b.flags.writeable
+            assert A.shape == (len(ra), P0.space.dim) and b.shape == (len(rb),)
+            for i in range(len(ra)):
+                for v, w in zip([*A[i], b[i]], [*ra[i], rb[i]], strict=True):
+                    assert type(v) is F and v == w
+    items = list(scales.factor.items())
+    assert len(items) == len(ref_table)
+    for (k, f), (rk, rf) in zip(items, ref_table.items(), strict=True):
+        assert k == rk and type(f) is F and f == rf
+        # integral numbers are ints in the keys (_key), others stay Fractions
+        assert all(type(x) is int or (type(x) is F and x.denominator != 1) for x in k)
+    assert scales.names == tuple(space.names)
+    return sum(1 for k, f in ref_table.items() if f != 1)
+
+
+def test_integer_scaled_equals_the_reference_on_the_box_at_the_rim() -> None:
+    """The box peg at the rim: the LEGAL of ``legal_at(..., certify=True)`` and the split
+    cells of ``benchmarks/lattice.py`` (whose cells repeat the contacts' separated rows)."""
+    from fmkernel.legal import legal_at
+    from fmkernel.plan import load_plan
+
+    leg = legal_at(load_plan(EXAMPLES / "box_peg_rim.toml"), "rim", certify=True)
+    assert _assert_scaled_like_reference(list(leg.contacts), list(leg.cells)) > 0
+    assert _assert_scaled_like_reference(*_bench_box_inputs(split=True)) > 0
+
+
+def test_integer_scaled_equals_the_reference_on_edge_rows() -> None:
+    """Hand inputs with a key clash (the doubling), a polytope over a subspace (its keys
+    name 0 for the missing variable), non-Fraction numbers, and scaled numbers at 2^53."""
+    cts, cells = _hand_inputs()
+    assert _assert_scaled_like_reference(cts, cells) > 0
+    sp = _space()
+    sub = Space((Variable("x", F(-1), F(1)),))
+    # x <= 3/10 over the subspace {x}: the key names y with 0
+    c1 = Contact.build("P1", HPolytope.build(sp, A_eq=[[1, F(1, 3)]], b_eq=[F(1, 7)],
+                                             mode=Mode.EXACT),
+                       HPolytope.build(sp, A_ub=[[-1, -F(1, 3)]], b_ub=[-F(1, 7)],
+                                       mode=Mode.EXACT))
+    cell = Cell.build("L0", c1.separated, {"P1": 0})
+    lifted = Cell.build("L1", HPolytope(sub, np.array([[F(10)]], dtype=object),
+                                        np.array([F(3)], dtype=object),
+                                        np.array([[3]], dtype=object),
+                                        np.array([F(9, 10)], dtype=object), Mode.EXACT),
+                        {"P1": 0})
+    # −x/2 <= −1/2 scales by 2 to −x <= −1, the negation of the bound x <= 1 (factor 1):
+    # doubled to −2x <= −2
+    rim = Cell.build("L3", HPolytope.build(sp, A_ub=[[-1, -F(1, 3)], [-F(1, 2), 0]],
+                                           b_ub=[-F(1, 7), -F(1, 2)], mode=Mode.EXACT),
+                     {"P1": 0})
+    assert _assert_scaled_like_reference([c1], [cell, lifted, rim]) > 0
+    got = integer_scaled([c1], [cell, lifted, rim], _check_inputs([c1], [cell, lifted, rim]))
+    assert got is not None and list(got[1][2].polytope.A_ub[1]) == [-2, 0]
+    assert got[2].of((-2, 0, -2)) == 4 and got[2].of((1, 0, 1)) == 1
+    # 2^53 reached: 2^50 x <= 1/8 scales to 2^53 x <= 1
+    big = Cell.build("L2", HPolytope.build(sp, A_ub=[[-1, -F(1, 3)], [2**50, 0]],
+                                           b_ub=[-F(1, 7), F(1, 8)], mode=Mode.EXACT),
+                     {"P1": 0})
+    assert integer_scaled([c1], [cell, big], _check_inputs([c1], [cell, big])) is None
+    assert _assert_scaled_like_reference([c1], [cell, big]) == 0       # both None
+
+
+def _ref_binary(v: Any) -> bool:
+    """``v`` is exactly a binary64 number (finite)."""
+    q = F(v)
+    try:
+        x = float(q)
+    except OverflowError:
+        return False
+    return math.isfinite(x) and F(x) == q
+
+
+@pytest.mark.parametrize("value, binary", [
+    (F(1, 4), True), (F(3, 10), False), (F(2**60), True), (F(2**53 + 1), False),
+    (F(-(2**53) + 1, 2**30), True), (F(1, 2**1074), True), (F(3, 2**1074), True),
+    (F(1, 2**1075), False), (F(2**1023), True), (F(1, 3), False)])
+def test_needs_scaling_decides_binary_numbers_like_the_reference(value: F,
+                                                                 binary: bool) -> None:
+    """One number in otherwise binary rows: scaling is needed exactly when it is not a
+    binary64 number (checked against ``_ref_binary`` as well as the hand verdict)."""
+    assert _ref_binary(value) is binary
+    sp = _space()
+    c1 = Contact.build("P1", HPolytope.build(sp, A_eq=[[1, 0]], b_eq=[F(1, 4)],
+                                             A_ub=[[0, value]], b_ub=[F(1)], mode=Mode.EXACT),
+                       HPolytope.build(sp, A_ub=[[-1, 0]], b_ub=[F(-1, 4)], mode=Mode.EXACT))
+    cell = Cell.build("L0", c1.separated, {"P1": 0})
+    assert needs_scaling([c1], [cell]) is (not binary)
+    assert not needs_scaling([c1.to_mode(Mode.FLOAT)], [cell.to_mode(Mode.FLOAT)])
+
+
+def test_needs_scaling_on_the_box_is_the_reference_verdict() -> None:
+    cts, cells = _bench_box_inputs(split=True)
+    polys = [x for c in cts for x in (c.polytope, c.separated)] + [c.polytope for c in cells]
+    nums = [v for P in polys for a in (P.A_eq, P.b_eq, P.A_ub, P.b_ub) for v in a.ravel()]
+    assert needs_scaling(cts, cells) is (not all(_ref_binary(v) for v in nums)) is True
