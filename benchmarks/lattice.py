@@ -8,6 +8,9 @@ Enumerates the lattice of
 * ``box-split``: the same contacts with the *temporary* LEGAL of :func:`split_cells` (below):
   the all-separated cell plus one "past extent row e" cell per (contact, extent row), 21 cells,
   so that every candidate set is tested in many cells;
+* ``box at the rim edges``: the box peg half-way into the hole (``box_peg_rim_walls.toml``,
+  critical point ``inrim``): 16 contacts with the wall tolerances, LEGAL from ``legal_at``
+  (:func:`walls_inputs`; not in ``--quick``);
 * ``prism``: a regular-ish N-sided prism peg (octagon by default) inserted halfway into a
   matching hole of an N-sided prism block, wall clearance 0.02, two wall tolerance variables;
   LEGAL is the all-separated cell of :func:`split_cells`.  ``legal_at`` on this plan takes
@@ -23,12 +26,13 @@ compared: valid sets and exact sets must agree).  Float mode is
 inference, ``dimensions=False``); certified mode the same with ``certify=True``.
 
 Prints per example: candidate verdicts ``(C, cell)``, LPs actually solved, µs per verdict, the
-total, and the speed-ups.  Float runs are the best of ``--repeat`` runs; on the two box
-examples the naive and certified runs too (the prism's naive and certified runs once).
+total, and the speed-ups.  Float runs are the best of ``--repeat`` runs; on the two small box
+examples the naive and certified runs too (the 16-contact box: naive once, certified best of
+2; the prism's naive and certified runs once).
 
 Usage::
 
-    python benchmarks/lattice.py              # box, box-split, prism (octagon)
+    python benchmarks/lattice.py              # box, box-split, box at the rim edges, prism
     python benchmarks/lattice.py --quick      # box and box-split only, no certified prism
 """
 
@@ -60,7 +64,7 @@ from fmkernel.polytope import HPolytope
 ROOT = Path(__file__).resolve().parent.parent
 
 __all__ = ["box_inputs", "naive_lattice", "prism_inputs", "prism_plan_from_ring", "prism_plan_text",
-           "run", "split_cells"]
+           "run", "split_cells", "walls_inputs"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -118,6 +122,19 @@ def box_inputs(split: bool = False, exact: bool = False) -> tuple[list[Contact],
     cts = [contact_from_primitive(p)
            for p in contacts_at(plan, "rim", Mode.EXACT if exact else Mode.FLOAT)]
     return cts, split_cells(cts)
+
+
+def walls_inputs(exact: bool = False) -> tuple[list[Contact], list[Cell]]:
+    """The box peg half-way into the hole, at the rim edges (``examples/box_peg_rim_walls.toml``,
+    critical point ``inrim``): 16 contacts (every base vertex on two receding walls, every
+    vertical edge across two rim edges), the wall tolerances ``tau_x``, ``tau_y``, LEGAL from
+    :func:`fmkernel.legal.legal_at` (one cell).  ``exact``: the plan's exact geometry."""
+    from fmkernel.legal import legal_at
+    from fmkernel.plan import load_plan
+
+    leg = legal_at(load_plan(ROOT / "examples" / "box_peg_rim_walls.toml"), "inrim",
+                   certify=exact)
+    return list(leg.contacts), list(leg.cells)
 
 
 _RINGS: dict[int, list[list[float]]] = {
@@ -370,6 +387,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     naive_repeat=args.repeat, cert_repeat=args.repeat,
                     exact_inputs=box_inputs(split=True, exact=True)))
     if not args.quick:
+        # the 16-contact box at the rim edges: naive (~5 s) once, certified best of 2
+        cts, cells = walls_inputs()
+        rows.append(run("box at the rim edges, 16 contacts (legal.py)", cts, cells,
+                        repeat=args.repeat, cert_repeat=2,
+                        exact_inputs=walls_inputs(exact=True)))
         cts, cells = prism_inputs(args.sides)
         rows.append(run(f"prism {args.sides}-gon", cts, cells, repeat=args.repeat,
                         certified=not args.no_certified_prism))
