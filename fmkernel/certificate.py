@@ -283,7 +283,8 @@ def problem_from_json(obj: Any, *, mode: Mode = Mode.EXACT, source: str | None =
 
 
 def _strs(values: Any) -> list[str]:
-    return [fraction_to_str(parse_exact(v)) for v in values]
+    # a Fraction is its own exact value (parse_exact returns it unchanged)
+    return [fraction_to_str(v if type(v) is Fraction else parse_exact(v)) for v in values]
 
 
 def problem_to_json(problem: LPProblem) -> dict[str, Any]:

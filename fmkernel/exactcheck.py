@@ -197,17 +197,25 @@ def exact_system(problem: LPProblem) -> ExactSystem:
     lo_idx = [j for j, v in enumerate(problem.lower) if v is not None]
     hi_idx = [j for j, v in enumerate(problem.upper) if v is not None]
     if problem.is_exact:
-        flat: list[Fraction] = []
+        # [A | −b] row by row, then the bounds, as (numerator, denominator) pairs read
+        # exactly (Fractions as they are); −b by the numerator's sign
+        nums: list[int] = []
+        dens: list[int] = []
         for A, b in ((problem.A_eq, problem.b_eq), (problem.A_ub, problem.b_ub)):
-            # [A | −b] row by row, read exactly (Fractions as they are)
             av = _exact_list(np.asarray(A, dtype=object).reshape(-1).tolist())
             bv = _exact_list(np.asarray(b, dtype=object).reshape(-1).tolist())
             for i, bi in enumerate(bv):
-                flat.extend(av[i * n:(i + 1) * n])
-                flat.append(-bi)
-        flat.extend(parse_exact(problem.lower[j]) for j in lo_idx)
-        flat.extend(parse_exact(problem.upper[j]) for j in hi_idx)
-        ints, D = _fraction_integers(flat)
+                row = av[i * n:(i + 1) * n]
+                nums.extend([q.numerator for q in row])
+                dens.extend([q.denominator for q in row])
+                nums.append(-bi.numerator)
+                dens.append(bi.denominator)
+        for q in [*(parse_exact(problem.lower[j]) for j in lo_idx),
+                  *(parse_exact(problem.upper[j]) for j in hi_idx)]:
+            nums.append(q.numerator)
+            dens.append(q.denominator)
+        D = math.lcm(*dens) if dens else 1
+        ints = [p * (D // q) for p, q in zip(nums, dens, strict=True)]
     else:
         F = np.zeros(k * (n + 1))
         top = F[:k * (n + 1)].reshape(k, n + 1)

@@ -182,13 +182,15 @@ def fraction_to_str(q: Fraction | int) -> str:
 
     Examples
     --------
-    >>> fraction_to_str(Fraction(-6, 4)), fraction_to_str(Fraction(3))
-    ('-3/2', '3')
+    >>> fraction_to_str(Fraction(-6, 4)), fraction_to_str(Fraction(3)), fraction_to_str(-7)
+    ('-3/2', '3', '-7')
     """
-    q = Fraction(q)
-    if q.denominator == 1:
-        return str(q.numerator)
-    return f"{q.numerator}/{q.denominator}"
+    if type(q) is int:
+        return str(q)
+    if type(q) is not Fraction:
+        q = Fraction(q)
+    n, d = q.numerator, q.denominator
+    return str(n) if d == 1 else f"{n}/{d}"
 
 
 def format_number(x: Any) -> str:

@@ -169,6 +169,21 @@ def test_fraction_vector_to_integers():
     assert den == 12 and num == [2, -9, 24]
 
 
+def test_exact_problem_system_by_hand():
+    """An exact problem's system: D = lcm of every denominator (rows, right-hand sides with
+    their sign flipped, bounds) = lcm(2, 3, 5, 7, 4) = 420, each entry D·value."""
+    p = LPProblem.build(["x", "y"], A_eq=[["1/2", 3]], b_eq=["-1/3"],
+                        A_ub=[["2/5", "-1/7"], [0, 1]], b_ub=[1, "5/4"],
+                        bounds=[["-1/4", None], [None, 2]], mode=Mode.EXACT)
+    s = exact_system(p)
+    assert s.D == 420 and (s.m_eq, s.m_ub) == (1, 2)
+    assert s.entries == [210, 1260, 140,          # 1/2, 3, −(−1/3)
+                         168, -60, -420,          # 2/5, −1/7, −1
+                         0, 420, -525]            # 0, 1, −5/4
+    assert s.L == (-105, None) and s.H == (None, 840)
+    assert s.G.tolist() == [[210, 1260, 140], [168, -60, -420], [0, 420, -525]]
+
+
 def test_float_problem_is_checked_at_its_binary_values():
     p = LPProblem.build(["x", "y"], A_ub=[[0.1, 1.0]], b_ub=[0.3], bounds=[[0.1, None], None])
     s = exact_system(p)
