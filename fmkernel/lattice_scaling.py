@@ -73,11 +73,15 @@ class RowScales:
         as a separation row is a multiple of its C-surface) is scaled by ``2f``, ``4f``, …
     rows : dict
         Cache of rows converted back (:func:`original_certificate`).
+    found : dict
+        Cache of the factors of certificate rows looked up (:func:`original_certificate`):
+        (row, columns of ``names``, column of ``_lambda``) → factor or None.
     """
 
     names: tuple[str, ...]
     factor: dict[RowKey, Fraction]
-    rows: dict[tuple[Any, ...], tuple[Fraction, ...]] = field(default_factory=dict)
+    rows: dict[tuple[Any, ...], tuple[list[Fraction], Fraction]] = field(default_factory=dict)
+    found: dict[tuple[Any, ...], Fraction | None] = field(default_factory=dict)
 
     def of(self, key: RowKey) -> Fraction | None:
         return self.factor.get(key)
@@ -261,25 +265,64 @@ def integer_scaled(contacts: Sequence[Any], cells: Sequence[Any], space: Any
 # certificates over the original rows
 # ---------------------------------------------------------------------------------------------
 
-def _row_factors(p: LPProblem, scales: RowScales, rows: Sequence[int] | None = None
-                 ) -> dict[int, Fraction | None]:
+_MISSING = object()
+
+
+def _row_keys(p: LPProblem, idx: Sequence[int] | None = None) -> dict[int, RowKey]:
+    """The :func:`_key` of stacked rows of ``p`` (coefficients, then right-hand side), by
+    stacked index (``idx``; None: every row).
+
+    The same tuples as ``_key((*row, rhs))``, made faster: a float problem's rows are their
+    floats as they are (``tolist``); a row of Fractions reads their numerator and denominator
+    slots directly (the properties are Python calls), any other row goes through
+    :func:`_key`."""
+    n = len(p.variables)
+    rows = (np.asarray(p.A_eq).reshape(-1, n).tolist()
+            + np.asarray(p.A_ub).reshape(-1, n).tolist())
+    rhs = np.asarray(p.b_eq).tolist() + np.asarray(p.b_ub).tolist()
+    if idx is None:
+        idx = range(len(rows))
+    for i in idx:
+        rows[i].append(rhs[i])
+    if all(np.asarray(a).dtype.kind == "f" for a in (p.A_eq, p.b_eq, p.A_ub, p.b_ub)):
+        return {i: tuple(rows[i]) for i in idx}
+    out: dict[int, RowKey] = {}
+    for i in idx:
+        row = rows[i]
+        try:
+            out[i] = tuple([v._numerator if v._denominator == 1 else v for v in row])
+        except AttributeError:          # not every number is a Fraction
+            out[i] = _key(row)
+    return out
+
+
+def _row_factors(p: LPProblem, scales: RowScales, rows: Sequence[int] | None = None,
+                 keys: dict[int, RowKey] | None = None) -> dict[int, Fraction | None]:
     """The factor of stacked rows (equalities, then ``A_ub``) of ``p`` (None: unknown).
 
     Keys are looked up with the problem's own numbers (binary floats or Fractions: equal
-    numbers hash equal in Python), so no row is converted."""
+    numbers hash equal in Python), so no row is converted.  ``keys`` are the rows'
+    :func:`_row_keys` (made here when None); each (row, columns) is looked up once per
+    lattice (``scales.found`` caches the factor by value)."""
     col = {v: k for k, v in enumerate(p.variables)}
     m = p.m_eq + p.m_ub
     idx = range(m) if rows is None else rows
     if any(v not in col for v in scales.names):
         return {i: None for i in idx}
-    sp = [col[v] for v in scales.names]
+    sp = tuple([col[v] for v in scales.names])
     lam = col.get(_LAMBDA)
+    if keys is None:
+        keys = _row_keys(p, idx)
+    cache = scales.found
     out: dict[int, Fraction | None] = {}
     for i in idx:
-        row = p.A_eq[i] if i < p.m_eq else p.A_ub[i - p.m_eq]
-        beta = -row[lam] if lam is not None else (p.b_eq[i] if i < p.m_eq
-                                                  else p.b_ub[i - p.m_eq])
-        out[i] = scales.of(_key((*(row[k] for k in sp), beta)))
+        key = keys[i]
+        ck = (key, sp, lam)
+        got = cache.get(ck, _MISSING)
+        if got is _MISSING:
+            beta = -key[lam] if lam is not None else key[-1]
+            got = cache[ck] = scales.of(_key((*(key[k] for k in sp), beta)))
+        out[i] = got  # type: ignore[assignment]
     return out
 
 
@@ -289,31 +332,44 @@ def _objects(values: Sequence[Any]) -> np.ndarray:
     return out
 
 
-def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales) -> LPProblem:
+def _fraction(v: Any) -> Fraction:
+    """``Fraction(v)``, without a new object when ``v`` is a Fraction already."""
+    return v if type(v) is Fraction else Fraction(v)
+
+
+def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales,
+             keys: dict[int, RowKey] | None = None) -> LPProblem:
     """``p`` (exact) with stacked row ``i`` divided by ``f[i]`` (``_t`` kept in homogenized
-    rows).  Rows are converted once per lattice (``scales.rows`` caches them by value)."""
+    rows).  Rows are converted once per lattice (``scales.rows`` caches them by value, the
+    row's :func:`_row_keys` key with its factor; ``keys`` made here when None)."""
     keep = p.variables.index(_T) if (_T in p.variables and _LAMBDA in p.variables) else -1
     cache = scales.rows
+    if keys is None:
+        keys = _row_keys(p)
+    n = len(p.variables)
+    coeffs: list[Fraction] = []
+    rhs: list[Fraction] = []
+    for i, fi in enumerate(f):
+        key = keys[i]
+        ck = (key, fi.numerator, fi.denominator, keep)    # ints hash fast, Fractions do not
+        got = cache.get(ck)
+        if got is None:
+            row = [Fraction(v) if (k == keep or fi == 1) else Fraction(v) / fi
+                   for k, v in enumerate(key)]
+            got = cache[ck] = (row[:-1], row[-1])
+        coeffs.extend(got[0])
+        rhs.append(got[1])
 
-    def div(A: np.ndarray, b: np.ndarray, fs: Sequence[Fraction]) -> tuple[Any, Any]:
-        A2 = np.empty(A.shape, dtype=object)
-        b2 = np.empty(b.shape, dtype=object)
-        for i, (raw, rhs, fi) in enumerate(zip(A.tolist(), b.tolist(), fs, strict=True)):
-            key = (*_key((*raw, rhs)), fi, keep)
-            got = cache.get(key)
-            if got is None:
-                got = cache[key] = tuple(
-                    Fraction(v) if (k == keep or fi == 1) else Fraction(v) / fi
-                    for k, v in enumerate((*raw, rhs)))
-            A2[i] = got[:-1]
-            b2[i] = got[-1]
+    def arrays(lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        A2 = np.fromiter(coeffs[lo * n:hi * n], dtype=object, count=(hi - lo) * n
+                         ).reshape(hi - lo, n)
+        b2 = np.fromiter(rhs[lo:hi], dtype=object, count=hi - lo)
         for arr in (A2, b2):
             arr.flags.writeable = False
         return A2, b2
 
-    n = len(p.variables)
-    Ae, be = div(np.asarray(p.A_eq).reshape(-1, n), np.asarray(p.b_eq), f[:p.m_eq])
-    Au, bu = div(np.asarray(p.A_ub).reshape(-1, n), np.asarray(p.b_ub), f[p.m_eq:])
+    Ae, be = arrays(0, p.m_eq)
+    Au, bu = arrays(p.m_eq, p.m_eq + p.m_ub)
 
     def exact(bounds: Sequence[Any]) -> tuple[Fraction | None, ...]:
         return tuple(None if v is None else Fraction(v) for v in bounds)
@@ -324,7 +380,7 @@ def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales) -> LPProble
 
 
 def _witness(p: LPProblem, x: Any, f: dict[int, Fraction | None]) -> np.ndarray:
-    xs = [Fraction(v) for v in x]
+    xs = [_fraction(v) for v in x]
     if _LAMBDA not in p.variables or _T not in p.variables:
         return _objects(xs)
     t = p.variables.index(_T)
@@ -337,22 +393,24 @@ def _strict_rows(p: LPProblem) -> list[int]:
     if _LAMBDA not in p.variables or _T not in p.variables:
         return []
     t = p.variables.index(_T)
-    return [p.m_eq + i for i in range(p.m_ub) if p.A_ub[i, t] != 0]
+    col = np.asarray(p.A_ub).reshape(-1, len(p.variables))[:, t].tolist()
+    return [p.m_eq + i for i, v in enumerate(col) if v != 0]
 
 
 def _farkas(p: LPProblem, fk: Farkas, f: dict[int, Fraction | None]) -> Farkas:
-    y = [Fraction(v) for v in (*fk.eq, *fk.ub)]
-    yo = [y[i] * f[i] if y[i] else y[i] for i in range(len(y))]   # type: ignore[operator]
-    lower = [Fraction(v) for v in fk.lower]
+    y = [_fraction(v) for v in (*fk.eq, *fk.ub)]
+    nz = [i for i, v in enumerate(y) if v]
+    yo = list(y)
+    for i in nz:
+        yo[i] = y[i] * f[i]                                        # type: ignore[operator]
+    lower = [_fraction(v) for v in fk.lower]
     if _LAMBDA in p.variables and _T in p.variables:
         t = p.variables.index(_T)
         # the _t column sum changes by Σ (f_i − 1) y_i c_i; y_lower[_t] absorbs it
         lower[t] += sum((Fraction(p.A_ub[i - p.m_eq, t]) * (yo[i] - y[i])
-                         for i in range(p.m_eq, p.m_eq + p.m_ub) if y[i]), Fraction(0))
+                         for i in nz if i >= p.m_eq), Fraction(0))
     return Farkas(_objects(yo[:p.m_eq]), _objects(yo[p.m_eq:]), _objects(lower),
-                  _objects([Fraction(v) for v in fk.upper]), exact=True)
-
-
+                  _objects([_fraction(v) for v in fk.upper]), exact=True)
 def original_certificate(c: Any, scales: RowScales, problem: bool = True) -> Any:
     """A certificate of a row-scaled lattice over the original rows (module docstring).
 
@@ -384,7 +442,8 @@ def original_certificate(c: Any, scales: RowScales, problem: bool = True) -> Any
         need = _strict_rows(P)
     else:
         need = []
-    f = _row_factors(P, scales, need)
+    keys = _row_keys(P, need)
+    f = _row_factors(P, scales, need, keys)
     if any(v is None for v in f.values()):
         if c.kind != "witness" or any(f.get(i) is None for i in _strict_rows(P)):
             return _resolved(c, scales)
@@ -400,8 +459,9 @@ def original_certificate(c: Any, scales: RowScales, problem: bool = True) -> Any
         res = r
     if not problem:
         return Certificate(c.claim, c.kind, P, res)
-    fs = [f[i] or Fraction(1) for i in range(P.m_eq + P.m_ub)]
-    return Certificate(c.claim, c.kind, _problem(P, fs, scales), res)
+    one = Fraction(1)
+    fs = [one if v is None else v for v in (f[i] for i in range(P.m_eq + P.m_ub))]
+    return Certificate(c.claim, c.kind, _problem(P, fs, scales, keys), res)
 
 
 def _resolved(c: Any, scales: RowScales) -> Any:
@@ -410,8 +470,9 @@ def _resolved(c: Any, scales: RowScales) -> Any:
     from .lattice import Certificate
     from .lp import LPStatus, solve
 
-    got = _row_factors(c.problem, scales)
-    po = _problem(c.problem, [got[i] or Fraction(1) for i in range(len(got))], scales)
+    keys = _row_keys(c.problem)
+    got = _row_factors(c.problem, scales, keys=keys)
+    po = _problem(c.problem, [got[i] or Fraction(1) for i in range(len(got))], scales, keys)
     res = solve(po, backend="cdd-gmp") if po.c is not None else solve(po, certify=True)
     kind = c.kind if po.c is not None else ("witness" if res.status is LPStatus.FEASIBLE
                                             else "farkas")

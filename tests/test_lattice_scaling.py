@@ -368,3 +368,167 @@ def test_needs_scaling_on_the_box_is_the_reference_verdict() -> None:
     polys = [x for c in cts for x in (c.polytope, c.separated)] + [c.polytope for c in cells]
     nums = [v for P in polys for a in (P.A_eq, P.b_eq, P.A_ub, P.b_ub) for v in a.ravel()]
     assert needs_scaling(cts, cells) is (not all(_ref_binary(v) for v in nums)) is True
+
+
+# ---------------------------------------------------------------------------------------------
+# original_certificate against a straightforward reference (Fraction arithmetic)
+# ---------------------------------------------------------------------------------------------
+
+def _ref_factors(P: Any, scales: Any) -> list[F | None]:
+    """The factor of every stacked row (RowScales docstring): the row's coefficients over the
+    lattice variables, then ``b`` (or ``−λ`` coefficient of a homogenized row), as
+    Fractions, looked up in the factor table."""
+    names = list(P.variables)
+    cols = [names.index(v) for v in scales.names]
+    lam = names.index("_lambda") if "_lambda" in names else None
+    rows = ([(list(P.A_eq[i]), P.b_eq[i]) for i in range(P.m_eq)]
+            + [(list(P.A_ub[i]), P.b_ub[i]) for i in range(P.m_ub)])
+    out = []
+    for a, b in rows:
+        beta = -F(a[lam]) if lam is not None else F(b)
+        out.append(scales.factor.get((*[F(a[k]) for k in cols], beta)))
+    return out
+
+
+def _exact(values: Any) -> list[F]:
+    got = [F(v) for v in values]
+    assert all(type(v) is F for v in got)
+    return got
+
+
+def _assert_fractions_equal(got: Any, want: list[F]) -> None:
+    """Same shape, same numbers, every entry a Fraction."""
+    vals = list(np.asarray(got, dtype=object).ravel())
+    assert all(type(v) is F for v in vals)
+    assert vals == want
+
+
+def _assert_original_like_reference(c: Any, o: Any, scales: Any) -> None:
+    """``o = original_certificate(c, scales)`` is ``c`` with every row divided by its factor
+    (``_t`` kept in homogenized rows), a homogenized witness ``(F x̃, F λ, t)`` (``F`` the
+    largest factor of the rows with a ``_t`` coefficient), Farkas multipliers ``f_i y_i``
+    with ``y_lower[_t]`` absorbing ``Σ (f_i − 1) y_i A[i, t]`` — computed here with plain
+    Fraction arithmetic from the scaled certificate."""
+    P = c.problem
+    names = list(P.variables)
+    homog = "_t" in names and "_lambda" in names
+    t = names.index("_t") if homog else -1
+    f = _ref_factors(P, scales)
+    strict = [P.m_eq + i for i in range(P.m_ub) if homog and F(P.A_ub[i, t]) != 0]
+    assert all(f[i] is not None for i in strict)
+    if c.kind == "farkas":
+        assert all(v is not None for v in f)
+    fs = [F(1) if v is None else v for v in f]
+    assert (o.claim, o.kind) == (c.claim, c.kind)
+    Q = o.problem
+    assert Q.mode is Mode.EXACT and Q.variables == P.variables
+    assert (Q.labels_eq, Q.labels_ub) == (P.labels_eq, P.labels_ub)
+    assert Q.A_eq.shape == (P.m_eq, len(names)) and Q.A_ub.shape == (P.m_ub, len(names))
+    for A, b, src_A, src_b, off, m in ((Q.A_eq, Q.b_eq, P.A_eq, P.b_eq, 0, P.m_eq),
+                                       (Q.A_ub, Q.b_ub, P.A_ub, P.b_ub, P.m_eq, P.m_ub)):
+        want_A = [F(src_A[i, k]) if k == t else F(src_A[i, k]) / fs[off + i]
+                  for i in range(m) for k in range(len(names))]
+        _assert_fractions_equal(A, want_A)
+        _assert_fractions_equal(b, [F(src_b[i]) / fs[off + i] for i in range(m)])
+        assert not A.flags.writeable and not b.flags.writeable
+    assert Q.lower == tuple(None if v is None else F(v) for v in P.lower)
+    assert Q.upper == tuple(None if v is None else F(v) for v in P.upper)
+    assert all(type(v) is F for v in (*Q.lower, *Q.upper) if v is not None)
+    r, ro = c.result, o.result
+    if c.kind == "witness":
+        x = _exact(r.witness)
+        if homog:
+            big = max(fs[i] for i in strict)
+            x = [v if k == t else big * v for k, v in enumerate(x)]
+        _assert_fractions_equal(ro.witness, x)
+        assert ro.farkas is r.farkas
+    elif c.kind == "farkas":
+        fk = r.farkas
+        y = _exact([*fk.eq, *fk.ub])
+        yo = [fs[i] * v for i, v in enumerate(y)]
+        lower = _exact(fk.lower)
+        if homog:
+            lower[t] += sum((F(P.A_ub[i, t]) * (fs[P.m_eq + i] - 1) * y[P.m_eq + i]
+                             for i in range(P.m_ub)), F(0))
+        _assert_fractions_equal(ro.farkas.eq, yo[:P.m_eq])
+        _assert_fractions_equal(ro.farkas.ub, yo[P.m_eq:])
+        _assert_fractions_equal(ro.farkas.lower, lower)
+        _assert_fractions_equal(ro.farkas.upper, _exact(fk.upper))
+        assert ro.farkas.exact and ro.witness is r.witness
+    else:
+        assert ro == r
+    assert (ro.status, ro.backend, ro.objective, ro.message) == (r.status, r.backend,
+                                                                 r.objective, r.message)
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_original_certificate_equals_the_reference_on_the_box_at_the_rim(split: bool) -> None:
+    """Every certificate of the certified box lattice (decimal geometry, scaled rows; LEGAL
+    from legal_at, or the split cells) maps back like the reference — twice, so that the
+    second pass runs on the caches the first one filled — and ``problem=False`` maps the
+    same vectors onto the scaled problem; the whole certificate file still checks.  The
+    split cells' certificates scale Farkas multipliers and homogenized witnesses (factors
+    other than 1 there)."""
+    from fmkernel.legal import legal_at
+    from fmkernel.plan import load_plan
+
+    if split:
+        cts, cells = _bench_box_inputs(split=True)
+    else:
+        leg = legal_at(load_plan(EXAMPLES / "box_peg_rim.toml"), "rim", certify=True)
+        cts, cells = list(leg.contacts), list(leg.cells)
+    lat = contact_lattice(cts, cells, dimensions=False, certify=True)
+    scales = lat.row_scales
+    assert scales is not None
+    certs = [c for s in (*lat.states, *lat.invalid) for v in s.verdicts for c in v.certificates]
+    kinds: set[tuple[Any, ...]] = set()
+    for _ in range(2):
+        for c in certs:
+            o = original_certificate(c, scales)
+            _assert_original_like_reference(c, o, scales)
+            kinds.add((c.claim, c.kind, "_lambda" in c.problem.variables))
+            if o.result.farkas is not None and c.result.farkas is not None and any(
+                    u != w for u, w in zip(o.result.farkas.ub, c.result.farkas.ub, strict=True)):
+                kinds.add(("farkas scaled",))
+            if (c.kind == "witness" and "_lambda" in c.problem.variables
+                    and o.result.witness is not None and c.result.witness is not None
+                    and any(u != w for u, w in zip(o.result.witness, c.result.witness,
+                                                   strict=True))):
+                kinds.add(("witness scaled",))
+            v = original_certificate(c, scales, problem=False)
+            assert (v.claim, v.kind) == (o.claim, o.kind) and v.problem is c.problem
+            for a, b in ((v.result.witness, o.result.witness),
+                         (None if v.result.farkas is None else v.result.farkas.ub,
+                          None if o.result.farkas is None else o.result.farkas.ub)):
+                assert (a is None) == (b is None)
+                if a is not None and b is not None:
+                    _assert_fractions_equal(a, list(b))
+    assert {("valid", "witness", False), ("not-exact", "farkas", True)} <= kinds
+    assert not split or {("farkas scaled",), ("witness scaled",)} <= kinds
+    assert check_certificate(load_certificate(dumps_certificate(lattice_certificate(lat)))).valid
+
+
+def test_row_keys_are_the_keys_of_the_rows() -> None:
+    """``_row_keys`` gives ``(a_1, …, a_n, b)`` with integral Fractions as ints (hand keys),
+    for Fraction rows, mixed object rows (ints, floats, non-integral Fractions) and float
+    problems, for every row or a subset."""
+    from fmkernel.lattice_scaling import _row_keys
+    from fmkernel.lp import LPProblem
+
+    obj = LPProblem.build(["x", "y"], A_eq=[[F(3), F(1, 2)]], b_eq=[F(-4)],
+                          A_ub=[[F(0), F(7, 3)], [F(2), F(5)]], b_ub=[F(1), F(9, 2)],
+                          mode=Mode.EXACT)
+    keys = _row_keys(obj)
+    assert keys == {0: (3, F(1, 2), -4), 1: (0, F(7, 3), 1), 2: (2, 5, F(9, 2))}
+    assert [type(v) for v in keys[0]] == [int, F, int]
+    assert _row_keys(obj, [2]) == {2: (2, 5, F(9, 2))}
+    mixed = np.array([[F(6), 2.5]], dtype=object)
+    mixed.flags.writeable = False
+    rhs = np.array([7], dtype=object)
+    mp = LPProblem(("x", "y"), np.empty((0, 2), dtype=object), np.empty(0, dtype=object),
+                   mixed, rhs, (None, None), (None, None), Mode.EXACT)
+    got = _row_keys(mp)
+    assert got == {0: (6, 2.5, 7)} and [type(v) for v in got[0]] == [int, float, int]
+    flt = LPProblem.build(["x", "y"], A_ub=[[0.5, -1.0]], b_ub=[3.0], mode=Mode.FLOAT)
+    got = _row_keys(flt)
+    assert got == {0: (0.5, -1.0, 3.0)} and [type(v) for v in got[0]] == [float] * 3
