@@ -268,27 +268,33 @@ def integer_scaled(contacts: Sequence[Any], cells: Sequence[Any], space: Any
 _MISSING = object()
 
 
-def _row_keys(p: LPProblem, idx: Sequence[int] | None = None) -> dict[int, RowKey]:
-    """The :func:`_key` of stacked rows of ``p`` (coefficients, then right-hand side), by
-    stacked index (``idx``; None: every row).
+def _row_keys(p: LPProblem, idx: Sequence[int] | None = None) -> dict[int, Any]:
+    """A value key of each stacked row of ``p`` (coefficients, then right-hand side), by
+    stacked index (``idx``; None: every row); :func:`_row_values` gives the row back.
 
-    The same tuples as ``_key((*row, rhs))``, made faster: a float problem's rows are their
-    floats as they are (``tolist``); a row of Fractions reads their numerator and denominator
-    slots directly (the properties are Python calls), any other row goes through
-    :func:`_key`."""
+    A row of a float problem is keyed by its float64 bytes (rows of equal bytes are equal
+    rows; no float objects are made); any other row by ``_key((*row, rhs))``, made faster
+    for Fractions by reading their numerator and denominator slots directly (the properties
+    are Python calls)."""
     n = len(p.variables)
-    rows = (np.asarray(p.A_eq).reshape(-1, n).tolist()
-            + np.asarray(p.A_ub).reshape(-1, n).tolist())
-    rhs = np.asarray(p.b_eq).tolist() + np.asarray(p.b_ub).tolist()
+    arrays = [np.asarray(a) for a in (p.A_eq, p.b_eq, p.A_ub, p.b_ub)]
+    if all(a.dtype == np.float64 for a in arrays):
+        M = np.empty((p.m_eq + p.m_ub, n + 1), dtype=np.float64)
+        M[:p.m_eq, :n] = arrays[0].reshape(-1, n)
+        M[:p.m_eq, n] = arrays[1]
+        M[p.m_eq:, :n] = arrays[2].reshape(-1, n)
+        M[p.m_eq:, n] = arrays[3]
+        buf = M.tobytes()
+        w = 8 * (n + 1)
+        return {i: buf[i * w:(i + 1) * w] for i in (range(len(M)) if idx is None else idx)}
+    rows = arrays[0].reshape(-1, n).tolist() + arrays[2].reshape(-1, n).tolist()
+    rhs = arrays[1].tolist() + arrays[3].tolist()
     if idx is None:
         idx = range(len(rows))
-    for i in idx:
-        rows[i].append(rhs[i])
-    if all(np.asarray(a).dtype.kind == "f" for a in (p.A_eq, p.b_eq, p.A_ub, p.b_ub)):
-        return {i: tuple(rows[i]) for i in idx}
-    out: dict[int, RowKey] = {}
+    out: dict[int, Any] = {}
     for i in idx:
         row = rows[i]
+        row.append(rhs[i])
         try:
             out[i] = tuple([v._numerator if v._denominator == 1 else v for v in row])
         except AttributeError:          # not every number is a Fraction
@@ -296,8 +302,13 @@ def _row_keys(p: LPProblem, idx: Sequence[int] | None = None) -> dict[int, RowKe
     return out
 
 
+def _row_values(key: Any) -> Sequence[Any]:
+    """The numbers of a row from its :func:`_row_keys` key (floats, ints or Fractions)."""
+    return np.frombuffer(key, dtype=np.float64).tolist() if type(key) is bytes else key
+
+
 def _row_factors(p: LPProblem, scales: RowScales, rows: Sequence[int] | None = None,
-                 keys: dict[int, RowKey] | None = None) -> dict[int, Fraction | None]:
+                 keys: dict[int, Any] | None = None) -> dict[int, Fraction | None]:
     """The factor of stacked rows (equalities, then ``A_ub``) of ``p`` (None: unknown).
 
     Keys are looked up with the problem's own numbers (binary floats or Fractions: equal
@@ -320,8 +331,9 @@ def _row_factors(p: LPProblem, scales: RowScales, rows: Sequence[int] | None = N
         ck = (key, sp, lam)
         got = cache.get(ck, _MISSING)
         if got is _MISSING:
-            beta = -key[lam] if lam is not None else key[-1]
-            got = cache[ck] = scales.of(_key((*(key[k] for k in sp), beta)))
+            vals = _row_values(key)
+            beta = -vals[lam] if lam is not None else vals[-1]
+            got = cache[ck] = scales.of(_key((*(vals[k] for k in sp), beta)))
         out[i] = got  # type: ignore[assignment]
     return out
 
@@ -338,7 +350,7 @@ def _fraction(v: Any) -> Fraction:
 
 
 def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales,
-             keys: dict[int, RowKey] | None = None) -> LPProblem:
+             keys: dict[int, Any] | None = None) -> LPProblem:
     """``p`` (exact) with stacked row ``i`` divided by ``f[i]`` (``_t`` kept in homogenized
     rows).  Rows are converted once per lattice (``scales.rows`` caches them by value, the
     row's :func:`_row_keys` key with its factor; ``keys`` made here when None)."""
@@ -355,7 +367,7 @@ def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales,
         got = cache.get(ck)
         if got is None:
             row = [Fraction(v) if (k == keep or fi == 1) else Fraction(v) / fi
-                   for k, v in enumerate(key)]
+                   for k, v in enumerate(_row_values(key))]
             got = cache[ck] = (row[:-1], row[-1])
         coeffs.extend(got[0])
         rhs.append(got[1])

@@ -510,9 +510,10 @@ def test_original_certificate_equals_the_reference_on_the_box_at_the_rim(split: 
 
 def test_row_keys_are_the_keys_of_the_rows() -> None:
     """``_row_keys`` gives ``(a_1, …, a_n, b)`` with integral Fractions as ints (hand keys),
-    for Fraction rows, mixed object rows (ints, floats, non-integral Fractions) and float
-    problems, for every row or a subset."""
-    from fmkernel.lattice_scaling import _row_keys
+    for Fraction rows and mixed object rows (ints, floats, non-integral Fractions), for every
+    row or a subset; a float problem's rows are keyed so that equal rows have equal keys and
+    ``_row_values`` gives their floats back."""
+    from fmkernel.lattice_scaling import _row_keys, _row_values
     from fmkernel.lp import LPProblem
 
     obj = LPProblem.build(["x", "y"], A_eq=[[F(3), F(1, 2)]], b_eq=[F(-4)],
@@ -529,6 +530,14 @@ def test_row_keys_are_the_keys_of_the_rows() -> None:
                    mixed, rhs, (None, None), (None, None), Mode.EXACT)
     got = _row_keys(mp)
     assert got == {0: (6, 2.5, 7)} and [type(v) for v in got[0]] == [int, float, int]
-    flt = LPProblem.build(["x", "y"], A_ub=[[0.5, -1.0]], b_ub=[3.0], mode=Mode.FLOAT)
+    assert _row_values(got[0]) == got[0]
+    flt = LPProblem.build(["x", "y"], A_eq=[[0.5, -1.0]], b_eq=[3.0],
+                          A_ub=[[2.0, 0.25], [0.5, -1.0], [0.5, 1.0]], b_ub=[1.0, 3.0, 3.0],
+                          mode=Mode.FLOAT)
     got = _row_keys(flt)
-    assert got == {0: (0.5, -1.0, 3.0)} and [type(v) for v in got[0]] == [float] * 3
+    assert sorted(got) == [0, 1, 2, 3]
+    assert got[0] == got[2] and len({got[0], got[1], got[3]}) == 3
+    vals = [_row_values(got[i]) for i in range(4)]
+    assert vals == [[0.5, -1.0, 3.0], [2.0, 0.25, 1.0], [0.5, -1.0, 3.0], [0.5, 1.0, 3.0]]
+    assert all(type(v) is float for row in vals for v in row)
+    assert _row_keys(flt, [3]) == {3: got[3]}
