@@ -211,9 +211,9 @@ def _ref_scale(P: HPolytope, names: tuple[str, ...], table: dict[tuple[F, ...], 
         rows_a, rows_b = [], []
         for i in range(A.shape[0]):
             row = [F(v) for v in A[i]] + [F(b[i])]
-            f = F(1)
+            f = 1
             for v in row:
-                f = f * v.denominator // math.gcd(int(f), v.denominator)
+                f = f * v.denominator // math.gcd(f, v.denominator)
             while True:
                 s = [v * f for v in row]
                 if any(abs(v) >= 2**53 for v in s):
@@ -224,8 +224,8 @@ def _ref_scale(P: HPolytope, names: tuple[str, ...], table: dict[tuple[F, ...], 
                 if all(table.get(k, f) == f for k in (key, neg)):
                     break
                 f = 2 * f
-            table[key] = f
-            table[neg] = f
+            table[key] = F(f)
+            table[neg] = F(f)
             rows_a.append(s[:-1])
             rows_b.append(s[-1])
         out.append((rows_a, rows_b))
