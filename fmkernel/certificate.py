@@ -57,7 +57,7 @@ from .errors import FmkernelError, InputError
 from .exactcheck import Check, check_bound, check_farkas, check_witness
 from .io import dumps_json
 from .lp import Farkas, LPProblem, LPResult, LPStatus
-from .numbers import Mode, fraction_to_str, load_json_exact, parse_exact
+from .numbers import Mode, exact_values, fraction_to_str, load_json_exact, parse_exact
 
 __all__ = [
     "COVERS",
@@ -283,8 +283,7 @@ def problem_from_json(obj: Any, *, mode: Mode = Mode.EXACT, source: str | None =
 
 
 def _strs(values: Any) -> list[str]:
-    # a Fraction is its own exact value (parse_exact returns it unchanged)
-    return [fraction_to_str(v if type(v) is Fraction else parse_exact(v)) for v in values]
+    return [fraction_to_str(v) for v in exact_values(list(values))]
 
 
 def problem_to_json(problem: LPProblem) -> dict[str, Any]:

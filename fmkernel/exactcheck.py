@@ -41,7 +41,7 @@ import numpy as np
 
 from .errors import InputError
 from .lp import Farkas, LPProblem
-from .numbers import parse_exact
+from .numbers import exact_values, parse_exact
 
 __all__ = [
     "Check",
@@ -155,10 +155,15 @@ def dyadic_integers(F: np.ndarray) -> tuple[list[int], int]:
     return ints, 1 << (-low)
 
 
+def _ratio_integers(nums: Sequence[int], dens: Sequence[int]) -> tuple[list[int], int]:
+    """Integers ``N`` and ``D = lcm(dens) > 0`` with ``nums_i / dens_i = N_i / D``."""
+    D = math.lcm(*dens) if dens else 1
+    return [p * (D // q) for p, q in zip(nums, dens, strict=True)], D
+
+
 def _fraction_integers(values: Sequence[Fraction]) -> tuple[list[int], int]:
     """Exact integers ``N`` and a common denominator ``D > 0`` with ``values = N / D``."""
-    D = math.lcm(*(v.denominator for v in values)) if values else 1
-    return [v.numerator * (D // v.denominator) for v in values], D
+    return _ratio_integers([v.numerator for v in values], [v.denominator for v in values])
 
 
 def fraction_vector_to_integers(values: Sequence[Any]) -> tuple[list[int], int]:
@@ -170,13 +175,6 @@ def fraction_vector_to_integers(values: Sequence[Any]) -> tuple[list[int], int]:
     ([3, -2, 12], 6)
     """
     return _fraction_integers([parse_exact(v) for v in values])
-
-
-def _exact_list(values: list[Any]) -> list[Fraction]:
-    """``values`` read with :func:`parse_exact` (a list of Fractions is returned as it is)."""
-    if all(type(v) is Fraction for v in values):
-        return values
-    return [parse_exact(v) for v in values]
 
 
 def exact_system(problem: LPProblem) -> ExactSystem:
@@ -202,8 +200,8 @@ def exact_system(problem: LPProblem) -> ExactSystem:
         nums: list[int] = []
         dens: list[int] = []
         for A, b in ((problem.A_eq, problem.b_eq), (problem.A_ub, problem.b_ub)):
-            av = _exact_list(np.asarray(A, dtype=object).reshape(-1).tolist())
-            bv = _exact_list(np.asarray(b, dtype=object).reshape(-1).tolist())
+            av = exact_values(np.asarray(A, dtype=object).reshape(-1).tolist())
+            bv = exact_values(np.asarray(b, dtype=object).reshape(-1).tolist())
             for i, bi in enumerate(bv):
                 row = av[i * n:(i + 1) * n]
                 nums.extend([q.numerator for q in row])
@@ -214,8 +212,7 @@ def exact_system(problem: LPProblem) -> ExactSystem:
                   *(parse_exact(problem.upper[j]) for j in hi_idx)]:
             nums.append(q.numerator)
             dens.append(q.denominator)
-        D = math.lcm(*dens) if dens else 1
-        ints = [p * (D // q) for p, q in zip(nums, dens, strict=True)]
+        ints, D = _ratio_integers(nums, dens)
     else:
         F = np.zeros(k * (n + 1))
         top = F[:k * (n + 1)].reshape(k, n + 1)

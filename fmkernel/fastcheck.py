@@ -59,7 +59,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from .exactcheck import Check, dyadic_integers, exact_system
+from .exactcheck import Check, dyadic_integers, exact_system, fraction_vector_to_integers
 from .lp import LPProblem
 
 __all__ = [
@@ -254,9 +254,8 @@ def bound_integers(problem: LPProblem) -> tuple[list[int | None], list[int | Non
         s = exact_system(problem)
         got = (list(s.L), list(s.H), s.D)
     else:
-        ratios = [_ratio(v) for v in (*problem.lower, *problem.upper) if v is not None]
-        D = math.lcm(*(q for _, q in ratios)) if ratios else 1
-        ints = [p * (D // q) for p, q in ratios]
+        ints, D = fraction_vector_to_integers(
+            [v for v in (*problem.lower, *problem.upper) if v is not None])
         it = iter(ints)
         L = [None if v is None else next(it) for v in problem.lower]
         H = [None if v is None else next(it) for v in problem.upper]

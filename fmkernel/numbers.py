@@ -34,6 +34,7 @@ __all__ = [
     "Mode",
     "as_exact_array",
     "as_float_array",
+    "exact_values",
     "float_to_fraction",
     "fmpq_mat_to_array",
     "fmpq_to_fraction",
@@ -172,6 +173,20 @@ def parse_float(value: Any, *, source: str | None = None, field: str | None = No
         raise _bad("too large for a float64", value, source, field) from None
 
 
+def exact_values(values: list[Any], *, source: str | None = None,
+                 field: str | None = None) -> list[Fraction]:
+    """``values`` read with :func:`parse_exact`; a list of Fractions is returned as it is.
+
+    Examples
+    --------
+    >>> exact_values([1, "1/2", 0.25])
+    [Fraction(1, 1), Fraction(1, 2), Fraction(1, 4)]
+    """
+    if all(type(v) is Fraction for v in values):
+        return values
+    return [parse_exact(v, source=source, field=field) for v in values]
+
+
 def float_to_fraction(x: float) -> Fraction:
     """The exact rational value of a binary float (no rounding)."""
     return Fraction(float(x))
@@ -225,18 +240,16 @@ def as_exact_array(data: Any, *, source: str | None = None, field: str | None = 
         arr = np.asarray(data, dtype=float)
         out = np.empty(arr.shape, dtype=object)
         flat = out.reshape(-1)
-        for i, v in enumerate(arr.reshape(-1)):
-            flat[i] = parse_exact(float(v), source=source, field=field)
+        vals = arr.reshape(-1).tolist()
+        if np.isfinite(arr).all():         # a finite float's exact value is Fraction(v)
+            flat[:] = [Fraction(v) for v in vals]
+        else:                              # parse_exact names the bad value
+            for i, v in enumerate(vals):
+                flat[i] = parse_exact(v, source=source, field=field)
     else:
         src = np.asarray(data, dtype=object)
         out = np.empty(src.shape, dtype=object)
-        flat = out.reshape(-1)
-        vals = src.reshape(-1).tolist()
-        if all(type(v) is Fraction for v in vals):     # already exact: kept as they are
-            flat[:] = vals
-        else:
-            for i, v in enumerate(vals):
-                flat[i] = parse_exact(v, source=source, field=field)
+        out.reshape(-1)[:] = exact_values(src.reshape(-1).tolist(), source=source, field=field)
     out.flags.writeable = False
     return out
 
