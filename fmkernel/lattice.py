@@ -206,27 +206,8 @@ class Contact:
         return self.features or (self.id,)
 
     def to_mode(self, mode: Mode) -> Contact:
-        return Contact(self.id, _polytope_to_mode(self.polytope, mode),
-                       _polytope_to_mode(self.separated, mode), self.features)
-
-
-def _polytope_to_mode(P: HPolytope, mode: Mode) -> HPolytope:
-    """``P.to_mode(mode)``; float → exact takes each float's exact binary value with
-    ``Fraction(v)`` directly (the same Fractions, without the general parser's per-number
-    dispatch: the floats of a polytope are finite)."""
-    if mode is P.mode or mode is not Mode.EXACT:
-        return P.to_mode(mode)
-
-    def c(a: np.ndarray) -> np.ndarray:
-        out = np.empty(a.shape, dtype=object)
-        flat = out.reshape(-1)
-        for i, v in enumerate(a.reshape(-1).tolist()):
-            flat[i] = Fraction(v)
-        out.flags.writeable = False
-        return out
-
-    return HPolytope(P.space, c(P.A_eq), c(P.b_eq), c(P.A_ub), c(P.b_ub), Mode.EXACT,
-                     P.labels_eq, P.labels_ub)
+        return Contact(self.id, self.polytope.to_mode(mode), self.separated.to_mode(mode),
+                       self.features)
 
 
 class PrimitiveContactLike(Protocol):
@@ -304,7 +285,7 @@ class Cell:
         return cls(id, polytope, out)
 
     def to_mode(self, mode: Mode) -> Cell:
-        return Cell(self.id, _polytope_to_mode(self.polytope, mode), dict(self.separation))
+        return Cell(self.id, self.polytope.to_mode(mode), dict(self.separation))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -809,7 +790,7 @@ def _exact_block(c: Contact, space: Space) -> tuple[np.ndarray, np.ndarray, list
 
 def _block(c: Contact, space: Space, mode: Mode) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Contact ``c``'s rows in a region, in ``mode``: C-surface ``<=``, ``>=``, extents."""
-    H = _polytope_to_mode(c.polytope.lift(space), mode)
+    H = c.polytope.lift(space).to_mode(mode)
     A = np.concatenate([H.A_eq, -H.A_eq, H.A_ub], axis=0)
     b = np.concatenate([H.b_eq, -H.b_eq, H.b_ub])
     labels = [f"{c.id} C-surface <=", f"{c.id} C-surface >="]
@@ -1182,7 +1163,7 @@ class _BinaryPool:
         fl_sep: Sequence[tuple[np.ndarray, np.ndarray]] = ex_sep
         if floats is not None:
             fc, fl = floats
-            fl_cells = [_polytope_to_mode(c.polytope.lift(space), Mode.FLOAT) for c in fl]
+            fl_cells = [c.polytope.lift(space).to_mode(Mode.FLOAT) for c in fl]
             fl_blocks = [_block(c, space, Mode.FLOAT) for c in fc]
             fl_sep = [_sep_rows(fc, c.to_mode(Mode.FLOAT), space) for c in fl]
 
@@ -2848,7 +2829,7 @@ def _record_proofs(v: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
         if (cert.claim == "not-exact" and cert.kind == "farkas"
                 and not isinstance(cert, _DeferredCertificate)
                 and cert.result.farkas is not None
-                and cert.result.backend in ("certified(highs-hot)", "certified(lemma)")):
+                and cert.result.backend == "certified(highs-hot)"):
             f = cert.result.farkas
             out = [k for k in range(N) if k not in C]
             zs = f.ub[len(f.ub) - len(out):]

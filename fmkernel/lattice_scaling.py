@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from .lp import Farkas, LPProblem, LPResult
-from .numbers import Mode
+from .numbers import Mode, exact_values
 from .polytope import HPolytope
 
 __all__ = ["RowScales", "integer_scaled", "needs_scaling", "original_certificate"]
@@ -89,36 +89,28 @@ class RowScales:
 
 def _key(values: Sequence[Any]) -> RowKey:
     """A row as a dict key: integral Fractions as ints (ints and floats hash and compare
-    fast with each other; equal numbers of any type hash equal), other numbers as they are."""
-    return tuple([v.numerator if isinstance(v, Fraction) and v.denominator == 1 else v
-                  for v in values])
+    fast with each other; equal numbers of any type hash equal), other numbers as they are.
+
+    A row of Fractions only is read through their numerator and denominator slots (the
+    properties are Python calls); any other number ends that and the row is read again."""
+    try:
+        return tuple([v._numerator if v._denominator == 1 else v for v in values])
+    except AttributeError:              # not every number is a Fraction
+        return tuple([v.numerator if isinstance(v, Fraction) and v.denominator == 1 else v
+                      for v in values])
 
 
 def needs_scaling(contacts: Sequence[Any], cells: Sequence[Any]) -> bool:
-    """True when the inputs are exact and some contact or cell number is not a binary float.
-
-    A number is binary as :func:`fmkernel.lattice._is_binary` decides; its first test (a
-    53-bit numerator over a power-of-two denominator) is made here on the Fraction itself,
-    so that the common case calls nothing."""
+    """True when the inputs are exact and some contact or cell number is not a binary float
+    (:func:`fmkernel.lattice._is_binary`)."""
     from .lattice import _is_binary
 
     polys = [*(c.polytope for c in contacts), *(c.separated for c in contacts),
              *(c.polytope for c in cells)]
     if any(P.mode is not Mode.EXACT for P in polys):
         return False
-    for P in polys:
-        for arr in (P.A_eq, P.b_eq, P.A_ub, P.b_ub):
-            for v in arr.ravel().tolist():
-                if type(v) is not Fraction:
-                    if not _is_binary(Fraction(v)):
-                        return True
-                    continue
-                d = v.denominator
-                if d & (d - 1) == 0 and -_BINARY < v.numerator < _BINARY and d <= 2**1022:
-                    continue
-                if not _is_binary(v):
-                    return True
-    return False
+    return not all(_is_binary(v if type(v) is Fraction else Fraction(v)) for P in polys
+                   for arr in (P.A_eq, P.b_eq, P.A_ub, P.b_ub) for v in arr.ravel().tolist())
 
 
 class _Fractions(dict[int, Fraction]):
@@ -273,9 +265,7 @@ def _row_keys(p: LPProblem, idx: Sequence[int] | None = None) -> dict[int, Any]:
     stacked index (``idx``; None: every row); :func:`_row_values` gives the row back.
 
     A row of a float problem is keyed by its float64 bytes (rows of equal bytes are equal
-    rows; no float objects are made); any other row by ``_key((*row, rhs))``, made faster
-    for Fractions by reading their numerator and denominator slots directly (the properties
-    are Python calls)."""
+    rows; no float objects are made); any other row by ``_key((*row, rhs))``."""
     n = len(p.variables)
     arrays = [np.asarray(a) for a in (p.A_eq, p.b_eq, p.A_ub, p.b_ub)]
     if all(a.dtype == np.float64 for a in arrays):
@@ -295,10 +285,7 @@ def _row_keys(p: LPProblem, idx: Sequence[int] | None = None) -> dict[int, Any]:
     for i in idx:
         row = rows[i]
         row.append(rhs[i])
-        try:
-            out[i] = tuple([v._numerator if v._denominator == 1 else v for v in row])
-        except AttributeError:          # not every number is a Fraction
-            out[i] = _key(row)
+        out[i] = _key(row)
     return out
 
 
@@ -344,11 +331,6 @@ def _objects(values: Sequence[Any]) -> np.ndarray:
     return out
 
 
-def _fraction(v: Any) -> Fraction:
-    """``Fraction(v)``, without a new object when ``v`` is a Fraction already."""
-    return v if type(v) is Fraction else Fraction(v)
-
-
 def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales,
              keys: dict[int, Any] | None = None) -> LPProblem:
     """``p`` (exact) with stacked row ``i`` divided by ``f[i]`` (``_t`` kept in homogenized
@@ -392,7 +374,7 @@ def _problem(p: LPProblem, f: Sequence[Fraction], scales: RowScales,
 
 
 def _witness(p: LPProblem, x: Any, f: dict[int, Fraction | None]) -> np.ndarray:
-    xs = [_fraction(v) for v in x]
+    xs = exact_values(list(x))
     if _LAMBDA not in p.variables or _T not in p.variables:
         return _objects(xs)
     t = p.variables.index(_T)
@@ -410,19 +392,21 @@ def _strict_rows(p: LPProblem) -> list[int]:
 
 
 def _farkas(p: LPProblem, fk: Farkas, f: dict[int, Fraction | None]) -> Farkas:
-    y = [_fraction(v) for v in (*fk.eq, *fk.ub)]
+    y = exact_values([*fk.eq, *fk.ub])
     nz = [i for i, v in enumerate(y) if v]
     yo = list(y)
     for i in nz:
         yo[i] = y[i] * f[i]                                        # type: ignore[operator]
-    lower = [_fraction(v) for v in fk.lower]
+    lower = exact_values(list(fk.lower))     # a new list (mutated below)
     if _LAMBDA in p.variables and _T in p.variables:
         t = p.variables.index(_T)
         # the _t column sum changes by Σ (f_i − 1) y_i c_i; y_lower[_t] absorbs it
         lower[t] += sum((Fraction(p.A_ub[i - p.m_eq, t]) * (yo[i] - y[i])
                          for i in nz if i >= p.m_eq), Fraction(0))
     return Farkas(_objects(yo[:p.m_eq]), _objects(yo[p.m_eq:]), _objects(lower),
-                  _objects([_fraction(v) for v in fk.upper]), exact=True)
+                  _objects(exact_values(list(fk.upper))), exact=True)
+
+
 def original_certificate(c: Any, scales: RowScales, problem: bool = True) -> Any:
     """A certificate of a row-scaled lattice over the original rows (module docstring).
 

@@ -140,7 +140,6 @@ def test_swapped_vertices_match_cramer() -> None:
 def test_float_polytope_to_exact_keeps_binary_values() -> None:
     from fractions import Fraction as F
 
-    from fmkernel.lattice import _polytope_to_mode
     from fmkernel.numbers import Mode
     from fmkernel.polytope import HPolytope
     from fmkernel.space import Space
@@ -148,7 +147,7 @@ def test_float_polytope_to_exact_keeps_binary_values() -> None:
     s = Space.from_names(["x", "y"])
     P = HPolytope.from_rows(s, eq=[({"x": 0.1, "y": 1}, 0.5)], ub=[({"x": -2.5}, 3)],
                             mode=Mode.FLOAT, labels_eq=["e"], labels_ub=["u"])
-    Q = _polytope_to_mode(P, Mode.EXACT)
+    Q = P.to_mode(Mode.EXACT)
     assert Q.mode is Mode.EXACT and Q.labels_eq == ("e",) and Q.labels_ub == ("u",)
     # 0.1 is the binary float 3602879701896397 / 2^55
     assert Q.A_eq.tolist() == [[F(3602879701896397, 2**55), F(1)]]
@@ -156,7 +155,7 @@ def test_float_polytope_to_exact_keeps_binary_values() -> None:
     assert Q.b_ub.tolist() == [F(3)]
     assert all(type(v) is F for v in [*Q.A_eq.ravel(), *Q.b_eq, *Q.A_ub.ravel(), *Q.b_ub])
     assert not Q.A_ub.flags.writeable
-    assert _polytope_to_mode(Q, Mode.EXACT) is Q
+    assert Q.to_mode(Mode.EXACT) is Q
 
 
 def test_pool_float_rows_from_float_inputs_equal_the_rounded_exact_rows() -> None:
