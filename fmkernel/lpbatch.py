@@ -22,6 +22,7 @@ Row order inside the model (the dual ray of :meth:`HotCellModel.dual_ray` follow
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -51,6 +52,42 @@ _BANNER_SHOWN = False
 
 #: Options of the hot model: no output, no presolve (it would discard the basis), one thread.
 _OPTIONS: dict[str, Any] = {"output_flag": False, "presolve": "off", "threads": 1}
+
+
+#: Idle ``Highs`` objects, cleared, with :data:`_OPTIONS` set (at most :data:`_POOL_SIZE`).
+_POOL: list[Any] = []
+_POOL_SIZE = 8
+
+
+def _acquire() -> Any:
+    """A ``Highs`` object with no model and :data:`_OPTIONS` set: a pooled one, else new.
+
+    Creating a ``Highs`` costs about 110 µs and its first solve another 55 µs of allocation;
+    a small lattice builds one hot model per cell, so reusing the objects of the models that
+    were freed is about 5% of a 5-contact lattice.  ``clearModel`` drops the model, basis and
+    solution; the options are set again all the same.
+    """
+    global _BANNER_SHOWN
+    try:
+        h = _POOL.pop()
+    except IndexError:
+        if _BANNER_SHOWN:
+            h = _highspy.Highs()
+        else:
+            with stdout_silenced():  # the first Highs() of a process prints a banner on fd 1
+                h = _highspy.Highs()
+            _BANNER_SHOWN = True
+    else:
+        h.clearModel()
+    for k, v in _OPTIONS.items():
+        h.setOptionValue(k, v)
+    return h
+
+
+def _release(h: Any) -> None:
+    """Return ``h`` to the pool (finalizer of :class:`HotCellModel`)."""
+    if len(_POOL) < _POOL_SIZE:
+        _POOL.append(h)
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,15 +192,7 @@ class HotCellModel:
         self.hi = np.concatenate([np.asarray(hi, float), [1.0]])
         cost = np.zeros(n + 1)
         cost[n] = -1.0
-        global _BANNER_SHOWN
-        if _BANNER_SHOWN:
-            h = _highspy.Highs()
-        else:
-            with stdout_silenced():  # the first Highs() of a process prints a banner on fd 1
-                h = _highspy.Highs()
-            _BANNER_SHOWN = True
-        for k, v in _OPTIONS.items():
-            h.setOptionValue(k, v)
+        h = _acquire()
         rows, cols = A.shape
         start = np.arange(0, rows * cols, cols, dtype=np.int32)
         index = np.tile(np.arange(cols, dtype=np.int32), rows)
@@ -171,6 +200,8 @@ class HotCellModel:
         h.passModel(cols, rows, len(value), 2, 1, 0.0, cost, self.lo, self.hi, row_lo, row_hi,
                     start, index, value, np.zeros(cols, dtype=np.int32))
         self.h: Any = h
+        # the solver object goes back to the pool when this model is freed
+        weakref.finalize(self, _release, h)
         #: the current row bounds (mirrored: :meth:`vertex_rows` reads the active side)
         self.row_lo, self.row_hi = row_lo.copy(), row_hi.copy()
         self._switch: dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}

@@ -1017,6 +1017,51 @@ def test_cell_facts_lemmas_against_exact_lps() -> None:
     assert decided["exact"] > 0 and decided["not-exact"] > 0
 
 
+def test_hot_models_reuse_freed_highs_objects_and_solve_the_same() -> None:
+    """A freed hot model's ``Highs`` object goes back to the pool and the next model takes it
+    (no model, basis or solution of the old one left): its verdicts on another instance equal
+    the independent exact LPs, and a pool never holds more than its size."""
+    import gc
+
+    from fmkernel import lpbatch
+    from fmkernel.lattice import FLOAT_SLACK_TOL, _check_inputs, _FloatRows
+
+    def model_of(seed: int) -> tuple[Any, list[Contact], Cell]:
+        cts, cells = random_example(seed)
+        fl = [c.to_mode(Mode.FLOAT) for c in cts]
+        cell = cells[0].to_mode(Mode.FLOAT)
+        space = _check_inputs(fl, [cell])
+        return _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space), cts, cells[0]
+
+    lpbatch._POOL.clear()
+    first, _, _ = model_of(0)
+    for k in range(5):                      # leave a basis and a solution behind
+        first.solve(frozenset({k}))
+    h = first.h
+    del first
+    gc.collect()
+    assert lpbatch._POOL == [h]
+    checked = 0
+    for seed in (1, 2):
+        model, cts, cell = model_of(seed)
+        assert model.h is h and not lpbatch._POOL
+        for k in range(len(cts) + 1):
+            for C in itertools.combinations(range(len(cts)), k):
+                r = model.solve(frozenset(C))
+                valid, exact = _exact_verdict(cts, cell, C)
+                assert (r.status is LPStatus.OPTIMAL) == valid, (seed, C)
+                if valid:
+                    assert r.t is not None and (r.t > FLOAT_SLACK_TOL) == exact, (seed, C)
+                checked += 1
+        del model
+        gc.collect()
+    assert checked > 0
+    many = [model_of(0)[0] for _ in range(lpbatch._POOL_SIZE + 3)]
+    del many
+    gc.collect()
+    assert len(lpbatch._POOL) == lpbatch._POOL_SIZE
+
+
 def test_reused_certificates_check_and_match_brute_force() -> None:
     """Certified mode reuses proofs by the lemmas of ``_certify_reused`` (validity from a
     superset's point, the midpoint of exact witnesses, a subset's Motzkin vector re-embedded):
