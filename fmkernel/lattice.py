@@ -1113,6 +1113,20 @@ def _proved_point(p: LPProblem, pt: tuple[list[int], int] | None, message: str
                     message=message), None
 
 
+def _proved_in_blocks(pool: _BinaryPool, pt: tuple[list[int], int], which: int, message: str
+                      ) -> LPResult | None:
+    """:func:`_proved_point` for a point already proved in a region of the same cell whose
+    rows are those of ``p`` but the blocks of the contacts in the mask ``which``: only those
+    blocks' rows are checked (:meth:`_BinaryPool.blocks_hold`)."""
+    if not pool.blocks_hold(pt, which):
+        return None
+    num, den = pt
+    return LPResult(LPStatus.FEASIBLE, witness=np.array([Fraction(v, den) for v in num],
+                                                        dtype=object),
+                    exact=True, certified=True, backend="certified(highs-hot)",
+                    message=message)
+
+
 def _is_binary(v: Any) -> bool:
     """True when the exact number ``v`` (Fraction or int) is a binary64 float."""
     d = v.denominator
@@ -1191,9 +1205,12 @@ class _BinaryPool:
         self.bound_b = rhs
         self.bound_bf = np.array([float(v) for v in rhs], dtype=float)
         #: float point (by id, kept alive) -> its exactly moved versions that proved, each
-        #: with its :meth:`on_surfaces` mask
-        self.snapped: dict[int, tuple[Any, list[tuple[tuple[list[int], int], int]]]] = {}
+        #: with its :meth:`on_surfaces` mask, and the cell and set (mask) of the region
+        #: ``R_j(C0)`` it was proved in
+        self.snapped: dict[int, tuple[Any, list[tuple[tuple[list[int], int], int, int,
+                                                       int]]]] = {}
         self._surf_rows: list[list[int] | None] | None = None
+        self._block_ints: list[list[list[int]]] | None = None
         #: the cell-independent rows of :class:`_HomRows` (built by the first cell's)
         self.hom_parts: Any = None
         self.names = space.names
@@ -1274,6 +1291,33 @@ class _BinaryPool:
             if g is None or sum(map(int.__mul__, g, v)) == 0:
                 out |= 1 << i
         return out
+
+    def blocks_hold(self, pt: tuple[list[int], int], which: int) -> bool:
+        """True when ``x = num / den`` satisfies, exactly, every row of the blocks of the
+        contacts in the mask ``which`` (their C-surface pairs and extent rows ``a x <= b``),
+        in integers: each row scaled once to ``D·[a | −b]`` (``D`` a power of two)."""
+        if self._block_ints is None:
+            from .exactcheck import dyadic_integers
+
+            self._block_ints = []
+            for A, b, _ in self.blocks:
+                rows = []
+                for k in range(A.shape[0]):
+                    g, _ = dyadic_integers(np.append(A[k], -b[k]))
+                    rows.append(g)
+                self._block_ints.append(rows)
+        num, den = pt
+        v = [*num, den]
+        mul = int.__mul__
+        i = 0
+        while which:
+            if which & 1:
+                for g in self._block_ints[i]:
+                    if sum(map(mul, g, v)) > 0:
+                        return False
+            which >>= 1
+            i += 1
+        return True
 
     def surfaces(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
         """The equality rows of every point of the region: the cell's, the C-surfaces."""
@@ -1360,10 +1404,16 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
     cached = pool.snapped.get(id(fv.witness))
     if cached is not None and cached[0] is fv.witness:
         c = _mask(C)
-        for pt0, on in cached[1]:
+        plain = not isinstance(delta, np.ndarray)
+        for pt0, on, j0, c0 in cached[1]:
             if c & ~on:
                 continue
-            r0, _ = _proved_point(p, pt0, msg0)
+            if plain and j0 == j:
+                # proved in R_j(C0) before: the rows of R_j(C) not in it are the blocks of
+                # C ∖ C0 (on their C-surfaces already, by the mask); only those are checked
+                r0 = _proved_in_blocks(pool, pt0, c & ~c0, msg0)
+            else:
+                r0, _ = _proved_point(p, pt0, msg0)
             if r0 is not None:
                 claim0 = "exact" if isinstance(delta, np.ndarray) else "valid"
                 return Verdict(fv.cell, True, fv.exact, None, r0.witness,
@@ -1396,7 +1446,7 @@ def _certify_point_once(fv: Verdict, C: frozenset[int], j: int, pool: _BinaryPoo
             if fv.witness is not None:
                 seen = pool.snapped.setdefault(id(fv.witness), (fv.witness, []))
                 if seen[0] is fv.witness and len(seen[1]) < 4:
-                    seen[1].append((pt, pool.on_surfaces(pt)))
+                    seen[1].append((pt, pool.on_surfaces(pt), j, _mask(C)))
             break
         if failed is None or not failed.startswith("ub["):
             return None

@@ -10,6 +10,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
 import lattice as bench
+import pytest
 
 from fmkernel.lattice import contact_lattice
 
@@ -46,18 +47,31 @@ def test_prism_subset_naive_and_float_agree() -> None:
                                - lat.stats.discarded)
 
 
-def test_certified_split_box_reports_every_overturned_float_verdict() -> None:
+def test_certified_split_box_reports_every_overturned_float_verdict(
+        monkeypatch: pytest.MonkeyPatch) -> None:
     """Certified = float except where the stats say the exact proof overturned the float
     verdict; every certificate re-checks with Fractions (test_lattice's own checker) and
-    ``check-certificate``; the no-re-solve proofs are the ones used."""
+    ``check-certificate``; the no-re-solve proofs are the ones used, among them a point
+    proved in a smaller region of its cell and re-proved on the added blocks only."""
     from test_lattice import _check_certificate
 
+    import fmkernel.lattice as lattice_mod
     from fmkernel.certificate import check_certificate, dumps_certificate, load_certificate
     from fmkernel.lattice import lattice_certificate
 
     cts, cells = bench.box_inputs(split=True)
     fl = contact_lattice(cts, cells, dimensions=False)
+    in_blocks = []
+    real = lattice_mod._proved_in_blocks
+
+    def spy(*args: object) -> object:
+        got = real(*args)  # type: ignore[arg-type]
+        in_blocks.append(got is not None)
+        return got
+
+    monkeypatch.setattr(lattice_mod, "_proved_in_blocks", spy)
     ce = contact_lattice(cts, cells, dimensions=False, certify=True)
+    assert any(in_blocks) and not all(in_blocks)
 
     def table(lat: object) -> dict[tuple[frozenset[str], str], tuple[bool, bool]]:
         out = {}

@@ -87,6 +87,44 @@ def test_on_surfaces_against_the_hand_gaps() -> None:
         assert pool.on_surfaces((num, den)) == want, x
 
 
+def test_blocks_hold_against_fractions() -> None:
+    """``_BinaryPool.blocks_hold`` (every row of the chosen contacts' blocks at an exact point,
+    in scaled integers) equals a plain Fraction evaluation of those rows, on points on, off
+    and just beside the rows (the slot example's blocks: C-surface pairs and extent rows)."""
+    from fractions import Fraction as F
+    from math import lcm
+
+    from test_lattice import slot_example
+
+    from fmkernel.lattice import _BinaryPool
+    from fmkernel.numbers import Mode
+
+    cts, cells, space = slot_example(F(1, 200), Mode.FLOAT)
+    pool = _BinaryPool([c.to_mode(Mode.EXACT) for c in cts],
+                       [c.to_mode(Mode.EXACT) for c in cells], space)
+    rng = np.random.default_rng(11)
+    N = len(cts)
+    outcomes = set()
+    for _ in range(400):
+        x = [F(int(rng.integers(-64, 65)), 2048) for _ in range(space.dim)]
+        if rng.random() < 0.5:          # onto contact k's C-surface, maybe an ulp beside it
+            k = int(rng.integers(N))
+            A, b, _ = pool.blocks[k]
+            a = [F(float(v)) for v in A[0]]
+            j = max(range(space.dim), key=lambda i: abs(a[i]))
+            rest = sum(a[i] * x[i] for i in range(space.dim) if i != j)
+            x[j] = (F(float(b[0])) - rest) / a[j] + F(int(rng.integers(-1, 2)), 2**60)
+        den = lcm(*(v.denominator for v in x))
+        num = [int(v * den) for v in x]
+        which = int(rng.integers(1, 1 << N))
+        want = all(sum(F(float(a)) * v for a, v in zip(A[r], x, strict=True)) <= F(float(b[r]))
+                   for k in range(N) if which >> k & 1
+                   for A, b, _ in [pool.blocks[k]] for r in range(A.shape[0]))
+        assert pool.blocks_hold((num, den), which) is want, (x, which)
+        outcomes.add(want)
+    assert outcomes == {True, False}
+
+
 def _cramer(rows: list[list[int]], rhs: list[object]) -> list[object] | None:
     """Solve a 3×3 system by Cramer's rule in Fractions (None when singular)."""
     from fractions import Fraction as F
