@@ -732,6 +732,39 @@ class _Runner:
         self.stats.certify_lps += 1
         return solve(p, backend=self.float_name, certify=True)
 
+    def certified_hinted(self, p: LPProblem, hint: Sequence[tuple[str, int, int]] | None
+                         ) -> LPResult:
+        """:meth:`certified` for a feasibility problem with a basis already at hand: the
+        exact simplex (:func:`fmkernel.exact_simplex.decide_feasibility`) started from the
+        ``hint`` columns, its witness or Farkas vector checked exactly
+        (:mod:`fmkernel.exactcheck`); the float solve and its proof only when that gives no
+        checked answer.
+
+        The hint is the basis of the hot solve of the same contact set (its active rows and
+        bounds, mapped onto ``p``): on near-degenerate data the float solve's answer rarely
+        proves and the certifier ends in the same exact simplex, from the float solve's own
+        basis, after a cold solve and the failed proofs.
+        """
+        if hint and p.c is None:
+            from .exact_simplex import decide_feasibility
+            from .exactcheck import check_farkas, check_witness
+
+            out = decide_feasibility(p, hint)
+            if out is not None:
+                msg = f"exact simplex from the hot basis ({out.pivots} pivots), checked exactly"
+                if out.witness is not None and check_witness(p, out.witness).ok:
+                    self.stats.certify_lps += 1
+                    return LPResult(LPStatus.FEASIBLE,
+                                    witness=np.array(out.witness, dtype=object),
+                                    backend="certified(exact-simplex)", exact=True,
+                                    certified=True, message=msg)
+                if out.farkas is not None and check_farkas(p, out.farkas).ok:
+                    self.stats.certify_lps += 1
+                    return LPResult(LPStatus.INFEASIBLE, farkas=out.farkas,
+                                    backend="certified(exact-simplex)", exact=True,
+                                    certified=True, message=msg)
+        return self.certified(p)
+
     def exact_lp(self, p: LPProblem) -> LPResult:
         self.stats.exact_lps += 1
         return solve(p.to_mode(Mode.EXACT), backend="cdd-gmp")
@@ -1497,6 +1530,70 @@ def _basis_system(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.n
     return out
 
 
+def _region_hint(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                 C: frozenset[int]) -> list[tuple[str, int, int]]:
+    """The active rows and bounds of a hot solve's basis (``vr``,
+    :meth:`~fmkernel.lpbatch.HotCellModel.vertex_rows`) as columns of the exact simplex
+    (:data:`fmkernel.exact_simplex.ColumnKey`) over :func:`batch_region_problem` of ``C``:
+    the cell's rows as they are, a C-surface as its two rows, the extent rows of the
+    contacts of C; the slack rows and ``t`` have no counterpart there."""
+    rows, _, cols, upper = vr
+    q, m = model.q, model.m
+    offs: dict[int, int] = {}
+    k = m
+    for i in sorted(C):
+        offs[i] = k
+        k += 2 + len(model.ext_rows[i])
+    keys: list[tuple[str, int, int]] = []
+    for r in rows.tolist():
+        if r < q:
+            keys += [("eq", r, 1), ("eq", r, -1)]
+        elif r < q + m:
+            keys.append(("ub", r - q, 1))
+        elif r < model.i_ext:
+            o = offs.get(r - model.i_surf)
+            if o is not None:
+                keys += [("ub", o, 1), ("ub", o + 1, 1)]
+        elif r < model.i_slack:
+            i = int(model.ext_owner[r - model.i_ext])
+            o = offs.get(i)
+            if o is not None:
+                keys.append(("ub", o + 2 + r - int(model.ext_rows[i][0]), 1))
+    for jj, up in zip(cols.tolist(), upper.tolist(), strict=True):
+        if jj < model.n:
+            keys.append(("upper" if up else "lower", jj, 1))
+    return keys
+
+
+def _hom_hint(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+              C: frozenset[int], pool: _BinaryPool) -> list[tuple[str, int, int]]:
+    """:func:`_region_hint` over the homogenized problem of ``C`` (:meth:`_HomRows.problem`):
+    the region's rows as there, then a slack row as the separation row of its contact and a
+    bound as its homogenized bound row, and ``t = 1`` (the hot ``t`` has no bound there)."""
+    keys = [k for k in _region_hint(model, vr, C) if k[0] not in ("lower", "upper")]
+    rows, _, cols, upper = vr
+    base = model.m + sum(2 + len(model.ext_rows[i]) for i in C)
+    bound_row: dict[tuple[int, bool], int] = {}
+    for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
+        if lo is not None:
+            bound_row[jj, False] = len(bound_row)
+        if hi is not None:
+            bound_row[jj, True] = len(bound_row)
+    out_pos = {k: t for t, k in enumerate(k for k in range(model.N) if k not in C)}
+    sep0 = base + len(bound_row)
+    for r in rows.tolist():
+        if r >= model.i_slack:
+            t = out_pos.get(r - model.i_slack)
+            if t is not None:
+                keys.append(("ub", sep0 + t, 1))
+    for jj, up in zip(cols.tolist(), upper.tolist(), strict=True):
+        b = bound_row.get((jj, bool(up))) if jj < model.n else None
+        if b is not None:
+            keys.append(("ub", base + b, 1))
+    keys.append(("lower", model.n + 1, 1))
+    return keys
+
+
 def _solve_square(eqs: Sequence[tuple[list[int], Any]]) -> tuple[list[int], int] | None:
     """The solution of ``k`` exact equations in ``k`` unknowns as ``(num, den)`` (rationals,
     ``flint.fmpq_mat``), or None when they are singular."""
@@ -1902,7 +1999,10 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
                  reuse_mz: Callable[[frozenset[int]], Certificate | None] | None = None,
                  alt: Sequence[np.ndarray] = (), hom_rows: _HomRows | None = None,
                  vertex: Callable[[], list[tuple[list[int], Any]] | None] | None = None,
-                 vertex_first: bool = False) -> Verdict:
+                 vertex_first: bool = False,
+                 region_hint: Callable[[], list[tuple[str, int, int]] | None] | None = None,
+                 hom_hint: Callable[[], list[tuple[str, int, int]] | None] | None = None
+                 ) -> Verdict:
     """Prove one hot-path float verdict exactly, re-solving only what its own data cannot prove.
 
     ``touch`` (the contacts the float point makes) widens the point proof of a valid, not
@@ -2001,7 +2101,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             if mz is not None:
                 preg = _region_from_blocks(exact_cells[j], [exact_blocks[i] for i in sorted(C)],
                                            space)
-                rp = run.certified(preg)
+                rp = run.certified_hinted(preg, None if region_hint is None
+                                          else region_hint())
                 _check(rp, what)
                 if rp.status is LPStatus.INFEASIBLE:
                     v = Verdict(fv.cell, False, False, None, None,
@@ -2029,7 +2130,8 @@ def _certify_hot(fv: Verdict, C: frozenset[int], j: int, ray: LPResult | None,
             # (the same system as homogenized_problem, C-surfaces as row pairs), else built
             hom = (hom_rows.problem(C) if hom_rows is not None
                    else homogenized_problem(in_q, others, cell_exact, space))
-            r = run.certified(hom)
+            r = run.certified_hinted(hom, None if hom_rows is None or hom_hint is None
+                                     else hom_hint())
             _check(r, what)
             if r.status is LPStatus.INFEASIBLE:
                 v = Verdict(fv.cell, True, False, None, pv.witness,
@@ -2998,15 +3100,27 @@ class _HotCell:
                         self.stats.certify_lps += 1
                         r = self.model.solve(C)
                         rows = self.model.vertex_rows() if r.status is LPStatus.OPTIMAL else None
+                    basis.append(rows)
                     memo.append(None if rows is None else _basis_system(self.model, rows,
                                                                         ctx.pool))
                 return memo[0]
+
+        basis: list[Any] = []
+
+        def region_hint() -> list[tuple[str, int, int]] | None:
+            # the basis vertex() read (no solve of its own: none when it was not asked)
+            rows = vr if vr is not None else (basis[0] if basis else None)
+            return None if rows is None else _region_hint(self.model, rows, C)
+
+        def hom_hint() -> list[tuple[str, int, int]] | None:
+            rows = vr if vr is not None else (basis[0] if basis else None)
+            return None if rows is None else _hom_hint(self.model, rows, C, ctx.pool)
 
         v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
                          ctx.pool, ctx.cts_exact, ctx.cell_exact, ctx.exact_cells,
                          ctx.exact_blocks, ctx.run, self.stats, touch, proved, reuse, alt,
                          ctx.proofs.hom_rows(self.j, ctx) if ctx.pool.ok else None, vertex,
-                         vr is not None)
+                         vr is not None, region_hint, hom_hint)
         _record_proofs(v, C, self.j, ctx, proved)
         return v
 

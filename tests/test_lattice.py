@@ -1062,6 +1062,86 @@ def test_hot_models_reuse_freed_highs_objects_and_solve_the_same() -> None:
     assert len(lpbatch._POOL) == lpbatch._POOL_SIZE
 
 
+def test_hot_basis_hints_name_rows_tight_at_the_hot_vertex() -> None:
+    """The hot basis mapped onto the exact re-solves' problems (``_region_hint`` over
+    :func:`batch_region_problem`, ``_hom_hint`` over the homogenized rows): every hinted row
+    or bound is tight at the hot optimum ``x`` (the region), resp. at ``(x, λ = 1, t = 0)``
+    when ``t* = 0`` (the homogenized system; its ``t >= 1`` bound is hinted too), and every
+    active model row that has a counterpart is hinted."""
+    from fmkernel.lattice import (
+        _BinaryPool,
+        _check_inputs,
+        _FloatRows,
+        _hom_hint,
+        _region_hint,
+        batch_region_problem,
+    )
+
+    hinted = {"region": 0, "hom": 0}
+    for seed in range(8):
+        cts, cells = random_example(seed)
+        fl = [c.to_mode(Mode.FLOAT) for c in cts]
+        cell = cells[0].to_mode(Mode.FLOAT)
+        space = _check_inputs(fl, [cell])
+        model = _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space)
+        pool = _BinaryPool(cts, cells, space)
+        rows = _cell0_hom_rows(cts, cells, space, pool)
+        for k in range(1, len(cts)):
+            for C in itertools.combinations(range(len(cts)), k):
+                r = model.solve(frozenset(C))
+                vr = model.vertex_rows() if r.status is LPStatus.OPTIMAL else None
+                if vr is None:
+                    continue
+                x = np.asarray(r.x, dtype=float)
+                p = batch_region_problem([cts[i] for i in C], cells[0], space).float_view
+                keys = _region_hint(model, vr, frozenset(C))
+                # the active model rows by value (a C-surface with both signs)
+                n = space.dim
+                active = set()
+                for v, val in zip(vr[0].tolist(), vr[1].tolist(), strict=True):
+                    a = model.rows_A[v, :n]
+                    active.add((tuple(a.tolist()), val))
+                    active.add((tuple((-a).tolist()), -val))
+                for part, i, _sign in keys:
+                    if part == "eq":
+                        assert abs(float(p.A_eq[i] @ x - p.b_eq[i])) < 1e-9, (seed, C, i)
+                    elif part == "ub":
+                        assert abs(float(p.A_ub[i] @ x - p.b_ub[i])) < 1e-9, (seed, C, i)
+                        assert (tuple(np.asarray(p.A_ub[i], float).tolist()),
+                                float(p.b_ub[i])) in active, (seed, C, i)
+                    else:
+                        bound = (p.lower if part == "lower" else p.upper)[i]
+                        assert bound is not None and abs(x[i] - float(bound)) < 1e-9
+                # one key per active cell inequality, extent row of C and bound of x, two per
+                # active cell equality and C-surface of C; none for the other contacts' rows
+                want = 0
+                for v in vr[0].tolist():
+                    if v < model.q:
+                        want += 2
+                    elif v < model.q + model.m:
+                        want += 1
+                    elif v < model.i_ext:
+                        want += 2 * (v - model.i_surf in C)
+                    elif v < model.i_slack:
+                        want += int(model.ext_owner[v - model.i_ext]) in C
+                want += sum(1 for v in vr[2].tolist() if v < space.dim)
+                assert len(keys) == want, (seed, C)
+                hinted["region"] += len(keys) > 0
+                if r.t is None or r.t > 1e-12:
+                    continue
+                h = rows.problem(frozenset(C)).float_view
+                y = np.concatenate([x, [1.0, 0.0]])
+                hk = _hom_hint(model, vr, frozenset(C), pool)
+                assert ("lower", space.dim + 1, 1) in hk
+                for part, i, _sign in hk:
+                    if part == "eq":
+                        assert abs(float(h.A_eq[i] @ y)) < 1e-9, (seed, C, i)
+                    elif part == "ub":
+                        assert abs(float(h.A_ub[i] @ y)) < 1e-9, (seed, C, i)
+                hinted["hom"] += any(part == "ub" for part, _, _ in hk)
+    assert hinted["region"] > 0 and hinted["hom"] > 0
+
+
 def test_reused_certificates_check_and_match_brute_force() -> None:
     """Certified mode reuses proofs by the lemmas of ``_certify_reused`` (validity from a
     superset's point, the midpoint of exact witnesses, a subset's Motzkin vector re-embedded):

@@ -52,7 +52,8 @@ def test_certified_split_box_reports_every_overturned_float_verdict(
     """Certified = float except where the stats say the exact proof overturned the float
     verdict; every certificate re-checks with Fractions (test_lattice's own checker) and
     ``check-certificate``; the no-re-solve proofs are the ones used, among them a point
-    proved in a smaller region of its cell and re-proved on the added blocks only."""
+    proved in a smaller region of its cell and re-proved on the added blocks only, and the
+    exact re-solves started from the hot basis."""
     from test_lattice import _check_certificate
 
     import fmkernel.lattice as lattice_mod
@@ -72,6 +73,9 @@ def test_certified_split_box_reports_every_overturned_float_verdict(
     monkeypatch.setattr(lattice_mod, "_proved_in_blocks", spy)
     ce = contact_lattice(cts, cells, dimensions=False, certify=True)
     assert any(in_blocks) and not all(in_blocks)
+    # the exact simplex started from the hot basis decides some re-solves
+    assert any(c.result.backend == "certified(exact-simplex)"
+               for s in (*ce.states, *ce.invalid) for v in s.verdicts for c in v.certificates)
 
     def table(lat: object) -> dict[tuple[frozenset[str], str], tuple[bool, bool]]:
         out = {}
