@@ -228,6 +228,27 @@ def fmpq_to_fraction(q: flint.fmpq) -> Fraction:
     return Fraction(int(q.p), int(q.q))
 
 
+#: ``Fraction(v)`` of the finite floats converted so far (Fractions are immutable; geometry
+#: repeats few distinct numbers: a 5-contact box's rows hold 24 among 423).  Cleared past
+#: :data:`_FLOAT_FRACTIONS_MAX` entries.
+_FLOAT_FRACTIONS: dict[float, Fraction] = {}
+_FLOAT_FRACTIONS_MAX = 1 << 16
+
+
+def _float_fractions(vals: list[float]) -> list[Fraction]:
+    """``[Fraction(v) for v in vals]`` (finite floats) through :data:`_FLOAT_FRACTIONS`."""
+    cache = _FLOAT_FRACTIONS
+    out: list[Fraction] = []
+    for v in vals:
+        f = cache.get(v)
+        if f is None:
+            if len(cache) >= _FLOAT_FRACTIONS_MAX:
+                cache.clear()
+            f = cache[v] = Fraction(v)
+        out.append(f)
+    return out
+
+
 def as_exact_array(data: Any, *, source: str | None = None, field: str | None = None) -> np.ndarray:
     """An object array of Fractions with the shape of ``data`` (read-only copy).
 
@@ -242,7 +263,7 @@ def as_exact_array(data: Any, *, source: str | None = None, field: str | None = 
         flat = out.reshape(-1)
         vals = arr.reshape(-1).tolist()
         if np.isfinite(arr).all():         # a finite float's exact value is Fraction(v)
-            flat[:] = [Fraction(v) for v in vals]
+            flat[:] = _float_fractions(vals)
         else:                              # parse_exact names the bad value
             for i, v in enumerate(vals):
                 flat[i] = parse_exact(v, source=source, field=field)

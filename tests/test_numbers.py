@@ -102,3 +102,23 @@ def test_arrays():
     with pytest.raises(InputError):
         as_float_array([1.0, np.nan])
     assert parse_float("1/4") == 0.25
+
+
+@given(st.lists(st.floats(allow_nan=False, allow_infinity=False), min_size=1, max_size=40))
+def test_float_arrays_read_exactly_through_the_fraction_cache(vals):
+    """A float array's exact values are each float's own value (``as_integer_ratio``), also
+    when the cache of converted floats holds them already or is cleared in between."""
+    from fmkernel import numbers
+
+    want = [Fraction(*v.as_integer_ratio()) for v in vals]
+    for _ in range(2):                              # cold, then from the cache
+        got = as_exact_array(np.array(vals, dtype=float)).tolist()
+        assert got == want and all(type(g) is Fraction for g in got)
+    keep = numbers._FLOAT_FRACTIONS_MAX
+    numbers._FLOAT_FRACTIONS_MAX = 1                # cleared before every new entry
+    try:
+        assert as_exact_array(np.array([*vals, 0.1, -0.0], dtype=float)).tolist() == [
+            *want, Fraction(3602879701896397, 36028797018963968), Fraction(0)]
+        assert len(numbers._FLOAT_FRACTIONS) <= 1
+    finally:
+        numbers._FLOAT_FRACTIONS_MAX = keep
