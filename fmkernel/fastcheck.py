@@ -88,9 +88,12 @@ SAFETY = 4.0
 class FloatSystem:
     """The float data of a problem for the filter.
 
+    It holds no reference to its problem: :func:`float_system` caches it in a
+    ``WeakKeyDictionary`` keyed by the problem, and a value that referred to its key would
+    keep every problem ever checked alive.
+
     Attributes
     ----------
-    problem : LPProblem
     A_eq : ndarray, shape (m_eq, n)
     b_eq : ndarray, shape (m_eq,)
     A_ub : ndarray, shape (m_ub, n)
@@ -109,7 +112,6 @@ class FloatSystem:
         Row 1-norms ``Σ_j |A_ub[i, j]|`` (float).
     """
 
-    problem: LPProblem
     A_eq: np.ndarray
     b_eq: np.ndarray
     A_ub: np.ndarray
@@ -136,7 +138,7 @@ def float_system(problem: LPProblem) -> FloatSystem:
     lo = np.array([-np.inf if v is None else float(v) for v in f.lower], dtype=float)
     hi = np.array([np.inf if v is None else float(v) for v in f.upper], dtype=float)
     abs_A = np.abs(f.A_ub)
-    got = FloatSystem(problem, f.A_eq, f.b_eq, f.A_ub, f.b_ub, abs_A, np.abs(f.b_ub),
+    got = FloatSystem(f.A_eq, f.b_eq, f.A_ub, f.b_ub, abs_A, np.abs(f.b_ub),
                       lo, hi, 2.0 * UNIT_ROUNDOFF if problem.is_exact else 0.0,
                       tuple(lo.tolist()), tuple(hi.tolist()), tuple(abs_A.sum(axis=1).tolist()))
     _SYSTEMS[problem] = got

@@ -237,3 +237,27 @@ def test_farkas_from_rows_agrees_with_the_oracle_and_the_trusted_checker() -> No
     assert num is None and chk.failed == "column x"      # x has no bound to absorb 1·x
     num, _, chk = farkas_from_rows(p, [1, -1], 1)
     assert num is None and chk.failed == "farkas.ub[1]"
+
+
+def test_per_problem_caches_free_their_problems() -> None:
+    """The filter's caches are keyed weakly by problem and their values do not refer back to
+    it: once a problem is dropped, its entries go (a certified lattice checks thousands)."""
+    import gc
+    import weakref
+
+    caches = (fastcheck._SYSTEMS, fastcheck._ROWS, fastcheck._BOUNDS, exact_system.__globals__[
+        "_CACHE"])
+    gc.collect()                                     # earlier tests' problems
+    before = [len(c) for c in caches]
+    p = LPProblem.build(["x", "y"], A_ub=[[1.0, 1.0], [1.0, -1.0]], b_ub=[1.0, 0.0],
+                        bounds=[[0, 1], [None, None]])
+    assert prove_point(p, [0, 1], 2).ok              # fills the filter's caches
+    fastcheck._integer_rows(p)
+    fastcheck.bound_integers(p)
+    exact_system(p)
+    assert all(len(c) > b for c, b in zip(caches, before, strict=True))
+    ref = weakref.ref(p)
+    del p
+    gc.collect()
+    assert ref() is None
+    assert [len(c) for c in caches] == before
