@@ -1244,6 +1244,7 @@ class _BinaryPool:
                                                        int]]]] = {}
         self._surf_rows: list[list[int] | None] | None = None
         self._block_ints: list[list[list[int]]] | None = None
+        self._exact_ints: list[list[list[int]]] | None = None
         #: the cell-independent rows of :class:`_HomRows` (built by the first cell's)
         self.hom_parts: Any = None
         self.names = space.names
@@ -1351,6 +1352,36 @@ class _BinaryPool:
             which >>= 1
             i += 1
         return True
+
+    def exact_touch(self, x: Sequence[Any] | np.ndarray) -> int:
+        """The contacts (a mask) whose exact polytope ``H_l`` holds the exact point ``x``: every
+        row of the exact block of ``l`` (C-surface pair, extent rows) satisfied, exactly.
+
+        A point proved in a region ``R_j(C)`` lies in ``R_j(T)`` for every ``T`` between C and
+        this mask (the cell's rows and bounds hold already), so its proof serves all those
+        sets (lemma 1 of :func:`_certify_reused`).  Integer arithmetic: each block row scaled
+        once to integers ``[a | −b]``, the point over one denominator.
+        """
+        if self._exact_ints is None:
+            self._exact_ints = []
+            for A, b, _ in self.exact_blocks:
+                rows = []
+                for k in range(A.shape[0]):
+                    vals = [*A[k], -b[k]]
+                    fr = [(v if type(v) is Fraction else Fraction(v)).as_integer_ratio()
+                          for v in vals]
+                    den = math.lcm(*(q for _, q in fr))
+                    rows.append([pn * (den // q) for pn, q in fr])
+                self._exact_ints.append(rows)
+        fr = [(v if type(v) is Fraction else Fraction(v)).as_integer_ratio() for v in x]
+        den = math.lcm(*(q for _, q in fr))
+        v = [*(pn * (den // q) for pn, q in fr), den]
+        mul = int.__mul__
+        out = 0
+        for i, rows in enumerate(self._exact_ints):
+            if all(sum(map(mul, g, v)) <= 0 for g in rows):
+                out |= 1 << i
+        return out
 
     def surfaces(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
         """The equality rows of every point of the region: the cell's, the C-surfaces."""
@@ -2849,11 +2880,13 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
     ``reuse_mz(C)``, when given, is lemma 4 (:func:`_reuse_motzkin`) memoized by the caller.
     """
     pr, pool = ctx.proofs, ctx.pool
-    if not fv.valid or not pool.ok:
+    if not fv.valid:
         return None
     N = len(pool.ids)
     c = _mask(C)
     full = (1 << N) - 1
+    if fv.exact and c != full and not pool.ok:
+        return None             # the midpoint's strict problem is built from binary rows
     if fv.exact and c != full:
         ds = _masks_where(pr.exact_masks, c, True)
         inter, use = full, []
@@ -2913,7 +2946,10 @@ def _certify_reused(fv: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
     w = pr.points[hit[0]]
 
     def valid_cert() -> tuple[LPProblem, LPResult]:
-        return pool.region(C, j), LPResult(
+        # the region over the binary rows, else the exact one (the certified solves' own)
+        region_C = (pool.region(C, j) if pool.ok else _region_from_blocks(
+            ctx.exact_cells[j], [ctx.exact_blocks[i] for i in sorted(C)], pool.space))
+        return region_C, LPResult(
             LPStatus.FEASIBLE, witness=w, exact=True, certified=True,
             backend="certified(lemma)", message="a proved point of a superset's region")
 
@@ -2970,6 +3006,10 @@ def _record_proofs(v: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
     for t, w in proved:
         if w is v.witness:
             T = _mask(t)
+    if not ctx.pool.ok and not (v.exact and c != (1 << N) - 1):
+        # exact (decimal, rational) geometry: a proved vertex often makes more contacts
+        # exactly (faces that meet there exactly); every set between C and those serves
+        T |= ctx.pool.exact_touch(v.witness)
     pr.point_masks.append(T)
     pr.points.append(v.witness)
     if v.exact and c != (1 << N) - 1:

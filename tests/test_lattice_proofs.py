@@ -125,6 +125,48 @@ def test_blocks_hold_against_fractions() -> None:
     assert outcomes == {True, False}
 
 
+def test_exact_touch_against_the_contact_polytopes() -> None:
+    """``_BinaryPool.exact_touch`` (the contacts whose exact polytope holds an exact point, in
+    scaled integers) equals a Fraction check of each contact's own polytope ``H_l``
+    (``A_eq x = b_eq``, ``A_ub x <= b_ub``), on the slot example's exact rows (c = 1/100, no
+    binary float), at points on, off and beside the C-surfaces."""
+    from fractions import Fraction as F
+
+    from test_lattice import slot_example
+
+    from fmkernel.lattice import _BinaryPool
+    from fmkernel.numbers import Mode
+
+    cts, cells, space = slot_example(F(1, 200), Mode.EXACT)
+    pool = _BinaryPool(cts, cells, space)
+    assert not pool.ok
+    polys = [c.polytope.lift(space).to_mode(Mode.EXACT) for c in cts]
+    rng = np.random.default_rng(12)
+    seen = set()
+    for _ in range(300):
+        top = 40 if rng.random() < 0.5 else 4000       # wide points leave the extents
+        x = [F(int(rng.integers(-top, top + 1)), 1000) for _ in range(space.dim)]
+        for k in rng.permutation(len(cts))[:int(rng.integers(0, 3))].tolist():
+            a, b = polys[k].A_eq[0], polys[k].b_eq[0]        # onto contact k's C-surface
+            j = max(range(space.dim), key=lambda i: abs(a[i]))
+            rest = sum(a[i] * x[i] for i in range(space.dim) if i != j)
+            x[j] = (b - rest) / a[j] + (F(1, 10**9) if rng.random() < 0.2 else 0)
+        want = 0
+        for k, P in enumerate(polys):
+            on = all(sum(r * v for r, v in zip(row, x, strict=True)) == rhs
+                     for row, rhs in zip(P.A_eq, P.b_eq, strict=True))
+            inside = all(sum(r * v for r, v in zip(row, x, strict=True)) <= rhs
+                         for row, rhs in zip(P.A_ub, P.b_ub, strict=True))
+            want |= (on and inside) << k
+        assert pool.exact_touch(x) == want, x
+        seen.add(bin(want).count("1"))
+        off_extent = any(all(sum(r * v for r, v in zip(row, x, strict=True)) == rhs
+                             for row, rhs in zip(P.A_eq, P.b_eq, strict=True))
+                         and not want >> k & 1 for k, P in enumerate(polys))
+        seen.add("on a C-surface beyond its extent" if off_extent else "")
+    assert {0, 1, 2, "on a C-surface beyond its extent"} <= seen
+
+
 def _cramer(rows: list[list[int]], rhs: list[object]) -> list[object] | None:
     """Solve a 3×3 system by Cramer's rule in Fractions (None when singular)."""
     from fractions import Fraction as F

@@ -140,6 +140,33 @@ def test_scaled_lattice_equals_the_original_rows_lattice(name: str, cp: str,
     assert ("valid", "witness") in kinds and ("not-exact", "farkas") in kinds
 
 
+def test_original_rows_lattice_reuses_vertices_that_make_more_contacts_exactly() -> None:
+    """On rows that are no binary floats (the re-solving path, ``scale_rows=False``) a proved
+    point serves every set whose contacts it makes exactly (lemma 1 with the exact touch
+    set): most validity claims then need no re-solve, the lattice equals the scaled one, and
+    every certificate, the reused ones included, re-checks with Fractions."""
+    from fmkernel.legal import legal_at
+    from fmkernel.plan import load_plan
+
+    leg = legal_at(load_plan(EXAMPLES / "box_peg_rim_walls.toml"), "inrim", certify=True)
+    cts, cells = list(leg.contacts), list(leg.cells)
+    direct = contact_lattice(cts, cells, dimensions=False, certify=True, scale_rows=False)
+    scaled = contact_lattice(cts, cells, dimensions=False, certify=True)
+    assert scaled.row_scales is not None and direct.row_scales is None
+    assert _table(direct) == _table(scaled)
+    valid = [v for s in direct.states if s.valid for v in s.verdicts if v.valid]
+    reused = 0
+    for s in (*direct.states, *direct.invalid):
+        for v in s.verdicts:
+            assert v.certificates
+            for c in v.certificates:
+                if c.kind != "exact-lp":
+                    _check_certificate(c)
+                reused += c.claim == "valid" and c.result.backend == "certified(lemma)"
+    assert reused > len(valid) // 2
+    assert direct.stats.certify_lps < len(valid) // 2
+
+
 def test_contact_lattice_scales_exact_decimal_inputs_and_exports_original_rows() -> None:
     """``contact_lattice(certify=True)`` on the plan's exact (decimal) LEGAL takes the scaled
     path by itself; the lattice keeps the original contacts and cells, its certificate file
