@@ -2677,6 +2677,16 @@ class _MaskList(list[int]):
         self._a, self._filled = a, k
         return a[:k]
 
+    def put(self, i: int, v: int) -> None:
+        """``self[i] = v``, in the numpy copy too."""
+        self[i] = v
+        a: np.ndarray | None = getattr(self, "_a", None)
+        if a is not None and i < getattr(self, "_filled", 0):
+            if a.dtype != object and v.bit_length() >= 63:
+                del self._a, self._filled                # rebuilt wide on the next array()
+            else:
+                a[i] = v
+
 
 @dataclass(eq=False)
 class _CellProofs:
@@ -2684,8 +2694,10 @@ class _CellProofs:
     :func:`_certify_reused`)."""
 
     #: proved points: the point ``points[i]`` lies in ``R(T)`` exactly, ``T = point_masks[i]``
-    point_masks: list[int] = field(default_factory=_MaskList)
+    point_masks: _MaskList = field(default_factory=_MaskList)
     points: list[Any] = field(default_factory=list)
+    #: id of a proved point -> (the point, kept alive; its index in ``points``; its mask)
+    recorded: dict[int, tuple[Any, int, int]] = field(default_factory=dict)
     #: proved exact witnesses (every ``l ∉ C`` strictly separated), C as a mask
     exact_masks: list[int] = field(default_factory=list)
     exact_points: list[list[Any]] = field(default_factory=list)
@@ -3006,12 +3018,22 @@ def _record_proofs(v: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
     for t, w in proved:
         if w is v.witness:
             T = _mask(t)
-    if not ctx.pool.ok and not (v.exact and c != (1 << N) - 1):
-        # exact (decimal, rational) geometry: a proved vertex often makes more contacts
-        # exactly (faces that meet there exactly); every set between C and those serves
-        T |= ctx.pool.exact_touch(v.witness)
-    pr.point_masks.append(T)
-    pr.points.append(v.witness)
+    prev = pr.recorded.get(id(v.witness))
+    if prev is not None and prev[0] is v.witness:
+        # the same point proved before (lemma 1 hands on the witness): it lies in both
+        # regions, so in R(T ∪ T_prev); nothing new when T adds no contact
+        if T & ~prev[2] and pr.point_masks[prev[1]] == prev[2]:
+            T |= prev[2]
+            pr.point_masks.put(prev[1], T)
+            pr.recorded[id(v.witness)] = (v.witness, prev[1], T)
+    else:
+        if not ctx.pool.ok and not (v.exact and c != (1 << N) - 1):
+            # exact (decimal, rational) geometry: a proved vertex often makes more contacts
+            # exactly (faces that meet there exactly); every set between C and those serves
+            T |= ctx.pool.exact_touch(v.witness)
+        pr.recorded[id(v.witness)] = (v.witness, len(pr.points), T)
+        pr.point_masks.append(T)
+        pr.points.append(v.witness)
     if v.exact and c != (1 << N) - 1:
         pr.exact_masks.append(c)
         pr.exact_points.append(list(v.witness))

@@ -342,3 +342,20 @@ def test_farkas_on_float_rows_reads_exact_bounds_exactly() -> None:
                   Mode.FLOAT, None, (), ("r",))
     got, t, chk = farkas_from_rows(q, [1], 1)
     assert chk.ok and got is not None and [F(v, t) for v in got] == [1, 0, 3]
+
+
+def test_mask_list_put_keeps_its_numpy_copy() -> None:
+    """``_MaskList.put`` changes an entry in the list and in the numpy copy that
+    ``_masks_where`` reads, also when the new mask needs more than 63 bits."""
+    from fmkernel.lattice import _MaskList, _masks_where
+
+    ms = _MaskList([0b0011, 0b0101, 0b0110] * 20)     # past the numpy threshold
+    assert sorted(_masks_where(ms, 0b0001, True)) == sorted([*range(0, 60, 3),
+                                                             *range(1, 60, 3)])
+    ms.put(2, 0b0111)
+    assert ms[2] == 0b0111 and ms.array()[2] == 0b0111
+    assert 2 in _masks_where(ms, 0b0001, True)
+    wide = (1 << 70) | 1
+    ms.put(5, wide)
+    assert ms.array().dtype == object and ms.array()[5] == wide
+    assert 5 in _masks_where(ms, 1 << 70, True) and 4 not in _masks_where(ms, 1 << 70, True)
