@@ -86,6 +86,7 @@ from collections.abc import Callable, Collection, Iterable, Iterator, Mapping, S
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -541,13 +542,24 @@ class Lattice:
     invalid: tuple[ContactState, ...] = ()
     row_scales: Any = None
 
+    @cached_property
+    def _index(self) -> dict[frozenset[str], int]:
+        """Node position by contact set (built on first use)."""
+        return {s.key: k for k, s in enumerate(self.states)}
+
+    @cached_property
+    def _neighbours(self) -> list[list[int]]:
+        """Per node, the other end of each of its edges, in edge order (built on first use)."""
+        out: list[list[int]] = [[] for _ in self.states]
+        for i, j in self.edges:
+            out[i].append(j)
+            out[j].append(i)
+        return out
+
     def state(self, contacts: Iterable[str]) -> ContactState | None:
         """The node with exactly these contact ids, or None if it is not a node."""
-        key = frozenset(contacts)
-        for s in self.states:
-            if s.key == key:
-                return s
-        return None
+        k = self._index.get(frozenset(contacts))
+        return None if k is None else self.states[k]
 
     @property
     def contact_states(self) -> tuple[ContactState, ...]:
@@ -557,8 +569,10 @@ class Lattice:
     def adjacent(self, state: ContactState, *, exact_only: bool = False
                  ) -> tuple[ContactState, ...]:
         """Nodes joined to ``state`` by an edge (adding or removing one contact)."""
-        idx = next(i for i, s in enumerate(self.states) if s.key == state.key)
-        out = [self.states[j if i == idx else i] for i, j in self.edges if idx in (i, j)]
+        idx = self._index.get(state.key)
+        if idx is None:
+            raise ValueError(f"{{{', '.join(state.contacts)}}} is not a node of this lattice")
+        out = [self.states[k] for k in self._neighbours[idx]]
         return tuple(s for s in out if s.exact or not exact_only)
 
 

@@ -25,6 +25,7 @@ from fmkernel.errors import InputError
 from fmkernel.lattice import (
     Cell,
     Contact,
+    ContactState,
     Lattice,
     check_cells,
     contact_from_primitive,
@@ -525,6 +526,17 @@ def test_lattice_is_closed_under_subsets_and_edges_differ_by_one() -> None:
         s0 = lat.state(())
         assert s0 is not None
         assert {s.key for s in lat.adjacent(s0)} == {k for k in valid if len(k) == 1}
+        # every node: its neighbours are the valid sets one contact away, and state() finds it
+        for st in lat.states:
+            assert lat.state(st.contacts) is st
+            if st.valid:
+                near = {k for k in valid if len(k ^ st.key) == 1}
+                assert {t.key for t in lat.adjacent(st)} == near
+                assert {t.key for t in lat.adjacent(st, exact_only=True)} == {
+                    k for k in near if lat.state(k).exact}  # type: ignore[union-attr]
+        assert lat.state(("no such contact",)) is None
+        with pytest.raises(ValueError, match="not a node"):
+            lat.adjacent(ContactState(("no such contact",), True, False))
 
 
 def _exact_rows(p: LPProblem) -> tuple[list[list[F]], list[F], list[list[F]], list[F]]:
