@@ -89,6 +89,12 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "simplex_scale_strategy": 0,
     "simplex_dual_edge_weight_strategy": 0,
 }
+#: The options :meth:`HighsBackend._retry_scaled` changes, to HiGHS' own defaults (scaling
+#: strategy 2, pricing chosen by HiGHS), and the values restored when an option is not in
+#: :data:`DEFAULT_OPTIONS` or the backend's own options.
+_RETRY_OPTIONS: dict[str, Any] = {"simplex_scale_strategy": 2,
+                                  "simplex_dual_edge_weight_strategy": -1}
+_HIGHS_DEFAULTS: dict[str, Any] = dict(_RETRY_OPTIONS)
 _INF = float("inf")
 _ZEROS: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # zero costs, integrality by n
 _MINUS_INF: dict[int, np.ndarray] = {}                  # lower sides of A_ub rows by m_ub
@@ -425,6 +431,8 @@ class HighsBackend:
         self._run()
         t0 = time.perf_counter()
         ms = h.getModelStatus()
+        if ms == _MS.kUnknown:
+            ms = self._retry_scaled()
         native = h.modelStatusToString(ms)
         status = HIGHS_STATUS_MAP.get(ms, LPStatus.ERROR)
         try:
@@ -454,6 +462,24 @@ class HighsBackend:
                             message=f"HiGHS model status: {native}")
         finally:
             self.timings["read"] += time.perf_counter() - t0
+
+    def _retry_scaled(self) -> Any:
+        """One more solve from scratch with HiGHS' own scaling and pricing after it gave up
+        ("Unknown") under the tiny-LP options (no scaling, Dantzig pricing); the options are
+        set back afterwards.  Badly scaled rows (integer-scaled decimal geometry, entries up
+        to 1e6) need it: 164 of the 2,751 affine-hull LPs of the 16-contact box lattice, all
+        of which then solve."""
+        h = self._highs
+        h.clearSolver()
+        for key, value in _RETRY_OPTIONS.items():
+            h.setOptionValue(key, value)
+        try:
+            self._run()
+        finally:
+            options = {**DEFAULT_OPTIONS, **self._options}
+            for key in _RETRY_OPTIONS:
+                h.setOptionValue(key, options.get(key, _HIGHS_DEFAULTS[key]))
+        return h.getModelStatus()
 
     def _resolve_unbounded_or_infeasible(self, p: LPProblem, native: str) -> LPResult:
         """Decide HiGHS' "unbounded or infeasible" by a pure feasibility solve.

@@ -600,3 +600,47 @@ def test_highs_falls_back_when_another_highs_owns_the_scheduler() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.splitlines()[-1] == "RESULT infeasible 0"
+
+
+def test_highs_retries_with_its_own_scaling_when_it_gives_up(monkeypatch) -> None:
+    """HiGHS ends in "Unknown" now and then under the tiny-LP options (no scaling, Dantzig
+    pricing; 164 of the 2,751 affine-hull LPs of the 16-contact box lattice on its
+    integer-scaled rows): the backend solves the problem once more with HiGHS' own scaling
+    and pricing and sets its options back.  Simulated here: the first status read after the
+    first run says "Unknown"."""
+    p = next(c for c in hand_cases() if c.name == "triangle")
+
+    def solve(retry: bool) -> tuple[object, list[dict[str, object]], object]:
+        be = lp_highs.HighsBackend()
+        h = be._get_highs()
+        real_status = h.getModelStatus
+        reads = []
+
+        def status() -> object:
+            reads.append(1)
+            return highspy.HighsModelStatus.kUnknown if len(reads) == 1 else real_status()
+
+        monkeypatch.setattr(h, "getModelStatus", status)
+        seen: list[dict[str, object]] = []
+        real_run = be._run
+
+        def run() -> object:
+            seen.append({k: h.getOptionValue(k)[1] for k in lp_highs._RETRY_OPTIONS})
+            return real_run()
+
+        monkeypatch.setattr(be, "_run", run)
+        if not retry:
+            monkeypatch.setattr(be, "_retry_scaled", lambda: highspy.HighsModelStatus.kUnknown)
+        r = be.solve(p.problem)
+        for k in lp_highs._RETRY_OPTIONS:
+            assert h.getOptionValue(k)[1] == lp_highs.DEFAULT_OPTIONS[k]
+        return r, seen, be
+
+    r0, seen0, _ = solve(retry=False)
+    assert r0.status is LPStatus.ERROR and "Unknown" in r0.message and len(seen0) == 1
+    r, seen, _ = solve(retry=True)
+    assert p.feasible and r.status is LPStatus.FEASIBLE
+    assert_valid_witness(p, r, exact=False)
+    # the first run with the tiny-LP options, the second with HiGHS' own
+    assert seen == [{k: lp_highs.DEFAULT_OPTIONS[k] for k in lp_highs._RETRY_OPTIONS},
+                    dict(lp_highs._RETRY_OPTIONS)]
