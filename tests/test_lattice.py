@@ -987,24 +987,26 @@ def test_exact_sets_of_a_cell_are_closed_under_intersection() -> None:
     assert pairs > 0
 
 
+def _random_hot_model(seed: int) -> tuple[list[Contact], list[Cell], Space, Cell, Any]:
+    """``random_example(seed)``: its contacts and cells, the space, cell 0 in float mode and
+    that cell's hot model (``HotCellModel`` over the float contacts)."""
+    from fmkernel.lattice import _check_inputs, _FloatRows
+
+    cts, cells = random_example(seed)
+    fl = [c.to_mode(Mode.FLOAT) for c in cts]
+    cell = cells[0].to_mode(Mode.FLOAT)
+    space = _check_inputs(fl, [cell])
+    return cts, cells, space, cell, _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space)
+
+
 def test_cell_facts_lemmas_against_exact_lps() -> None:
     """Every verdict :func:`_infer` draws from recorded points and dual supports equals the
     independent exact LP of that set (validity, union lemma, support lemma)."""
-    from fmkernel.lattice import (
-        _CellFacts,
-        _check_inputs,
-        _FloatRows,
-        _infer,
-        _mask,
-    )
+    from fmkernel.lattice import _CellFacts, _infer, _mask
 
     decided = {"exact": 0, "not-exact": 0}
     for seed in range(12):
-        cts, cells = random_example(seed)
-        fl = [c.to_mode(Mode.FLOAT) for c in cts]
-        cell = cells[0].to_mode(Mode.FLOAT)
-        space = _check_inputs(fl, [cell])
-        model = _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space)
+        cts, cells, _, cell, model = _random_hot_model(seed)
         facts = _CellFacts(len(cts))
         sets = [C for k in range(len(cts) + 1) for C in itertools.combinations(range(5), k)]
         rng = np.random.default_rng(seed)
@@ -1036,14 +1038,11 @@ def test_hot_models_reuse_freed_highs_objects_and_solve_the_same() -> None:
     import gc
 
     from fmkernel import lpbatch
-    from fmkernel.lattice import FLOAT_SLACK_TOL, _check_inputs, _FloatRows
+    from fmkernel.lattice import FLOAT_SLACK_TOL
 
     def model_of(seed: int) -> tuple[Any, list[Contact], Cell]:
-        cts, cells = random_example(seed)
-        fl = [c.to_mode(Mode.FLOAT) for c in cts]
-        cell = cells[0].to_mode(Mode.FLOAT)
-        space = _check_inputs(fl, [cell])
-        return _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space), cts, cells[0]
+        cts, cells, _, _, model = _random_hot_model(seed)
+        return model, cts, cells[0]
 
     lpbatch._POOL.clear()
     first, _, _ = model_of(0)
@@ -1080,22 +1079,11 @@ def test_hot_basis_hints_name_rows_tight_at_the_hot_vertex() -> None:
     or bound is tight at the hot optimum ``x`` (the region), resp. at ``(x, λ = 1, t = 0)``
     when ``t* = 0`` (the homogenized system; its ``t >= 1`` bound is hinted too), and every
     active model row that has a counterpart is hinted."""
-    from fmkernel.lattice import (
-        _BinaryPool,
-        _check_inputs,
-        _FloatRows,
-        _hom_hint,
-        _region_hint,
-        batch_region_problem,
-    )
+    from fmkernel.lattice import _BinaryPool, _hom_hint, _region_hint, batch_region_problem
 
     hinted = {"region": 0, "hom": 0}
     for seed in range(8):
-        cts, cells = random_example(seed)
-        fl = [c.to_mode(Mode.FLOAT) for c in cts]
-        cell = cells[0].to_mode(Mode.FLOAT)
-        space = _check_inputs(fl, [cell])
-        model = _FloatRows(fl, [cell], space).hot_model(fl, cell, 0, space)
+        cts, cells, space, _, model = _random_hot_model(seed)
         pool = _BinaryPool(cts, cells, space)
         rows = _cell0_hom_rows(cts, cells, space, pool)
         for k in range(1, len(cts)):
