@@ -116,6 +116,7 @@ def test_float_arrays_read_exactly_through_the_fraction_cache(vals):
         assert got == want and all(type(g) is Fraction for g in got)
     keep = numbers._FLOAT_FRACTIONS_MAX
     numbers._FLOAT_FRACTIONS_MAX = 1                # cleared before every new entry
+    numbers._FLOAT_FRACTIONS.clear()                # (earlier tests filled it)
     try:
         assert as_exact_array(np.array([*vals, 0.1, -0.0], dtype=float)).tolist() == [
             *want, Fraction(3602879701896397, 36028797018963968), Fraction(0)]
