@@ -26,8 +26,10 @@ compared: valid sets and exact sets must agree).  Float mode is
 inference, ``dimensions=False``); certified mode the same with ``certify=True``.
 
 Prints per example: candidate verdicts ``(C, cell)``, LPs actually solved, µs per verdict, the
-total, and the speed-ups.  Float runs are the best of ``--repeat`` runs; on the two small box
-examples the naive and certified runs too (the 16-contact box: naive once, certified best of
+total, and the speed-ups.  Float runs are the best of ``--repeat`` runs, interleaved with the
+certified runs (one of each in turn: a ratio is measured in one stretch of time on a machine
+whose speed drifts); on the two small box examples the naive and certified runs are best of
+``--repeat`` too (the 16-contact box: naive once, certified best of
 2; the prism's naive and certified runs once).
 
 Usage::
@@ -285,19 +287,48 @@ def _best(fn: Any, repeat: int) -> tuple[float, Any]:
     return best, out
 
 
+def _best_interleaved(fns: Sequence[Any], repeats: Sequence[int]
+                      ) -> list[tuple[float, Any]]:
+    """:func:`_best` of several functions, their runs interleaved (one run of each in turn,
+    until each has had its repeat count), so that each ratio between them is measured in the
+    same stretch of time on a machine whose speed drifts."""
+    best: list[tuple[float, Any]] = [(float("inf"), None) for _ in fns]
+    for k in range(max(repeats, default=0)):
+        for i, (fn, rep) in enumerate(zip(fns, repeats, strict=True)):
+            if k < rep:
+                t0 = time.perf_counter()
+                out = fn()
+                dt = time.perf_counter() - t0
+                if dt < best[i][0]:
+                    best[i] = (dt, out)
+    return best
+
+
 def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat: int = 1,
         certified: bool = True, naive_repeat: int = 1, cert_repeat: int = 1,
         exact_inputs: tuple[Sequence[Contact], Sequence[Cell]] | None = None
         ) -> dict[str, Any]:
     """Time naive, float and certified enumeration of one example; check they agree.
 
-    Each is the best of its repeat count (``naive_repeat``, ``repeat``, ``cert_repeat``).
+    Each is the best of its repeat count (``naive_repeat``, ``repeat``, ``cert_repeat``); the
+    float and certified runs are interleaved (:func:`_best_interleaved`).
     ``exact_inputs``: the same contacts and cells in the plan's exact geometry, certified
     as ``fmkernel states --certify`` does (decimal rows scaled to integers,
     :mod:`fmkernel.lattice_scaling`), timed and compared with the float lattice too."""
     contact_lattice(contacts, cells, dimensions=False)       # warm-up (imports, HiGHS banner)
     t_naive, (nv, ne, n_lps) = _best(lambda: naive_lattice(contacts, cells), naive_repeat)
-    t_float, lat = _best(lambda: contact_lattice(contacts, cells, dimensions=False), repeat)
+    # float, certified and certified on the exact geometry interleaved (their ratios)
+    fns: list[Any] = [lambda: contact_lattice(contacts, cells, dimensions=False)]
+    reps = [repeat]
+    if certified:
+        fns.append(lambda: contact_lattice(contacts, cells, dimensions=False, certify=True))
+        reps.append(cert_repeat)
+    if exact_inputs is not None:
+        ce_in, le_in = exact_inputs
+        fns.append(lambda: contact_lattice(ce_in, le_in, dimensions=False, certify=True))
+        reps.append(cert_repeat)
+    timed = _best_interleaved(fns, reps)
+    t_float, lat = timed[0]
     fv, fe = _index_sets(lat)
     verdicts = (sum(len(s.verdicts) for s in lat.states if s.valid)
                 + sum(len(s.verdicts) for s in lat.invalid))
@@ -310,17 +341,14 @@ def run(name: str, contacts: Sequence[Contact], cells: Sequence[Cell], *, repeat
         "float_s": t_float, "agree_float": (fv, fe) == (nv, ne),
     }
     if certified:
-        t_cert, lc = _best(lambda: contact_lattice(contacts, cells, dimensions=False,
-                                                   certify=True), cert_repeat)
+        t_cert, lc = timed[1]
         cv, ce = _index_sets(lc)
         row.update(cert_s=t_cert, cert_lps=lc.stats.lattice_lps + lc.stats.certify_lps
                    + lc.stats.exact_lps, agree_cert=(cv, ce) == (fv, fe),
                    cert_batch=lc.stats.batch_certified, cert_point=lc.stats.point_certified,
                    cert_resolved=lc.stats.certify_lps, disagreements=list(lc.stats.disagreements))
     if exact_inputs is not None:
-        ce, le = exact_inputs
-        t_ex, lx = _best(lambda: contact_lattice(ce, le, dimensions=False, certify=True),
-                         cert_repeat)
+        t_ex, lx = timed[-1]
         row.update(exact_s=t_ex, exact_scaled=lx.row_scales is not None,
                    exact_resolved=lx.stats.certify_lps, agree_exact=_index_sets(lx) == (fv, fe))
     return row
