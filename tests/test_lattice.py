@@ -1044,6 +1044,7 @@ def test_hot_models_reuse_freed_highs_objects_and_solve_the_same() -> None:
         cts, cells, _, _, model = _random_hot_model(seed)
         return model, cts, cells[0]
 
+    gc.collect()                            # earlier tests' models return their objects
     lpbatch._POOL.clear()
     first, _, _ = model_of(0)
     for k in range(5):                      # leave a basis and a solution behind
