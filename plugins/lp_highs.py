@@ -89,12 +89,10 @@ DEFAULT_OPTIONS: dict[str, Any] = {
     "simplex_scale_strategy": 0,
     "simplex_dual_edge_weight_strategy": 0,
 }
-#: The options :meth:`HighsBackend._retry_scaled` changes, to HiGHS' own defaults (scaling
-#: strategy 2, pricing chosen by HiGHS), and the values restored when an option is not in
-#: :data:`DEFAULT_OPTIONS` or the backend's own options.
+#: The options :meth:`HighsBackend._retry_scaled` changes, set to HiGHS' own defaults
+#: (scaling strategy 2, pricing chosen by HiGHS) for the retry.
 _RETRY_OPTIONS: dict[str, Any] = {"simplex_scale_strategy": 2,
                                   "simplex_dual_edge_weight_strategy": -1}
-_HIGHS_DEFAULTS: dict[str, Any] = dict(_RETRY_OPTIONS)
 _INF = float("inf")
 _ZEROS: dict[int, tuple[np.ndarray, np.ndarray]] = {}   # zero costs, integrality by n
 _MINUS_INF: dict[int, np.ndarray] = {}                  # lower sides of A_ub rows by m_ub
@@ -429,10 +427,10 @@ class HighsBackend:
     def _solve_loaded(self, p: LPProblem) -> LPResult:
         h = self._highs
         self._run()
-        t0 = time.perf_counter()
         ms = h.getModelStatus()
         if ms == _MS.kUnknown:
             ms = self._retry_scaled()
+        t0 = time.perf_counter()
         native = h.modelStatusToString(ms)
         status = HIGHS_STATUS_MAP.get(ms, LPStatus.ERROR)
         try:
@@ -476,9 +474,9 @@ class HighsBackend:
         try:
             self._run()
         finally:
-            options = {**DEFAULT_OPTIONS, **self._options}
+            options = {**_RETRY_OPTIONS, **DEFAULT_OPTIONS, **self._options}
             for key in _RETRY_OPTIONS:
-                h.setOptionValue(key, options.get(key, _HIGHS_DEFAULTS[key]))
+                h.setOptionValue(key, options[key])
         return h.getModelStatus()
 
     def _resolve_unbounded_or_infeasible(self, p: LPProblem, native: str) -> LPResult:
