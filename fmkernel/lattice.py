@@ -1257,8 +1257,7 @@ class _BinaryPool:
         self.snapped: dict[int, tuple[Any, list[tuple[tuple[list[int], int], int, int,
                                                        int]]]] = {}
         self._surf_rows: list[list[int] | None] | None = None
-        self._block_ints: list[list[list[int]]] | None = None
-        self._exact_ints: list[list[list[int]]] | None = None
+        self._ints: list[list[list[int]]] | None = None
         #: the cell-independent rows of :class:`_HomRows` (built by the first cell's)
         self.hom_parts: Any = None
         self.names = space.names
@@ -1340,32 +1339,42 @@ class _BinaryPool:
                 out |= 1 << i
         return out
 
+    def _block_ints(self) -> list[list[list[int]]]:
+        """Per contact, every row of its exact block (C-surface pair, extent rows) scaled
+        once to integers ``[a | −b]`` (positive multiples: the signs of ``a x − b`` at a
+        point over a positive denominator are the rows' own)."""
+        if self._ints is None:
+            self._ints = []
+            for A, b, _ in self.exact_blocks:
+                rows = []
+                for k in range(A.shape[0]):
+                    fr = [(v if type(v) is Fraction else Fraction(v)).as_integer_ratio()
+                          for v in (*A[k], -b[k])]
+                    den = math.lcm(*(q for _, q in fr))
+                    rows.append([pn * (den // q) for pn, q in fr])
+                self._ints.append(rows)
+        return self._ints
+
+    def _holds(self, v: list[int], which: int) -> int:
+        """The contacts of the mask ``which`` whose whole block holds at ``v = [*num, den]``
+        (``x = num / den``, ``den > 0``), exactly, as a mask."""
+        ints = self._block_ints()
+        mul = int.__mul__
+        out = 0
+        i = 0
+        while which:
+            if which & 1 and all(sum(map(mul, g, v)) <= 0 for g in ints[i]):
+                out |= 1 << i
+            which >>= 1
+            i += 1
+        return out
+
     def blocks_hold(self, pt: tuple[list[int], int], which: int) -> bool:
         """True when ``x = num / den`` satisfies, exactly, every row of the blocks of the
         contacts in the mask ``which`` (their C-surface pairs and extent rows ``a x <= b``),
-        in integers: each row scaled once to ``D·[a | −b]`` (``D`` a power of two)."""
-        if self._block_ints is None:
-            from .exactcheck import dyadic_integers
-
-            self._block_ints = []
-            for A, b, _ in self.blocks:
-                rows = []
-                for k in range(A.shape[0]):
-                    g, _ = dyadic_integers(np.append(A[k], -b[k]))
-                    rows.append(g)
-                self._block_ints.append(rows)
+        in integers (:meth:`_block_ints`)."""
         num, den = pt
-        v = [*num, den]
-        mul = int.__mul__
-        i = 0
-        while which:
-            if which & 1:
-                for g in self._block_ints[i]:
-                    if sum(map(mul, g, v)) > 0:
-                        return False
-            which >>= 1
-            i += 1
-        return True
+        return self._holds([*num, den], which) == which
 
     def exact_touch(self, x: Sequence[Any] | np.ndarray) -> int:
         """The contacts (a mask) whose exact polytope ``H_l`` holds the exact point ``x``: every
@@ -1373,29 +1382,13 @@ class _BinaryPool:
 
         A point proved in a region ``R_j(C)`` lies in ``R_j(T)`` for every ``T`` between C and
         this mask (the cell's rows and bounds hold already), so its proof serves all those
-        sets (lemma 1 of :func:`_certify_reused`).  Integer arithmetic: each block row scaled
-        once to integers ``[a | −b]``, the point over one denominator.
+        sets (lemma 1 of :func:`_certify_reused`).  Integer arithmetic (:meth:`_block_ints`),
+        the point over one denominator.
         """
-        if self._exact_ints is None:
-            self._exact_ints = []
-            for A, b, _ in self.exact_blocks:
-                rows = []
-                for k in range(A.shape[0]):
-                    vals = [*A[k], -b[k]]
-                    fr = [(v if type(v) is Fraction else Fraction(v)).as_integer_ratio()
-                          for v in vals]
-                    den = math.lcm(*(q for _, q in fr))
-                    rows.append([pn * (den // q) for pn, q in fr])
-                self._exact_ints.append(rows)
         fr = [(v if type(v) is Fraction else Fraction(v)).as_integer_ratio() for v in x]
         den = math.lcm(*(q for _, q in fr))
-        v = [*(pn * (den // q) for pn, q in fr), den]
-        mul = int.__mul__
-        out = 0
-        for i, rows in enumerate(self._exact_ints):
-            if all(sum(map(mul, g, v)) <= 0 for g in rows):
-                out |= 1 << i
-        return out
+        return self._holds([*(pn * (den // q) for pn, q in fr), den],
+                           (1 << len(self.exact_blocks)) - 1)
 
     def surfaces(self, C: frozenset[int], j: int) -> tuple[np.ndarray, np.ndarray]:
         """The equality rows of every point of the region: the cell's, the C-surfaces."""
@@ -1584,11 +1577,7 @@ def _region_hint(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     contacts of C; the slack rows and ``t`` have no counterpart there."""
     rows, _, cols, upper = vr
     q, m = model.q, model.m
-    offs: dict[int, int] = {}
-    k = m
-    for i in sorted(C):
-        offs[i] = k
-        k += 2 + len(model.ext_rows[i])
+    offs, _ = _block_offsets(model, C)
     keys: list[tuple[str, int, int]] = []
     for r in rows.tolist():
         if r < q:
@@ -1610,6 +1599,18 @@ def _region_hint(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
     return keys
 
 
+def _block_offsets(model: Any, C: frozenset[int]) -> tuple[dict[int, int], int]:
+    """Where each contact's block starts among the inequality rows of
+    :func:`batch_region_problem` of ``C`` (after the cell's ``m`` rows; contact order; two
+    C-surface rows and the extent rows each), and where the blocks end."""
+    offs: dict[int, int] = {}
+    k = model.m
+    for i in sorted(C):
+        offs[i] = k
+        k += 2 + len(model.ext_rows[i])
+    return offs, k
+
+
 def _hom_hint(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
               C: frozenset[int], pool: _BinaryPool) -> list[tuple[str, int, int]]:
     """:func:`_region_hint` over the homogenized problem of ``C`` (:meth:`_HomRows.problem`):
@@ -1617,7 +1618,7 @@ def _hom_hint(model: Any, vr: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
     bound as its homogenized bound row, and ``t = 1`` (the hot ``t`` has no bound there)."""
     keys = [k for k in _region_hint(model, vr, C) if k[0] not in ("lower", "upper")]
     rows, _, cols, upper = vr
-    base = model.m + sum(2 + len(model.ext_rows[i]) for i in C)
+    _, base = _block_offsets(model, C)
     bound_row: dict[tuple[int, bool], int] = {}
     for jj, (lo, hi) in enumerate(zip(pool.lo, pool.hi, strict=True)):
         if lo is not None:
@@ -2710,8 +2711,8 @@ class _CellProofs:
     #: proved points: the point ``points[i]`` lies in ``R(T)`` exactly, ``T = point_masks[i]``
     point_masks: _MaskList = field(default_factory=_MaskList)
     points: list[Any] = field(default_factory=list)
-    #: id of a proved point -> (the point, kept alive; its index in ``points``; its mask)
-    recorded: dict[int, tuple[Any, int, int]] = field(default_factory=dict)
+    #: id of a proved point -> (the point, kept alive; its index in ``points``)
+    recorded: dict[int, tuple[Any, int]] = field(default_factory=dict)
     #: proved exact witnesses (every ``l ∉ C`` strictly separated), C as a mask
     exact_masks: list[int] = field(default_factory=list)
     exact_points: list[list[Any]] = field(default_factory=list)
@@ -3036,16 +3037,15 @@ def _record_proofs(v: Verdict, C: frozenset[int], j: int, ctx: _CertContext,
     if prev is not None and prev[0] is v.witness:
         # the same point proved before (lemma 1 hands on the witness): it lies in both
         # regions, so in R(T ∪ T_prev); nothing new when T adds no contact
-        if T & ~prev[2] and pr.point_masks[prev[1]] == prev[2]:
-            T |= prev[2]
-            pr.point_masks.put(prev[1], T)
-            pr.recorded[id(v.witness)] = (v.witness, prev[1], T)
+        k = prev[1]
+        if T & ~pr.point_masks[k]:
+            pr.point_masks.put(k, T | pr.point_masks[k])
     else:
         if not ctx.pool.ok and not (v.exact and c != (1 << N) - 1):
             # exact (decimal, rational) geometry: a proved vertex often makes more contacts
             # exactly (faces that meet there exactly); every set between C and those serves
             T |= ctx.pool.exact_touch(v.witness)
-        pr.recorded[id(v.witness)] = (v.witness, len(pr.points), T)
+        pr.recorded[id(v.witness)] = (v.witness, len(pr.points))
         pr.point_masks.append(T)
         pr.points.append(v.witness)
     if v.exact and c != (1 << N) - 1:
@@ -3183,13 +3183,17 @@ class _HotCell:
 
         basis: list[Any] = []
 
+        def hot_basis() -> Any:
+            # the basis read with the solve, else the one vertex() read (no solve of its own:
+            # none when vertex() was not asked)
+            return vr if vr is not None else (basis[0] if basis else None)
+
         def region_hint() -> list[tuple[str, int, int]] | None:
-            # the basis vertex() read (no solve of its own: none when it was not asked)
-            rows = vr if vr is not None else (basis[0] if basis else None)
+            rows = hot_basis()
             return None if rows is None else _region_hint(self.model, rows, C)
 
         def hom_hint() -> list[tuple[str, int, int]] | None:
-            rows = vr if vr is not None else (basis[0] if basis else None)
+            rows = hot_basis()
             return None if rows is None else _hom_hint(self.model, rows, C, ctx.pool)
 
         v = _certify_hot(fv, C, self.j, ray, None if hd is None else (self.model, *hd),
