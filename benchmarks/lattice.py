@@ -279,12 +279,8 @@ def _index_sets(lat: Lattice) -> tuple[dict[frozenset[int], set[int]],
 
 
 def _best(fn: Any, repeat: int) -> tuple[float, Any]:
-    best, out = float("inf"), None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+    """The shortest of ``repeat`` runs of ``fn`` and that run's result."""
+    return _best_interleaved([fn], [repeat])[0]
 
 
 def _best_interleaved(fns: Sequence[Any], repeats: Sequence[int]
